@@ -1,0 +1,193 @@
+"""What every slave of ours shares: a variable table, checked parameters, loud errors.
+
+A slave declares one table of :class:`Variable` rows and wraps a core; this module
+registers the rows with pythonfmu, keeps inputs and outputs in flat numpy arrays,
+completes the model description (units, output dependencies, InitialUnknowns) and
+turns a core's error into one FMI log line with status error.
+
+The module is packed flat into every FMU (``resources/slavekit.py``), next to the
+slave script, so it imports no other module of the project.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import ClassVar, Sequence
+from xml.etree.ElementTree import Element, SubElement
+
+import numpy as np
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Status
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One row of a slave's variable table.
+
+    ``causality`` is ``"parameter"``, ``"input"`` or ``"output"``.  Parameters are
+    ``tunable`` when a core can take a new value between two steps; the rest are fixed
+    and read once, when initialisation mode ends.
+    """
+
+    name: str
+    causality: str
+    start: float = 0.0
+    unit: str = ""
+    description: str = ""
+    integer: bool = False
+    tunable: bool = False
+
+
+class SlaveError(Exception):
+    """An error a slave reports to the importer as one log line."""
+
+
+class TableSlave(Fmi2Slave):
+    """A pythonfmu slave built from a class-level table of variables.
+
+    Subclasses set ``VARIABLES`` and implement :meth:`start_core` (build the core from
+    :attr:`parameters`, called when initialisation mode ends) and :meth:`step_core`
+    (advance the core with :attr:`inputs`, fill :attr:`outputs`).  ``__init__`` stays
+    cheap: pythonfmu instantiates the class at build time to write the description.
+    """
+
+    VARIABLES: ClassVar[Sequence[Variable]] = ()
+    MODEL_DESCRIPTION: ClassVar[str] = ""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.description = self.MODEL_DESCRIPTION or None
+        rows = list(self.VARIABLES)
+        names = [row.name for row in rows]
+        if len(set(names)) != len(names):
+            raise ValueError(f"{type(self).__name__}: duplicate variable names")
+        self.input_names = [r.name for r in rows if r.causality == "input"]
+        self.output_names = [r.name for r in rows if r.causality == "output"]
+        self.inputs = np.array([r.start for r in rows if r.causality == "input"], dtype=float)
+        self.outputs = np.zeros(len(self.output_names))
+        self.parameters: dict[str, float] = {
+            r.name: r.start for r in rows if r.causality == "parameter"
+        }
+        self.parameters_changed = False
+        self.start_time = 0.0
+        self._rows = rows
+        input_index = {n: i for i, n in enumerate(self.input_names)}
+        output_index = {n: i for i, n in enumerate(self.output_names)}
+        for row in rows:
+            self.register_variable(self._make_variable(row, input_index, output_index))
+
+    # -- registration -------------------------------------------------------------
+
+    def _make_variable(self, row: Variable, input_index, output_index):
+        kind = Integer if row.integer else Real
+        if row.causality == "input":
+            i = input_index[row.name]
+            getter = lambda: self.inputs[i]  # noqa: E731
+            return kind(row.name, causality=Fmi2Causality.input,
+                        variability=Fmi2Variability.continuous, description=row.description,
+                        getter=getter, setter=lambda v: self.inputs.__setitem__(i, v))
+        if row.causality == "output":
+            i = output_index[row.name]
+            return kind(row.name, causality=Fmi2Causality.output,
+                        variability=Fmi2Variability.continuous, description=row.description,
+                        getter=lambda: self.outputs[i])
+        if row.causality == "parameter":
+            variability = Fmi2Variability.tunable if row.tunable else Fmi2Variability.fixed
+            return kind(row.name, causality=Fmi2Causality.parameter, variability=variability,
+                        description=row.description,
+                        getter=lambda: self.parameters[row.name],
+                        setter=lambda v: self._set_parameter(row.name, v))
+        raise ValueError(f"{row.name}: unknown causality {row.causality!r}")
+
+    def _set_parameter(self, name: str, value) -> None:
+        self.parameters[name] = value
+        self.parameters_changed = True
+
+    # -- model description --------------------------------------------------------
+
+    def to_xml(self, model_options=dict()) -> Element:  # noqa: B006 (pythonfmu's signature)
+        """pythonfmu's description, completed with units and the full ModelStructure.
+
+        Outputs are computed in doStep only, so at a communication point they depend
+        on no input directly (``dependencies=""``); every output is an initial unknown.
+        """
+        root = super().to_xml(model_options)
+        units = sorted({r.unit for r in self._rows if r.unit and not r.integer})
+        if units:
+            definitions = Element("UnitDefinitions")
+            for unit in units:
+                SubElement(definitions, "Unit", {"name": unit})
+            position = list(root).index(root.find("CoSimulation")) + 1
+            root.insert(position, definitions)
+        by_name = {r.name: r for r in self._rows}
+        for variable in root.find("ModelVariables"):
+            row = by_name[variable.get("name")]
+            if row.unit and not row.integer:
+                variable.find("Real").set("unit", row.unit)
+        structure = root.find("ModelStructure")
+        outputs = structure.find("Outputs")
+        if outputs is not None:
+            for unknown in outputs:
+                unknown.set("dependencies", "")
+            initial = SubElement(structure, "InitialUnknowns")
+            for unknown in outputs:
+                SubElement(initial, "Unknown", {"index": unknown.get("index")})
+        return root
+
+    # -- FMI life cycle -----------------------------------------------------------
+
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self.start_time = float(start_time)
+
+    def exit_initialization_mode(self):
+        self._guard("exitInitializationMode", self.start_time, self._start)
+
+    def do_step(self, current_time, step_size):
+        return self._guard("doStep", current_time, self._step, current_time, step_size)
+
+    def _start(self):
+        self.check_finite_parameters()
+        self.start_core()
+        self.parameters_changed = False
+
+    def _step(self, current_time, step_size):
+        if not step_size > 0.0:
+            raise SlaveError(f"communication step = {step_size!r}: must be positive")
+        for name, value in zip(self.input_names, self.inputs):
+            if not math.isfinite(value):
+                raise SlaveError(f"input '{name}' = {value!r} is not finite")
+        if self.parameters_changed:
+            self.check_finite_parameters()
+            self.retune_core()
+            self.parameters_changed = False
+        self.step_core(float(current_time), float(step_size))
+        if not np.all(np.isfinite(self.outputs)):
+            bad = self.output_names[int(np.flatnonzero(~np.isfinite(self.outputs))[0])]
+            raise SlaveError(f"output '{bad}' became non-finite")
+        return True
+
+    def _guard(self, where: str, time: float, action, *args):
+        """Run ``action``; turn any error into one log line with status error, then fail."""
+        try:
+            return action(*args)
+        except Exception as error:  # the importer gets the message, never a traceback
+            message = getattr(error, "fmi_message", None) or str(error) or type(error).__name__
+            self.log(f"{self.instance_name}: {where} at t = {time:.6g} s: {message}",
+                     Fmi2Status.error)
+            raise SlaveError(message) from None
+
+    def check_finite_parameters(self) -> None:
+        for name, value in self.parameters.items():
+            if not math.isfinite(value):
+                raise SlaveError(f"parameter '{name}' = {value!r}: must be finite")
+
+    # -- what a slave implements --------------------------------------------------
+
+    def start_core(self) -> None:
+        raise NotImplementedError
+
+    def step_core(self, current_time: float, step_size: float) -> None:
+        raise NotImplementedError
+
+    def retune_core(self) -> None:
+        """Apply tunable parameters changed between steps (default: rebuild nothing)."""

@@ -1,0 +1,19 @@
+"""Shared test setup: loud numerics and the built FMUs."""
+import numpy as np
+import pytest
+
+
+@pytest.fixture(autouse=True)
+def _loud_numerics():
+    """Every floating-point error raises inside a test (STYLE practice 7)."""
+    old = np.seterr(all="raise")
+    yield
+    np.seterr(**old)
+
+
+@pytest.fixture(scope="session")
+def built_fmus(tmp_path_factory):
+    """Every FMU of the project, built once per test session: name -> path."""
+    from fmus.build import build_all
+
+    return build_all(tmp_path_factory.mktemp("fmus"))
