@@ -1,0 +1,36 @@
+"""The hydraulic actuator as an FMI 2.0 co-simulation slave (a thin wrapper of ``actuator``)."""
+from actuator import DIRECTIONS, PARAMETER_TABLE, Actuator, ActuatorParameters
+from slavekit import TableSlave, Variable
+
+VARIABLES = (
+    # every actuator parameter is tunable: a scenario may start a fault mid-run
+    *(Variable(name, "parameter", default, unit, text, tunable=True)
+      for name, default, unit, text in PARAMETER_TABLE),
+    *(Variable(f"command_{j}", "input", 0.0, "N", f"command w from the controller, direction {j}")
+      for j in DIRECTIONS),
+    *(Variable(f"force_{j}", "output", 0.0, "N", f"force u applied to the vessel, direction {j}")
+      for j in DIRECTIONS),
+    *(Variable(f"backlash_{j}", "output", 0.0, "N", f"backlash output b before faults, direction {j}")
+      for j in DIRECTIONS),
+)
+
+
+class hydraulic_actuator(TableSlave):  # noqa: N801 (the class name is the FMI model identifier)
+    VARIABLES = VARIABLES
+    MODEL_DESCRIPTION = "hydraulic actuator: backlash (eq. 8), faults (eq. 16), lag, saturation"
+
+    def start_core(self):
+        self.core = Actuator(ActuatorParameters.from_flat(self.parameters))
+        self.core.reset(self.start_time, self.inputs)
+        self._publish()
+
+    def retune_core(self):
+        self.core.set_parameters(ActuatorParameters.from_flat(self.parameters))
+
+    def step_core(self, current_time, step_size):
+        self.core.step(self.inputs, step_size, t_start=current_time)
+        self._publish()
+
+    def _publish(self):
+        self.outputs[:3] = self.core.force
+        self.outputs[3:] = self.core.backlash
