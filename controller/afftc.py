@@ -1,0 +1,164 @@
+"""The adaptive fuzzy fault-tolerant control law, eqs. (24)-(40), vectorised over d, e, f.
+
+Per direction j, with s_j = j_t + c_pi L j_z at the tip:
+
+    Y_j  = s_j sigma_hat_j^2 / sqrt(s_j^2 sigma_hat_j^2 + r^2)
+           + Lambda_hat_j s_j / (4 iota_j eps^T eps) + m c_pi L j_zt + 2 k_j j_t   eqs. (25)-(27)
+    pi_j = -q_hat_j Y_j                                                          eq. (24)
+    w_j  = backlash inverse of pi_j                                              eq. (12)
+
+and the estimates advance by one forward-Euler step of eqs. (28)-(39) per call, the theta
+law through the box projection of eq. (40).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Mapping
+
+import numpy as np
+
+from .backlash_inverse import NoInverse, NonsmoothInverse, SmoothInverse
+from .fuzzy import fuzzy_basis, fuzzy_inputs
+from .interface import BackwardDifference, Measurements, MONITOR_NAMES
+from .parameters import per_direction
+
+# r(t) = exp(-r_decay t) is floored here: exp(-700) is a normal double, so a very long run
+# neither raises an underflow nor divides 0 by 0 when s = sigma_hat = 0.
+_LOG_R_FLOOR = -700.0
+
+
+@dataclass(frozen=True)
+class AfftcGains:
+    """The gains of SPEC section 3 as (3,) arrays over d, e, f (scalars where shared)."""
+
+    k: np.ndarray
+    z: np.ndarray
+    epsilon: np.ndarray
+    delta: np.ndarray
+    gamma: np.ndarray
+    gamma_sigma: np.ndarray
+    iota: np.ndarray
+    p: np.ndarray
+    theta_min: np.ndarray      # (3 directions, 3 components)
+    theta_max: np.ndarray
+    theta_init: np.ndarray
+    q_init: np.ndarray
+    c_pi: float
+    r_decay: float
+    length: float
+    mass: float
+    differentiate: bool
+
+    @classmethod
+    def from_values(cls, v: Mapping[str, float]) -> "AfftcGains":
+        """From a resolved parameter dict (see parameters.resolve)."""
+        def box(suffix):
+            return np.stack([per_direction(v, f"{c}_{suffix}")
+                             for c in ("slope", "gap_right", "gap_left")], axis=1)
+        return cls(
+            k=per_direction(v, "k"), z=per_direction(v, "z"),
+            epsilon=per_direction(v, "epsilon"), delta=per_direction(v, "Delta"),
+            gamma=per_direction(v, "gamma"), gamma_sigma=per_direction(v, "gamma_sigma"),
+            iota=per_direction(v, "iota"), p=per_direction(v, "P"),
+            theta_min=box("min"), theta_max=box("max"), theta_init=box("init"),
+            q_init=per_direction(v, "q_hat_init"),
+            c_pi=v["c_pi"], r_decay=v["r_decay"], length=v["riser_length"],
+            mass=v["vessel_mass"], differentiate=bool(v["differentiate"]),
+        )
+
+
+def r_of_t(t: float, r_decay: float) -> float:
+    """r(t) = e^{-r_decay t} (SPEC section 3), floored at e^{-700}."""
+    return float(np.exp(max(-r_decay * t, _LOG_R_FLOOR)))
+
+
+def sliding_variable(vel, slope, c_pi, length):
+    """s_j = j_t + c_pi L j_z, the combination that recurs in eqs. (25)-(39)."""
+    return vel + c_pi * length * slope
+
+
+def upsilon(s, sigma_hat, r, lambda_hat, iota, eps_sq, mass, c_pi, length, slope_rate, k, vel):
+    """Y_j of eqs. (25)-(27)."""
+    robust = s * sigma_hat**2 / np.hypot(s * sigma_hat, r)
+    fuzzy = lambda_hat * s / (4.0 * iota * eps_sq)
+    return robust + fuzzy + mass * c_pi * length * slope_rate + 2.0 * k * vel
+
+
+def project_box(theta, rate, lo, hi):
+    """Proj of eq. (40) for a box with Psi = I: a rate component pointing out of the box
+    through a face the estimate sits on is zeroed; every other component passes."""
+    outward = ((theta >= hi) & (rate > 0.0)) | ((theta <= lo) & (rate < 0.0))
+    return np.where(outward, 0.0, rate)
+
+
+def adaptive_rates(g: AfftcGains, state: dict, s, y, w, gr, gl, eps_sq):
+    """Right-hand sides of eqs. (28)-(39) at the current signals and estimates."""
+    d_lambda = g.z * s**2 / (4.0 * g.iota * eps_sq) - g.epsilon * state["lambda_hat"]  # (28)-(30)
+    nu = np.stack([w, -gr, -gl], axis=1)                                  # nu_j, after eq. (15)
+    d_theta = project_box(state["theta_hat"],                             # eqs. (31)-(33), (40)
+                          g.delta[:, None] * s[:, None] * nu - state["theta_hat"],
+                          g.theta_min, g.theta_max)
+    d_sigma = g.gamma_sigma * s - g.gamma_sigma * state["sigma_hat"]      # eqs. (34)-(36)
+    d_q = g.gamma * s * y - state["q_hat"]                                # eqs. (37)-(39)
+    return {"lambda_hat": d_lambda, "theta_hat": d_theta, "sigma_hat": d_sigma, "q_hat": d_q}
+
+
+class AfftcController:
+    """The AFFTC law with a choice of backlash inverse (smooth = the paper's)."""
+
+    def __init__(self, gains: AfftcGains, inverse: str = "smooth"):
+        self.gains = gains
+        if inverse == "smooth":
+            self.inverse = SmoothInverse(gains.p)
+        elif inverse == "nonsmooth":
+            self.inverse = NonsmoothInverse()
+        elif inverse == "none":
+            self.inverse = NoInverse(gains.p)
+        else:
+            raise ValueError(f"unknown backlash inverse {inverse!r}")
+        self.sensors = Measurements(gains.differentiate)
+        self.pi_rate_of = BackwardDifference()
+        self.reset(0.0)
+
+    def reset(self, t0: float) -> None:
+        g = self.gains
+        self.t0 = float(t0)
+        self.state = {
+            "lambda_hat": np.zeros(3),
+            "theta_hat": g.theta_init.copy(),
+            "sigma_hat": np.zeros(3),
+            "q_hat": g.q_init.copy(),
+        }
+        self.sensors.reset()
+        self.pi_rate_of.reset()
+        self.inverse.reset()
+        self.command = np.zeros(3)
+        self.pi = np.zeros(3)
+        self.pi_rate = np.zeros(3)
+        self.s = np.zeros(3)
+
+    def step(self, t: float, h: float, meas: np.ndarray) -> None:
+        g, st = self.gains, self.state
+        pos, vel, slope, slope_rate = self.sensors.update(t, meas)
+        s = sliding_variable(vel, slope, g.c_pi, g.length)
+        eps = fuzzy_basis(fuzzy_inputs(slope, vel, slope_rate))           # eqs. (55)-(56)
+        eps_sq = np.einsum("jl,jl->j", eps, eps)                          # eps^T eps in [1/5, 1]
+        r = r_of_t(t, g.r_decay)
+        y = upsilon(s, st["sigma_hat"], r, st["lambda_hat"], g.iota, eps_sq,
+                    g.mass, g.c_pi, g.length, slope_rate, g.k, vel)       # eqs. (25)-(27)
+        pi = -st["q_hat"] * y                                             # eq. (24)
+        pi_rate = self.pi_rate_of(t, pi)
+        w, gr, gl = self.inverse(pi, pi_rate, st["theta_hat"])           # eqs. (10)-(12)
+        rates = adaptive_rates(g, st, s, y, w, gr, gl, eps_sq)
+        for key, rate in rates.items():                                   # forward Euler
+            st[key] = st[key] + h * rate
+        st["theta_hat"] = np.clip(st["theta_hat"], g.theta_min, g.theta_max)   # eq. (40)
+        self.command, self.pi, self.pi_rate, self.s = w, pi, pi_rate, s
+
+    def monitors(self) -> np.ndarray:
+        st = self.state
+        out = np.concatenate([self.pi, self.pi_rate, self.s, st["lambda_hat"],
+                              st["theta_hat"][:, 0], st["theta_hat"][:, 1],
+                              st["theta_hat"][:, 2], st["sigma_hat"], st["q_hat"]])
+        assert out.size == len(MONITOR_NAMES)
+        return out
