@@ -11,6 +11,7 @@ slave script, so it imports no other module of the project.
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 from typing import ClassVar, Sequence
 from xml.etree.ElementTree import Element, SubElement
@@ -38,6 +39,22 @@ class Variable:
     tunable: bool = False
 
 
+# pythonfmu 0.7.0's native findClass() releases a *borrowed* reference to the slave
+# module's __dict__ once per fmi2Instantiate (a Py_DECREF of PyModule_GetDict's result).
+# A generated variant script defines no function, so nothing else holds that dict:
+# the first instantiation frees it, the next one fails and the heap is corrupt
+# (segfaults in the garbage collector). findClass() executes the script once per
+# instantiation, which defines the slave class again: one reference kept each time a
+# class is defined gives back what is taken, plus one from the import itself.
+_NAMESPACE_REFERENCES: list[dict] = []
+
+
+def _balance_pythonfmu_module_reference(cls) -> None:
+    module = sys.modules.get(cls.__module__)
+    if module is not None:
+        _NAMESPACE_REFERENCES.append(vars(module))
+
+
 class SlaveError(Exception):
     """An error a slave reports to the importer as one log line."""
 
@@ -53,6 +70,10 @@ class TableSlave(Fmi2Slave):
 
     VARIABLES: ClassVar[Sequence[Variable]] = ()
     MODEL_DESCRIPTION: ClassVar[str] = ""
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        _balance_pythonfmu_module_reference(cls)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
