@@ -1,0 +1,135 @@
+"""The link to the FMU builder (``fmus.build``) and the packaged .ssp archive.
+
+``run`` builds any FMU of ours that a system needs and that is missing or older than its
+sources (into the built-FMUs folder, ``fmus/``); FMUs anywhere else (inside an .ssp,
+or a file given to ``--swap``) are used as they are.
+"""
+from __future__ import annotations
+
+import sys
+import zipfile
+from pathlib import Path
+
+from .errors import UserError
+from .model import System
+
+HERE = Path(__file__).resolve().parent
+DEFAULT_SSD = HERE / "riser.ssd"
+PARAMETER_SETS = ("paper.ssv", "paper_no_current.ssv", "faults_midrun.ssv")
+ARCHIVE_NAME = "riser.ssp"
+
+
+def _builder():
+    try:
+        from fmus import build
+    except ImportError as error:
+        raise UserError(f"the FMU builder (fmus.build) cannot be imported: {error}") from None
+    return build
+
+
+def fmus_folder() -> Path:
+    """Where built FMUs live (the fmus/ package folder)."""
+    try:
+        return Path(_builder().default_folder())
+    except UserError:
+        return HERE.parent / "fmus"
+
+
+def recipe_for(file_name: str) -> str | None:
+    """The builder's name for an FMU file of ours (``afftc.fmu`` -> ``afftc``), or None."""
+    try:
+        recipes = _builder().RECIPES
+    except UserError:
+        return None
+    for name, recipe in recipes.items():
+        if recipe.file == file_name:
+            return name
+    return None
+
+
+def _is_stale(path: Path, name: str) -> bool:
+    build = _builder()
+    checker = getattr(build, "is_stale", None) or getattr(build, "sources_newer_than", None)
+    if checker is None:
+        return not path.is_file()
+    try:
+        return bool(checker(path, name))
+    except TypeError:
+        return bool(checker(path))
+
+
+def ensure_fmu(path: Path, say=print) -> Path:
+    """Build ``path`` if it is one of ours in the built-FMUs folder (or missing, with a
+    name of ours) and is missing or stale; return the path to use."""
+    path = Path(path)
+    folder = fmus_folder()
+    name = recipe_for(path.name)
+    if name is None:
+        return path
+    ours = path.parent.resolve() == folder.resolve()
+    if not ours and path.is_file():
+        return path  # an FMU somewhere else (an .ssp archive, a user's file)
+    target = folder / path.name
+    if target.is_file() and not _is_stale(target, name):
+        return target
+    reason = "missing" if not target.is_file() else "older than its sources"
+    say(f"riser-cosim: building {target.name} ({reason}) into {folder}")
+    try:
+        _builder().build_one(name, folder)
+    except Exception as error:
+        raise UserError(f"building {target.name} failed: {' '.join(str(error).split())}") from None
+    return target
+
+
+def ensure_built(system: System, say=print) -> System:
+    """The system with every FMU of ours built and up to date."""
+    for comp in system.components:
+        path = ensure_fmu(comp.source, say)
+        if path != comp.source:
+            system = system.with_source(comp.name, path)
+    return system
+
+
+def build(dest: Path | None = None, say=print) -> dict[str, Path]:
+    """Build every FMU into ``dest`` (default fmus/) and write the .ssp archive there."""
+    builder = _builder()
+    dest = Path(dest) if dest is not None else fmus_folder()
+    if dest.exists() and not dest.is_dir():
+        raise UserError(f"{dest}: not a folder")
+    built = {}
+    for name in builder.RECIPES:
+        say(f"riser-cosim: building {builder.RECIPES[name].file}")
+        try:
+            built[name] = builder.build_one(name, dest)
+        except Exception as error:
+            raise UserError(f"building {builder.RECIPES[name].file} failed: "
+                            f"{' '.join(str(error).split())}") from None
+    archive = write_archive(dest / ARCHIVE_NAME, list(built.values()))
+    say(f"riser-cosim: wrote {archive}")
+    return built
+
+
+def write_archive(target: Path, fmus: list[Path]) -> Path:
+    """The .ssp: SystemStructure.ssd (riser.ssd), the parameter sets, resources/*.fmu."""
+    import os
+    import tempfile
+
+    target = Path(target)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    os.close(fd)
+    try:
+        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+            z.write(DEFAULT_SSD, "SystemStructure.ssd")
+            for name in PARAMETER_SETS:
+                z.write(HERE / name, name)
+            for fmu in fmus:
+                z.write(fmu, f"resources/{Path(fmu).name}")
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return target
+
+
+def stderr_say(message: str) -> None:
+    print(message, file=sys.stderr)

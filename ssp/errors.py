@@ -1,0 +1,24 @@
+"""The one error type the command line turns into a one-line message."""
+from __future__ import annotations
+
+
+class UserError(Exception):
+    """A bad system, file, name or value: the message names it, on one line.
+
+    ``code`` is the process exit status the command line uses (2 for bad input,
+    1 for a simulation that failed after it started).
+    """
+
+    def __init__(self, message: str, code: int = 2):
+        super().__init__(" ".join(str(message).split()))
+        self.code = code
+
+
+class SimulationError(UserError):
+    """An FMU failed during the run; results up to ``last_good_time`` were kept."""
+
+    def __init__(self, message: str, component: str, time: float, last_good_time: float | None):
+        super().__init__(message, code=1)
+        self.component = component
+        self.time = time
+        self.last_good_time = last_good_time

@@ -1,0 +1,393 @@
+"""The fixed-step co-simulation master: a System in, recorded signals out.
+
+Layers (after libcosim): ``ssp.ssd`` reads the description into ``ssp.model``; this module
+runs it with one of two algorithms; ``ssp.observers`` records and writes the results.
+
+Stepping counts integer steps: t_k = t0 + k h, never an accumulated float. The run
+ends at the last communication point not after the stop time.
+
+Algorithms
+    ``jacobi`` (libcosim's fixed-step algorithm): every FMU steps from t_k with inputs
+    taken from the outputs at t_k.
+    ``gauss-seidel`` (default): FMUs step one after the other in dependency order, each
+    with the newest outputs of those before it. The order is a topological order of the
+    connection graph; a feedback loop is opened at the component that reads the most
+    signals from the loop (ties: the order of the .ssd). For the riser loop that is the
+    controller, which reads all twelve tip signals: it sees one consistent snapshot of
+    the plant at t_k, like a sampled-data controller, and the actuator and plant then
+    follow with the fresh command and force: controller -> actuator -> plant.
+
+Initialisation (FMI 2.0): instantiate, setupExperiment, enterInitializationMode, set
+parameters (FMU defaults stand; then the .ssd/.ssv bindings in order; then --param),
+exchange the connected values read in initialisation mode (as libcosim does), leave
+initialisation mode, and exchange the outputs at t0 before the first step. In
+Gauss-Seidel mode the FMUs leave initialisation mode in a topological order that opens a
+loop at the component reading the fewest loop signals (ties: .ssd order; for the riser:
+plant -> controller -> actuator), each with inputs set from the outputs at t0 of those
+before it, so the recorded row at t0 is consistent. Jacobi mode leaves
+initialisation mode like libcosim, with the values read in initialisation mode.
+
+Recording: row k holds every output at t_k (plus each connected input, equal to the
+output it is connected to at t_k). An FMU that fails ends the run: the rows up to the
+last completed step are kept and a :class:`SimulationError` names the component and
+the time.
+"""
+from __future__ import annotations
+
+import ctypes
+import math
+import shutil
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import SimulationError, UserError
+from .interface import (FmuInterface, check_connections, read_interfaces,
+                        resolve_parameters)
+from .model import System
+
+ALGORITHMS = ("gauss-seidel", "jacobi")
+
+
+@dataclass
+class Settings:
+    """How to run a system; None takes the value from the system's DefaultExperiment."""
+
+    start: float | None = None
+    stop: float | None = None
+    step: float | None = None
+    algorithm: str = "gauss-seidel"
+    params: list[tuple[str, str, str]] = field(default_factory=list)  # (comp, name, text)
+    progress: bool | None = None  # None: a bar on a terminal for runs over 1000 steps
+
+
+def experiment_times(system: System, settings: Settings) -> tuple[float, float, float, int]:
+    """(t0, stop, h, number of steps), checked."""
+    exp = system.experiment
+    t0 = settings.start if settings.start is not None else exp.start_time
+    stop = settings.stop if settings.stop is not None else exp.stop_time
+    h = settings.step if settings.step is not None else exp.step_size
+    if h is None:
+        raise UserError(f"{system.origin}: no step size (no OSP FixedStepAlgorithm "
+                        f"annotation); give --step")
+    if stop is None:
+        raise UserError(f"{system.origin}: no stop time in DefaultExperiment; give --stop")
+    for label, value in (("start", t0), ("stop", stop), ("step", h)):
+        if not math.isfinite(value):
+            raise UserError(f"{label} time {value!r} is not a finite number")
+    if not h > 0:
+        raise UserError(f"step {h!r} must be > 0")
+    if not stop > t0:
+        raise UserError(f"stop {stop!r} must be > start {t0!r}")
+    n = int(math.floor((stop - t0) / h + 1e-9))
+    if n < 1:
+        raise UserError(f"step {h!r} is longer than the run from {t0!r} to {stop!r}")
+    return t0, stop, h, n
+
+
+def _loop_order(system: System, opener) -> list[str]:
+    """Topological order of the components; where every remaining component waits on
+    another (a loop), ``opener`` (max or min) picks by the number of signals it waits
+    for; ties go to the one listed first in the .ssd."""
+    remaining = system.component_names()
+    order: list[str] = []
+    while remaining:
+        def waiting(name):
+            return sum(1 for c in system.connections
+                       if c.end_element == name and c.start_element in remaining
+                       and c.start_element != name)
+        ready = [n for n in remaining if not waiting(n)]
+        pick = ready[0] if ready else opener(remaining, key=waiting)
+        order.append(pick)
+        remaining.remove(pick)
+    return order
+
+
+def gauss_seidel_order(system: System) -> list[str]:
+    """Stepping order: a loop opens at the component reading the most loop signals."""
+    return _loop_order(system, max)
+
+
+def exit_order_for(system: System) -> list[str]:
+    """Order of leaving initialisation mode: a loop opens at the component reading the
+    fewest loop signals (ties: .ssd order), so list a component whose outputs at t0 are
+    its state alone (the plant) first."""
+    return _loop_order(system, min)
+
+
+class _Log:
+    """Collects the FMUs' log messages per instance, for error reports."""
+
+    def __init__(self):
+        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+        from fmpy import calloc, free
+
+        self.messages: dict[str, list[tuple[int, str]]] = {}
+        self.callbacks = fmi2CallbackFunctions()
+        self._logger = fmi2CallbackLoggerTYPE(self._log)
+        self.callbacks.logger = self._logger
+        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+            addLoggerProxy(ctypes.byref(self.callbacks))
+        except Exception:  # without the proxy messages arrive unformatted; still usable
+            pass
+
+    def _log(self, env, instance, status, category, message):
+        name = instance.decode("utf-8", "replace") if instance else "?"
+        text = message.decode("utf-8", "replace") if message else ""
+        self.messages.setdefault(name, []).append((int(status), text))
+
+    def last_error(self, instance: str) -> str | None:
+        for status, text in reversed(self.messages.get(instance, [])):
+            if status >= 3:
+                return " ".join(text.split())
+        return None
+
+
+class _Unit:
+    """One FMU instance with its precomputed value-reference and value buffers."""
+
+    def __init__(self, name: str, fmu: FmuInterface, columns: slice, inputs_vr, inputs_src,
+                 y: np.ndarray):
+        from fmpy.fmi2 import fmi2ValueReference
+
+        self.name = name
+        self.interface = fmu
+        self.slave = None
+        self.unzipdir = None
+        self.outputs = fmu.outputs()
+        n_out = len(self.outputs)
+        self.n_out = n_out
+        self.out_vr = (fmi2ValueReference * n_out)(*[v.vr for v in self.outputs])
+        self.columns = columns
+        # outputs land straight in their columns of the shared signal vector
+        self.out_ptr = y[columns].ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        self.n_in = len(inputs_vr)
+        self.in_vr = (fmi2ValueReference * self.n_in)(*inputs_vr)
+        self.in_src = np.asarray(inputs_src, dtype=np.intp)
+        self.u = np.zeros(self.n_in)
+        self.in_ptr = self.u.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+
+
+class Simulation:
+    """A system instantiated and ready to initialise and step.
+
+    ``with Simulation(system, settings) as sim: sim.run()``; ``sim.result`` is the
+    recorder (``ssp.observers.Recorder``) after the run.
+    """
+
+    def __init__(self, system: System, settings: Settings | None = None):
+        self.system = system
+        self.settings = settings or Settings()
+        if self.settings.algorithm not in ALGORITHMS:
+            raise UserError(f"unknown algorithm {self.settings.algorithm!r} "
+                            f"(choose {' or '.join(ALGORITHMS)})")
+        self.t0, self.stop, self.h, self.n_steps = experiment_times(system, self.settings)
+        self.interfaces = read_interfaces(system)
+        check_connections(system, self.interfaces)
+        self.plan = resolve_parameters(system, self.interfaces, self.settings.params)
+        self.order = (gauss_seidel_order(system) if self.settings.algorithm == "gauss-seidel"
+                      else system.component_names())
+        # one signal vector: every output of every FMU, in .ssd then description order
+        self.columns: list[tuple[str, str]] = []
+        slices = {}
+        for comp in system.components:
+            outs = self.interfaces[comp.name].outputs()
+            slices[comp.name] = slice(len(self.columns), len(self.columns) + len(outs))
+            self.columns += [(comp.name, v.name) for v in outs]
+        self.y = np.zeros(len(self.columns))
+        index = {col: i for i, col in enumerate(self.columns)}
+        self.connected_inputs: list[tuple[str, str, int]] = []  # (comp, input, source column)
+        self.units: dict[str, _Unit] = {}
+        for comp in system.components:
+            fmu = self.interfaces[comp.name]
+            conns = [c for c in system.connections if c.end_element == comp.name]
+            vrs = [fmu.variables[c.end_connector].vr for c in conns]
+            src = [index[(c.start_element, c.start_connector)] for c in conns]
+            self.connected_inputs += [(comp.name, c.end_connector, s) for c, s in zip(conns, src)]
+            self.units[comp.name] = _Unit(comp.name, fmu, slices[comp.name], vrs, src, self.y)
+        self._log = None
+        self.result = None
+        self.time_of_step = lambda k: self.t0 + k * self.h
+
+    # -- life cycle ---------------------------------------------------------------
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+    def instantiate(self) -> None:
+        from fmpy import extract
+        from fmpy.fmi2 import FMU2Slave
+
+        self._log = _Log()
+        for name, unit in self.units.items():
+            fmu = unit.interface
+            unit.unzipdir = extract(str(fmu.path))
+            slave = FMU2Slave(guid=fmu.guid, unzipDirectory=unit.unzipdir,
+                              modelIdentifier=fmu.identifier, instanceName=name)
+            self._call(name, "instantiate", self.t0,
+                       lambda: slave.instantiate(callbacks=self._log.callbacks))
+            unit.slave = slave
+
+    def close(self) -> None:
+        for unit in self.units.values():
+            if unit.slave is not None:
+                for action in (unit.slave.terminate, unit.slave.freeInstance):
+                    try:
+                        action()
+                    except Exception:
+                        pass
+                unit.slave = None
+            if unit.unzipdir:
+                shutil.rmtree(unit.unzipdir, ignore_errors=True)
+                unit.unzipdir = None
+
+    def _call(self, name: str, what: str, t: float, action, last_good=None):
+        from fmpy.fmi1 import FMICallException
+
+        try:
+            return action()
+        except (FMICallException, Exception) as error:
+            if isinstance(error, UserError):
+                raise
+            detail = (self._log.last_error(name) if self._log else None) or str(error)
+            raise SimulationError(
+                f"component '{name}' ({self.interfaces[name].path.name}) failed in {what} "
+                f"at t = {t:.6g} s: {detail}", name, t, last_good) from None
+
+    # -- initialisation -----------------------------------------------------------
+
+    def _read_outputs(self, unit: _Unit) -> None:
+        unit.slave.fmi2GetReal(unit.slave.component, unit.out_vr, unit.n_out, unit.out_ptr)
+
+    def _write_inputs(self, unit: _Unit) -> None:
+        if unit.n_in:
+            np.take(self.y, unit.in_src, out=unit.u)
+            unit.slave.fmi2SetReal(unit.slave.component, unit.in_vr, unit.n_in, unit.in_ptr)
+
+    def _set_parameters(self, name: str) -> None:
+        slave = self.units[name].slave
+        for var, value in self.plan[name]:
+            setter = {"Real": slave.setReal, "Integer": slave.setInteger,
+                      "Enumeration": slave.setInteger, "Boolean": slave.setBoolean}[var.kind]
+            self._call(name, f"setting '{var.name}' = {value!r}", self.t0,
+                       lambda: setter([var.vr], [value]))
+
+    def initialize(self) -> None:
+        """FMI 2.0 initialisation; afterwards ``self.y`` holds the outputs at t0."""
+        if self._log is None:
+            self.instantiate()
+        t0 = self.t0
+        for name, unit in self.units.items():
+            self._call(name, "setupExperiment", t0,
+                       lambda: unit.slave.setupExperiment(startTime=t0))
+            self._call(name, "enterInitializationMode", t0,
+                       unit.slave.enterInitializationMode)
+            self._set_parameters(name)
+        # the exchange in initialisation mode, with the values the FMUs report there
+        for _ in range(len(self.units)):
+            for name, unit in self.units.items():
+                self._call(name, "getReal (initialisation)", t0,
+                           lambda: self._read_outputs(unit))
+            for name, unit in self.units.items():
+                self._call(name, "setReal (initialisation)", t0,
+                           lambda: self._write_inputs(unit))
+        if self.settings.algorithm == "gauss-seidel":
+            exit_order = exit_order_for(self.system)
+            for name in exit_order:
+                unit = self.units[name]
+                self._call(name, "setReal (initialisation)", t0, lambda: self._write_inputs(unit))
+                self._call(name, "exitInitializationMode", t0,
+                           unit.slave.exitInitializationMode)
+                self._call(name, "getReal", t0, lambda: self._read_outputs(unit))
+        else:
+            for name, unit in self.units.items():
+                self._call(name, "exitInitializationMode", t0,
+                           unit.slave.exitInitializationMode)
+            for name, unit in self.units.items():
+                self._call(name, "getReal", t0, lambda: self._read_outputs(unit))
+
+    def read(self, component: str, name: str):
+        """Read one variable back through the FMU (any type)."""
+        unit = self.units[component]
+        var = self.interfaces[component].variables.get(name)
+        if var is None:
+            raise UserError(f"component '{component}' has no variable '{name}'")
+        getter = {"Real": unit.slave.getReal, "Integer": unit.slave.getInteger,
+                  "Enumeration": unit.slave.getInteger,
+                  "Boolean": unit.slave.getBoolean}[var.kind]
+        return getter([var.vr])[0]
+
+    # -- stepping -----------------------------------------------------------------
+
+    def run(self, recorder=None):
+        """Initialise and run to the stop time; returns the recorder with every row."""
+        from .observers import Recorder
+
+        recorder = recorder or Recorder(self)
+        self.result = recorder
+        self.initialize()
+        recorder.record(0, self.y)
+        units = [self.units[n] for n in self.order]
+        jacobi = self.settings.algorithm == "jacobi"
+        t0, h = self.t0, self.h
+        bar = _progress(self.n_steps, self.settings.progress)
+        from fmpy.fmi1 import FMICallException
+        chunk = max(1, self.n_steps // 100)
+        k = 0
+        unit = units[0]
+        try:
+            for k in range(self.n_steps):
+                t = t0 + k * h
+                if jacobi:
+                    for unit in units:
+                        self._write_inputs(unit)
+                    for unit in units:
+                        unit.slave.fmi2DoStep(unit.slave.component, t, h, 1)
+                    for unit in units:
+                        self._read_outputs(unit)
+                else:
+                    for unit in units:
+                        self._write_inputs(unit)
+                        unit.slave.fmi2DoStep(unit.slave.component, t, h, 1)
+                        self._read_outputs(unit)
+                recorder.record(k + 1, self.y)
+                if bar is not None and (k + 1) % chunk == 0:
+                    bar.update(chunk)
+        except FMICallException as error:
+            detail = self._log.last_error(unit.name) or str(error)
+            raise SimulationError(
+                f"component '{unit.name}' ({unit.interface.path.name}) failed in the step "
+                f"from t = {t0 + k * h:.6g} s: {detail}", unit.name, t0 + k * h,
+                t0 + k * h) from None
+        finally:
+            if bar is not None:
+                bar.close()
+        return recorder
+
+
+def _progress(n_steps: int, wanted: bool | None):
+    if wanted is None:
+        wanted = n_steps > 1000 and sys.stderr.isatty()
+    if not wanted:
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return None
+    return tqdm(total=n_steps, unit="step", desc="co-simulation", leave=False, file=sys.stderr)
+
+
+def simulate(system: System, settings: Settings | None = None):
+    """Run ``system``; return the recorder (rows up to the stop time)."""
+    with Simulation(system, settings) as sim:
+        return sim.run()

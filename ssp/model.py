@@ -1,0 +1,97 @@
+"""The plain data model of a system, independent of how it was described.
+
+``ssp.ssd`` reads SSP files into these classes; the master (``ssp.master``) runs them.
+Nothing here knows XML or FMI.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One value of a parameter set: ``kind`` is "Real", "Integer" or "Boolean"."""
+
+    name: str
+    kind: str
+    value: float | int | bool
+
+
+@dataclass(frozen=True)
+class ParameterSet:
+    """A named list of values; ``origin`` names where it came from (in messages),
+    ``source`` is the .ssv file it was read from (None for an inline set)."""
+
+    name: str
+    parameters: tuple[Parameter, ...]
+    origin: str
+    source: str | None = None
+
+
+@dataclass(frozen=True)
+class Connector:
+    name: str
+    kind: str  # "input", "output", "parameter", ...
+
+
+@dataclass(frozen=True)
+class Component:
+    """One FMU instance: ``source`` is the resolved FMU path, ``bindings`` its parameter sets
+    in the order they apply (later ones win)."""
+
+    name: str
+    source: Path
+    source_text: str
+    connectors: tuple[Connector, ...] = ()
+    bindings: tuple[ParameterSet, ...] = ()
+
+
+@dataclass(frozen=True)
+class Connection:
+    start_element: str
+    start_connector: str
+    end_element: str
+    end_connector: str
+
+    def __str__(self) -> str:
+        return (f"{self.start_element}.{self.start_connector} -> "
+                f"{self.end_element}.{self.end_connector}")
+
+
+@dataclass(frozen=True)
+class DefaultExperiment:
+    start_time: float = 0.0
+    stop_time: float | None = None
+    step_size: float | None = None  # from the OSP FixedStepAlgorithm annotation
+
+
+@dataclass(frozen=True)
+class System:
+    """A system as the master needs it. ``origin`` is the file it was read from."""
+
+    name: str
+    components: tuple[Component, ...]
+    connections: tuple[Connection, ...]
+    experiment: DefaultExperiment = field(default_factory=DefaultExperiment)
+    origin: str = ""
+
+    def component(self, name: str) -> Component:
+        for c in self.components:
+            if c.name == name:
+                return c
+        raise KeyError(name)
+
+    def component_names(self) -> list[str]:
+        return [c.name for c in self.components]
+
+    def with_source(self, name: str, source: Path) -> "System":
+        """The same system with component ``name`` pointing at another FMU."""
+        comps = tuple(replace(c, source=Path(source), source_text=str(source))
+                      if c.name == name else c for c in self.components)
+        return replace(self, components=comps)
+
+    def with_bindings(self, bindings: dict[str, tuple[ParameterSet, ...]]) -> "System":
+        comps = tuple(replace(c, bindings=bindings.get(c.name, c.bindings))
+                      for c in self.components)
+        return replace(self, components=comps)

@@ -1,0 +1,163 @@
+"""Tiny FMUs and systems for testing the master without the riser physics.
+
+``build_test_fmus(folder)`` builds, with pythonfmu:
+
+- ``gain.fmu``: y = k u (parameters k: Real, tunable; n: Integer; on: Boolean);
+- ``integrator.fmu``: y' = u from y(t0) = x0;
+- ``failing.fmu``: an integrator whose doStep raises once t >= fail_at (default 1 s);
+- ``gain_renamed.fmu``: a gain whose output is called ``z`` (a variant missing ``y``).
+
+``write_loop_ssd(folder, ...)`` writes a two-component feedback loop (integrator ->
+gain -> integrator) that uses them. Every output after doStep(t, h) is the value at
+t + h; after exitInitializationMode it is the value at t0.
+"""
+from __future__ import annotations
+
+import contextlib
+import io
+import logging
+from pathlib import Path
+
+_HEADER = ("from pythonfmu import Fmi2Slave, Fmi2Causality, Fmi2Variability, "
+           "Real, Integer, Boolean\n\n")
+
+_GAIN = _HEADER + '''
+class {cls}(Fmi2Slave):
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.k = 2.0
+        self.n = 3
+        self.on = True
+        self.u = 0.0
+        self.{out} = 0.0
+        self.register_variable(Real("k", causality=Fmi2Causality.parameter,
+                                    variability=Fmi2Variability.tunable))
+        self.register_variable(Integer("n", causality=Fmi2Causality.parameter,
+                                       variability=Fmi2Variability.fixed))
+        self.register_variable(Boolean("on", causality=Fmi2Causality.parameter,
+                                       variability=Fmi2Variability.fixed))
+        self.register_variable(Real("u", causality=Fmi2Causality.input))
+        self.register_variable(Real("{out}", causality=Fmi2Causality.output))
+
+    def exit_initialization_mode(self):
+        self.{out} = self.k * self.u if self.on else 0.0
+
+    def do_step(self, current_time, step_size):
+        self.{out} = self.k * self.u if self.on else 0.0
+        return True
+'''
+
+_INTEGRATOR = _HEADER + '''
+class {cls}(Fmi2Slave):
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.x0 = 1.0
+        self.fail_at = {fail_at}
+        self.u = 0.0
+        self.y = 0.0
+        self.register_variable(Real("x0", causality=Fmi2Causality.parameter,
+                                    variability=Fmi2Variability.fixed))
+        self.register_variable(Real("fail_at", causality=Fmi2Causality.parameter,
+                                    variability=Fmi2Variability.fixed))
+        self.register_variable(Real("u", causality=Fmi2Causality.input))
+        self.register_variable(Real("y", causality=Fmi2Causality.output))
+
+    def exit_initialization_mode(self):
+        self.y = self.x0
+
+    def do_step(self, current_time, step_size):
+        if current_time >= self.fail_at - 1e-12:
+            raise RuntimeError("deliberate failure at t = %g" % current_time)
+        self.y = self.y + step_size * self.u
+        return True
+'''
+
+SOURCES = {
+    "gain": _GAIN.format(cls="gain", out="y"),
+    "gain_renamed": _GAIN.format(cls="gain_renamed", out="z"),
+    "integrator": _INTEGRATOR.format(cls="integrator", fail_at="float('inf')"),
+    "failing": _INTEGRATOR.format(cls="failing", fail_at="1.0"),
+}
+
+
+def build_test_fmus(folder: Path | str) -> dict[str, Path]:
+    """Build every test FMU into ``folder``; return name -> path."""
+    from pythonfmu.builder import FmuBuilder
+
+    folder = Path(folder)
+    src = folder / "src"
+    src.mkdir(parents=True, exist_ok=True)
+    paths = {}
+    logging.getLogger("pythonfmu").setLevel(logging.WARNING)
+    for name, text in SOURCES.items():
+        script = src / f"{name}.py"
+        script.write_text(text)
+        with contextlib.redirect_stdout(io.StringIO()):
+            FmuBuilder.build_FMU(script, dest=folder / f"{name}.fmu")
+        paths[name] = folder / f"{name}.fmu"
+    return paths
+
+
+_NS = ('xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
+       'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
+       'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" '
+       'xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations"')
+
+
+def loop_ssd_text(integrator: str = "resources/integrator.fmu",
+                  gain: str = "resources/gain.fmu", k: float | None = -0.5,
+                  gain_binding: str | None = None, stop: float = 2.0, step: float = 0.1,
+                  extra_connection: str = "") -> str:
+    """The text of a loop system: integrator.y -> gain.u, gain.y -> integrator.u."""
+    if gain_binding is None and k is not None:
+        gain_binding = (
+            '<ssd:ParameterBinding><ssd:ParameterValues>'
+            '<ssv:ParameterSet version="1.0" name="gain_values"><ssv:Parameters>'
+            f'<ssv:Parameter name="k"><ssv:Real value="{k!r}"/></ssv:Parameter>'
+            '</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding>')
+    bindings = f"<ssd:ParameterBindings>{gain_binding}</ssd:ParameterBindings>" if gain_binding else ""
+    return f'''<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription {_NS} version="1.0" name="loop">
+  <ssd:System name="loop">
+    <ssd:Elements>
+      <ssd:Component name="integrator" source="{integrator}">
+        <ssd:Connectors>
+          <ssd:Connector name="u" kind="input"><ssc:Real/></ssd:Connector>
+          <ssd:Connector name="y" kind="output"><ssc:Real/></ssd:Connector>
+        </ssd:Connectors>
+      </ssd:Component>
+      <ssd:Component name="gain" source="{gain}">
+        <ssd:Connectors>
+          <ssd:Connector name="u" kind="input"><ssc:Real/></ssd:Connector>
+          <ssd:Connector name="y" kind="output"><ssc:Real/></ssd:Connector>
+        </ssd:Connectors>
+        {bindings}
+      </ssd:Component>
+    </ssd:Elements>
+    <ssd:Connections>
+      <ssd:Connection startElement="integrator" startConnector="y" endElement="gain" endConnector="u"/>
+      <ssd:Connection startElement="gain" startConnector="y" endElement="integrator" endConnector="u"/>
+      {extra_connection}
+    </ssd:Connections>
+  </ssd:System>
+  <ssd:DefaultExperiment startTime="0" stopTime="{stop!r}">
+    <ssd:Annotations><ssc:Annotation type="com.opensimulationplatform"><osp:Algorithm>
+      <osp:FixedStepAlgorithm baseStepSize="{step!r}"/>
+    </osp:Algorithm></ssc:Annotation></ssd:Annotations>
+  </ssd:DefaultExperiment>
+</ssd:SystemStructureDescription>
+'''
+
+
+def write_loop_ssd(folder: Path | str, fmus: dict[str, Path], name: str = "loop.ssd",
+                   **kwargs) -> Path:
+    """Write a loop system into ``folder`` with the FMUs copied under resources/."""
+    import shutil
+
+    folder = Path(folder)
+    (folder / "resources").mkdir(parents=True, exist_ok=True)
+    for path in fmus.values():
+        shutil.copy2(path, folder / "resources" / Path(path).name)
+    target = folder / name
+    target.write_text(loop_ssd_text(**kwargs))
+    return target
