@@ -1,0 +1,482 @@
+"""The riser-vessel plant: a lumped-mass finite-difference model of paper eqs. (1)-(7).
+
+The conservative forces are the exact gradient of a discrete energy (SPEC section 1), so
+the free system conserves that energy up to the integrator's bounded O(dt^2) error; the
+vessel disturbance Gamma, the model uncertainty Theta, the ocean-current load Phi and the
+control force act at the tip (Phi along the riser) as explicit non-conservative forces.
+Time integration is velocity Verlet with as many equal internal steps per communication
+step as the explicit stability limit needs. See plant/README.md.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .parameters import ParameterError, RiserParameters
+
+DIRECTIONS: tuple[str, ...] = ("d", "e", "f")
+
+#: Number of fixed profile stations z_k = k L / (N_STATIONS - 1), independent of the grid.
+N_STATIONS = 11
+
+#: Vessel disturbance gains of Assumption 2 (paper section IV): 1e4 for d, e and 1e3 for f.
+_GAMMA_GAIN = np.array([1e4, 1e4, 1e3])
+
+
+def _output_table() -> tuple[tuple[str, ...], tuple[str, ...]]:
+    names: list[str] = []
+    units: list[str] = []
+    for field, unit in (("tip", "m"), ("tip_vel", "m/s"), ("tip_slope", "rad"),
+                        ("tip_slope_rate", "rad/s"), ("max_offset", "m")):
+        names += [f"{field}_{j}" for j in DIRECTIONS]
+        units += [unit] * 3
+    names.append("energy")
+    units.append("J")
+    for j in DIRECTIONS:
+        names += [f"station_{j}[{k}]" for k in range(N_STATIONS)]
+        units += ["m"] * N_STATIONS
+    return tuple(names), tuple(units)
+
+
+#: FMI names of the entries of ``RiserModel.outputs()``, in order (49 entries).
+#: OUTPUT_UNITS holds their units. tip_slope_f is the axial strain f_z (dimensionless),
+#: listed as rad like the transverse slopes (SPEC section 4).
+OUTPUT_NAMES, OUTPUT_UNITS = _output_table()
+N_OUTPUTS = len(OUTPUT_NAMES)
+
+
+class DivergenceError(FloatingPointError):
+    """The plant state became non-finite; ``time`` is the internal time it was detected."""
+
+    def __init__(self, time: float, detail: str = "") -> None:
+        self.time = time
+        msg = f"riser state became non-finite at t = {time:.6g} s"
+        super().__init__(msg + (f" ({detail})" if detail else ""))
+
+
+class RiserModel:
+    """State, step and outputs of the riser-vessel plant.
+
+    ``q`` and ``v`` (read-only views, shape (3, N+1), rows d, e, f) are the nodal
+    deflections and velocities; column 0 is the pinned seabed node and stays 0. Change the
+    state only with ``reset`` or ``set_state``: the position-dependent forces are cached.
+    """
+
+    STATIONS = N_STATIONS
+
+    def __init__(self, params: RiserParameters) -> None:
+        params.validate()
+        self.params = p = params
+        n = self._n = int(p.n_segments)
+        self._dz = dz = p.L / n
+        self.z = np.linspace(0.0, p.L, n + 1)
+
+        # lumped masses: rho dz inside, rho dz / 2 + m at the vessel; node 0 is pinned
+        mass = np.full(n + 1, p.rho * dz)
+        mass[n] = 0.5 * p.rho * dz + p.m
+        self._mass = mass
+        self._mass3 = np.tile(mass, 3)
+        self._inv_mass = np.zeros(n + 1)
+        self._inv_mass[1:] = 1.0 / mass[1:]
+
+        self.dt_internal = p.stability_safety * self._stability_limit()
+
+        # ocean current (Morison drag): mean profile times heading, lumped at the nodes
+        drag_on = p.current_load != 0.0 and p.drag_coefficient != 0.0
+        # relative-velocity drag is evaluated in each kick, current-only drag (a function
+        # of z and t alone) with the position forces
+        self._drag_kick = drag_on and p.drag_relative_velocity != 0.0
+        self._drag_static = drag_on and not self._drag_kick
+        self._relative = p.drag_relative_velocity
+        heading = np.array([math.cos(p.current_heading), math.sin(p.current_heading)])
+        self._heading = heading.tolist()
+        mean = p.current_speed_seabed \
+            + (p.current_speed_surface - p.current_speed_seabed) * self.z / p.L
+        self._current_mean = heading[:, None] * mean                     # (2, N+1), m/s
+        tributary = np.full(n + 1, dz)
+        tributary[n] = 0.5 * dz
+        self._drag_acc = (0.5 * p.current_load * p.water_density * p.drag_coefficient
+                          * p.outer_diameter) * tributary * self._inv_mass  # 1/m
+
+        # tip disturbance Gamma (Assumption 2) and uncertainty factor of Theta
+        self._gamma_gain = p.vessel_disturbance * _GAMMA_GAIN
+        self._gamma_list = self._gamma_gain.tolist()
+        self._u = [0.0, 0.0, 0.0]               # tip force held over the current step
+        self._gamma_on = p.vessel_disturbance != 0.0
+
+        # linear output map: columns tip, tip slope, stations z_k = k L / 10
+        out_map = np.zeros((n + 1, 2 + N_STATIONS))
+        out_map[n, 0] = 1.0
+        out_map[n, 1], out_map[n - 1, 1] = 1.0 / dz, -1.0 / dz
+        z_st = np.linspace(0.0, p.L, N_STATIONS)
+        i0 = np.minimum((z_st / dz).astype(int), n - 1)
+        w = (z_st - self.z[i0]) / dz
+        out_map[i0, 2 + np.arange(N_STATIONS)] = 1.0 - w
+        out_map[i0 + 1, 2 + np.arange(N_STATIONS)] += w
+        self._out_map = out_map
+        self._build_workspace()
+
+        self.t = 0.0
+        self.reset(0.0)
+
+    def _stability_limit(self) -> float:
+        """2 / omega_max, omega_max^2 a Gershgorin bound of M^-1 K (linearised stiffness),
+        and 2 / (damping rate) of the explicit relative-velocity drag, |w| taken as twice
+        the peak current."""
+        p, dz = self.params, self._dz
+        omega2_axial = 4.0 * p.EA / (p.rho * dz**2)
+        omega2_transverse = 4.0 * p.T / (p.rho * dz**2) + 16.0 * p.EI / (p.rho * dz**4)
+        limit = 2.0 / math.sqrt(max(omega2_axial, omega2_transverse))
+        u_peak = max(abs(p.current_speed_surface), abs(p.current_speed_seabed)) \
+            + abs(p.current_oscillation)
+        rate = abs(p.current_load * p.drag_relative_velocity) * p.water_density \
+            * p.drag_coefficient * p.outer_diameter * 2.0 * u_peak / p.rho
+        if rate > 0.0:
+            limit = min(limit, 2.0 / rate)
+        return limit
+
+    def _build_workspace(self) -> None:
+        """Preallocated buffers and views for the fast path.
+
+        Every hot operation is one ufunc on a contiguous 1-D array: per-direction rows of
+        length N+1 are laid end to end, so a shift by one along the riser is a shift by one
+        in memory. Column N of a segment quantity (segment k sits in column k-1) is padding,
+        kept at 0 by a mask where it matters.
+        """
+        p, n, dz = self.params, self._n, self._dz
+        m = n + 1
+        self._x = np.zeros((6, m))              # state: rows d, e, f, d_t, e_t, f_t
+        self._q, self._v = self._x[:3], self._x[3:]
+        self._q_tip, self._v_tip = self._q[:, n], self._v[:, n]
+        qf = self._x.ravel()[:3 * m]
+        self._qf, self._vf = qf, self._x.ravel()[3 * m:]
+        self._q_hi, self._q_lo = qf[1:], qf[:-1]
+        self._v_de = self._x.ravel()[3 * m:5 * m]
+        # per segment: rows delta_d, delta_e, delta_f (q_k - q_{k-1}), delta_d^2 + delta_e^2
+        self._dl = np.zeros((4, m))
+        dlf = self._dl.ravel()
+        self._dl_q = dlf[:3 * m - 1]
+        self._dl_de = dlf[:2 * m]
+        self._dl_de_hi, self._dl_de_lo = dlf[1:2 * m], dlf[:2 * m - 1]
+        self._dl_tip = self._dl[:3, n - 1]
+        self._sq = np.zeros(2 * m)
+        self._sq_d, self._sq_e = self._sq[:m], self._sq[m:]
+        self._dl_g = self._dl[3]
+        self._dl_g_in = self._dl[3, :n]
+        self._sq_d_in, self._sq_e_in = self._sq[:n], self._sq[m:m + n]
+        self._coef_f = np.array([0.0, 0.0, p.EA / dz, 0.5 * p.EA / dz**2])
+        # segment forces S_k (d, e rows times dz), column N = 0
+        self._seg = np.zeros((3, m))
+        segf = self._seg.ravel()
+        self._seg_de, self._seg_f = segf[:2 * m], self._seg[2]
+        self._seg_rows_de = self._seg[:2]
+        self._seg_hi, self._seg_lo = segf[1:], segf[:-1]
+        self._seg_f_in = self._seg[2, :n]
+        self._ten = np.zeros(m)
+        self._ten_in = self._ten[:n]
+        # EI kappa_i at nodes i = 0..N of d and e (0 at both ends, eq. (7)) and dz * shear
+        self._kap = np.zeros(2 * m)
+        self._kap_to = self._kap[1:]
+        self._kap_hi, self._kap_lo = self._kap[1:], self._kap[:-1]
+        self._kap_mask = np.full((2, m), p.EI / dz**2)
+        self._kap_mask[:, [0, n]] = 0.0
+        self._kap_mask = self._kap_mask.ravel()
+        self._kap_tip = self._kap.reshape(2, m)[:, n - 1]
+        self._shear = np.zeros(2 * m)
+        self._shear_to = self._shear[:-1]
+        self._acc = np.zeros((3, m))            # dt/2 times position/time accelerations
+        self._accf = self._acc.ravel()
+        self._acc_to = self._accf[1:]
+        self._acc_de = self._accf[:2 * m]
+        self._acc_tip = self._acc[:, n]
+        self._buf = np.zeros(3 * m)
+        self._w = np.zeros((2, m))
+        self._wf = self._w.ravel()
+        self._wrel = np.zeros(2 * m)
+        self._w_osc = np.zeros((2, 1))
+        self._speed = np.zeros(m)
+        self._tip3 = np.zeros(3)
+        self._vtip3 = np.zeros(3)
+        ncol = 2 + N_STATIONS
+        self._outbuf = np.zeros(6 * ncol + 4)
+        self._out_lin = self._outbuf[:6 * ncol].reshape(6, ncol)
+        self._out_max = self._outbuf[6 * ncol:6 * ncol + 3]
+        src = [j * ncol for j in range(3)] + [(3 + j) * ncol for j in range(3)] \
+            + [j * ncol + 1 for j in range(3)] + [(3 + j) * ncol + 1 for j in range(3)] \
+            + [6 * ncol + j for j in range(3)] + [6 * ncol + 3] \
+            + [j * ncol + 2 + k for j in range(3) for k in range(N_STATIONS)]
+        self._out_src = np.array(src)
+        self._set_half_dt(0.5 * self.dt_internal)
+
+    def _set_half_dt(self, half_dt: float) -> None:
+        """Fold dt/2 and 1/M (and 1/dz for the d, e rows) into the acceleration scales."""
+        self._half_dt = half_dt
+        scale = np.empty((3, self._n + 1))
+        scale[:] = half_dt * self._inv_mass
+        scale[:2] /= self._dz
+        self._acc_scale = scale.ravel()
+        self._acc_scale_tip = half_dt * self._inv_mass[self._n]
+        self._gamma_v = self._acc_scale_tip * self._gamma_gain
+        self._drag_half = half_dt * self._drag_acc
+
+    # ------------------------------------------------------------------ state
+    @property
+    def n_segments(self) -> int:
+        return self._n
+
+    @property
+    def q(self) -> np.ndarray:
+        view = self._q.view()
+        view.flags.writeable = False
+        return view
+
+    @property
+    def v(self) -> np.ndarray:
+        view = self._v.view()
+        view.flags.writeable = False
+        return view
+
+    def reset(self, t0: float = 0.0) -> None:
+        """Initial state of paper section IV: d = e = f = offset z/L, velocities 0, t = t0."""
+        t0 = float(t0)
+        if not math.isfinite(t0):
+            raise ValueError(f"reset time t0 = {t0!r}: must be finite")
+        self._q[:] = self.params.initial_tip_offset * self.z / self.params.L
+        self._v[:] = 0.0
+        self._u = [0.0, 0.0, 0.0]
+        self.t = t0
+        self._position_acc()
+
+    def set_state(self, q: np.ndarray | None = None, v: np.ndarray | None = None,
+                  t: float | None = None) -> None:
+        """Replace deflections, velocities and/or time; the seabed node must stay at 0."""
+        new = {}
+        for name, value in (("q", q), ("v", v)):
+            if value is None:
+                continue
+            arr = np.asarray(value, dtype=float)
+            if arr.shape != self._q.shape:
+                raise ValueError(f"state {name}: shape {arr.shape}, expected {self._q.shape}")
+            if not np.isfinite(arr).all():
+                raise ValueError(f"state {name}: must be finite")
+            if np.any(arr[:, 0] != 0.0):
+                raise ValueError(f"state {name}: the seabed node (column 0) must be 0")
+            new[name] = arr
+        if t is not None and not math.isfinite(float(t)):
+            raise ValueError(f"state t = {t!r}: must be finite")
+        if "q" in new:
+            self._q[:] = new["q"]
+        if "v" in new:
+            self._v[:] = new["v"]
+        if t is not None:
+            self.t = float(t)
+        self._position_acc()
+
+    # ------------------------------------------------------------------ forces
+    def _conservative(self) -> np.ndarray:
+        """Nodal force -dV/dq of the discrete energy (``potential_energy``), d and e rows
+        times dz, into and returned as ``self._acc`` (unscaled).
+
+        Segment forces S_k = (EA eps_k + T) d'_k for d, e and EA eps_k for f, eps_k =
+        f'_k + (d'_k^2 + e'_k^2) / 2; the nodal force S_{i+1} - S_i is eqs. (1)-(3) inside
+        and -(EA eps + T) d_z, -EA eps at the tip, eqs. (4)-(6). Bending enters as the shear
+        Q_k = EI (kappa_k - kappa_{k-1}) / dz subtracted from S_k, kappa_0 = kappa_N = 0
+        (eq. (7)): -EI d_zzzz inside, +EI d_zzz at the tip.
+        """
+        np.subtract(self._q_hi, self._q_lo, out=self._dl_q)           # q_k - q_{k-1}
+        np.multiply(self._dl_de, self._dl_de, out=self._sq)
+        np.add(self._sq_d_in, self._sq_e_in, out=self._dl_g_in)
+        np.dot(self._coef_f, self._dl, out=self._seg_f)                # EA eps_k
+        np.add(self._seg_f_in, self.params.T, out=self._ten_in)
+        np.multiply(self._dl[:2], self._ten, out=self._seg_rows_de)    # dz (EA eps + T) d'
+        np.subtract(self._dl_de_hi, self._dl_de_lo, out=self._kap_to)
+        np.multiply(self._kap, self._kap_mask, out=self._kap)         # EI kappa_i
+        np.subtract(self._kap_hi, self._kap_lo, out=self._shear_to)   # dz Q_k
+        np.subtract(self._seg_de, self._shear, out=self._seg_de)
+        np.subtract(self._seg_hi, self._seg_lo, out=self._acc_to)
+        return self._acc
+
+    def _position_acc(self) -> None:
+        """dt/2 times the accelerations that depend on (q, t) only, into ``self._acc``: the
+        conservative forces and, at the tip, the control force u (held over the step),
+        Theta and the position/time part of Gamma."""
+        self._conservative()
+        np.multiply(self._accf, self._acc_scale, out=self._accf)
+        tip = self._tip_force()
+        c = self._acc_scale_tip
+        tip3 = self._tip3
+        tip3[0], tip3[1], tip3[2] = c * tip[0], c * tip[1], c * tip[2]
+        np.add(self._acc_tip, tip3, out=self._acc_tip)
+        if self._drag_static:
+            self._drag(self.t, None)
+            np.add(self._acc_de, self._wf, out=self._acc_de)
+
+    def _tip_force(self) -> list[float]:
+        """u + Gamma (without its velocity part) + Theta at the tip, N, as a list d, e, f.
+
+        Gamma_j = (j + j_t + sin 0.5t) * gain_j, gains 1e4, 1e4, 1e3 (Assumption 2, paper
+        section IV), scaled by vessel_disturbance; the j_t part is applied in the kicks.
+        Theta (paper section IV) with model_uncertainty in place of the paper's 0.1:
+        Theta_d = mu (T d_z + EA d_z f_z + EA d_z e_z^2 - EI d_zzz), Theta_e with d and e
+        swapped, Theta_f = mu EA (f_z + d_z^2 + e_z^2).
+        """
+        force = list(self._u)
+        if self._gamma_on:
+            s = math.sin(0.5 * self.t)
+            for j, (gain, x) in enumerate(zip(self._gamma_list, self._q_tip.tolist())):
+                force[j] += gain * (x + s)
+        mu = self.params.model_uncertainty
+        if mu != 0.0:
+            p, inv_dz = self.params, 1.0 / self._dz
+            sd, se, sf = (x * inv_dz for x in self._dl_tip.tolist())
+            # EI d_zzz at the tip = EI (0 - kappa_{N-1}) / dz
+            ei_d3d, ei_d3e = (-x * inv_dz for x in self._kap_tip.tolist())
+            stretch = p.T + p.EA * sf
+            force[0] += mu * (sd * (stretch + p.EA * se * se) - ei_d3d)
+            force[1] += mu * (se * (stretch + p.EA * sd * sd) - ei_d3e)
+            force[2] += mu * p.EA * (sf + sd * sd + se * se)
+        return force
+
+    def _kick(self, t: float) -> None:
+        """v += dt/2 a: the cached position part, plus Gamma's velocity part at the tip and
+        the current drag along the riser, both with the velocity before the kick."""
+        if self._gamma_on:
+            np.multiply(self._v_tip, self._gamma_v, out=self._vtip3)
+        if self._drag_kick:
+            self._drag(t, self._v_de)
+            np.add(self._v_de, self._wf, out=self._v_de)
+        np.add(self._vf, self._accf, out=self._vf)
+        if self._gamma_on:
+            np.add(self._v_tip, self._vtip3, out=self._v_tip)
+
+    def _drag(self, t: float, v_de: np.ndarray | None) -> None:
+        """dt/2 times the current load per node mass into ``self._w`` (rows d, e):
+        Phi = rho_w C_D D |w| w / 2 per metre, w = U(z, t) (cos psi, sin psi) - a (d_t, e_t),
+        U = U_b + (U_s - U_b) z / L + U_osc sin(2 pi t / T_osc), a = drag_relative_velocity,
+        lumped with each node's tributary length."""
+        p, w, speed = self.params, self._w, self._speed
+        osc = p.current_oscillation * math.sin(2.0 * math.pi * t / p.current_period)
+        w_osc = self._w_osc
+        w_osc[0, 0], w_osc[1, 0] = osc * self._heading[0], osc * self._heading[1]
+        np.add(self._current_mean, w_osc, out=w)
+        if v_de is not None:
+            if self._relative != 1.0:
+                np.multiply(v_de, self._relative, out=self._wrel)
+                v_de = self._wrel
+            np.subtract(self._wf, v_de, out=self._wf)
+        np.hypot(w[0], w[1], out=speed)
+        np.multiply(speed, self._drag_half, out=speed)
+        np.multiply(w, speed, out=w)
+
+    # ------------------------------------------------------------------ step
+    def step(self, force, h: float) -> None:
+        """Advance by the communication step h with the tip force (force_d, force_e, force_f)
+        held constant, in ceil(h / dt_internal) equal velocity-Verlet steps."""
+        h = float(h)
+        if not (math.isfinite(h) and h > 0.0):
+            raise ValueError(f"step size 'step' = {h!r}: must be finite and positive")
+        u = np.asarray(force, dtype=float)
+        if u.shape != (3,):
+            raise ValueError("force: expected 3 values (force_d, force_e, force_f), "
+                             f"got shape {u.shape}")
+        u = u.tolist()
+        for j, x in enumerate(u):
+            if not math.isfinite(x):
+                raise ValueError(f"input 'force_{DIRECTIONS[j]}' = {x!r}: must be finite")
+
+        # a small relative tolerance so that h = 3.0000000001 dt_max still takes 3 steps
+        n_sub = max(1, math.ceil(h / self.dt_internal * (1.0 - 1e-9)))
+        dt = h / n_sub
+        if 0.5 * dt != self._half_dt:
+            self._u = u
+            self._set_half_dt(0.5 * dt)
+            self._position_acc()
+        elif u != self._u:
+            # the cached accelerations hold the previous force: swap it for the new one
+            c, du = self._acc_scale_tip, [a - b for a, b in zip(u, self._u)]
+            self._u = u
+            tip3 = self._tip3
+            tip3[0], tip3[1], tip3[2] = c * du[0], c * du[1], c * du[2]
+            np.add(self._acc_tip, tip3, out=self._acc_tip)
+        qf, vf, buf = self._qf, self._vf, self._buf
+        kick, position_acc = self._kick, self._position_acc
+        t0 = self.t
+        k = 0
+        try:
+            with np.errstate(over="raise", invalid="raise", divide="raise", under="ignore"):
+                for k in range(n_sub):
+                    kick(t0 + k * dt)
+                    np.multiply(vf, dt, out=buf)                      # drift
+                    np.add(qf, buf, out=qf)
+                    self.t = t0 + (k + 1) * dt
+                    position_acc()
+                    kick(self.t)
+                finite = math.isfinite(float(self._x.sum()))
+        except FloatingPointError as exc:
+            self.t = t0 + (k + 1) * dt
+            raise DivergenceError(self.t, str(exc)) from None
+        self.t = t0 + h
+        if not finite:
+            raise DivergenceError(self.t)
+
+    # ------------------------------------------------------------------ outputs
+    def tip(self) -> np.ndarray:
+        return self._q_tip.copy()
+
+    def tip_vel(self) -> np.ndarray:
+        return self._v_tip.copy()
+
+    def tip_slope(self) -> np.ndarray:
+        """(q_N - q_{N-1}) / dz: second-order accurate at z = L because d_zz(L) = 0."""
+        return (self._q_tip - self._q[:, self._n - 1]) / self._dz
+
+    def tip_slope_rate(self) -> np.ndarray:
+        return (self._v_tip - self._v[:, self._n - 1]) / self._dz
+
+    def tip_d3(self) -> np.ndarray:
+        """d_zzz and e_zzz at the tip, (0 - kappa_{N-1}) / dz; shape (2,)."""
+        n, q = self._n, self._q[:2]
+        return -(q[:, n] - 2.0 * q[:, n - 1] + q[:, n - 2]) / self._dz**3
+
+    def max_offset(self) -> np.ndarray:
+        return np.abs(self._q).max(axis=1)
+
+    def potential_energy(self) -> float:
+        """Discrete V = sum_k dz [EA/2 eps_k^2 + T/2 (d'_k^2 + e'_k^2)]
+        + sum_{i=1}^{N-1} dz EI/2 (kappa_d,i^2 + kappa_e,i^2)  (paper eq. (42)),
+        from the workspace, which always matches the current state."""
+        p, dz = self.params, self._dz
+        tau, kap = self._seg_f, self._kap
+        return (0.5 * dz / p.EA) * float(np.dot(tau, tau)) \
+            + (0.5 * p.T / dz) * float(self._dl_g.sum()) \
+            + (0.5 * dz / p.EI) * float(np.dot(kap, kap))
+
+    def kinetic_energy(self) -> float:
+        """sum_i M_i |v_i|^2 / 2: the riser (eq. (42)) and the vessel m |v_N|^2 / 2."""
+        v = self._vf
+        return 0.5 * float(np.dot(self._mass3, v * v))
+
+    def energy(self) -> float:
+        """E = V + kinetic energy (J), the functional whose gradient gives the forces."""
+        return self.potential_energy() + self.kinetic_energy()
+
+    def conservative_force(self) -> np.ndarray:
+        """-dV/dq at the current state (N), shape (3, N+1), column 0 set to 0.
+        Not on the fast path (the tests compare it with finite differences of V)."""
+        force = self._conservative().copy()
+        force[:2] /= self._dz
+        force[:, 0] = 0.0
+        self._position_acc()
+        return force
+
+    def stations(self) -> np.ndarray:
+        """Deflections at z_k = k L / 10, k = 0..10, linearly interpolated; shape (3, 11)."""
+        return self._q @ self._out_map[:, 2:]
+
+    def outputs(self) -> np.ndarray:
+        """All outputs as one new float64 vector in the order of OUTPUT_NAMES (49)."""
+        np.matmul(self._x, self._out_map, out=self._out_lin)
+        np.max(np.abs(self._q), axis=1, out=self._out_max)
+        self._outbuf[-1] = self.energy()
+        return self._outbuf[self._out_src]
