@@ -153,8 +153,9 @@ def _say(message: str) -> None:
     print(message, file=sys.stderr)
 
 
-def _load(args, build: bool):
-    """The system of ``args`` with --ssv and FMUs of ours resolved (and built)."""
+def _load(args, build: bool, settings=None):
+    """The system of ``args`` with --ssv and FMUs of ours resolved (and built); the
+    times of ``settings`` are checked before anything is built."""
     from . import builds
     from .ssd import load_system, read_ssv
 
@@ -167,6 +168,9 @@ def _load(args, build: bool):
         if not any(b.source for c in system.components for b in c.bindings):
             raise UserError(f"--ssv {args.ssv}: {system.origin} binds no .ssv file to replace")
         system = system.with_bindings(replaced)
+    if settings is not None:
+        from .master import experiment_times
+        experiment_times(system, settings)
     if build:
         system = builds.ensure_built(system, _say)
     return system_path, system
@@ -252,7 +256,7 @@ def cmd_build(args) -> int:
 def cmd_run(args) -> int:
     from .report import summary_lines
 
-    system_path, system = _load(args, build=not args.no_build)
+    system_path, system = _load(args, build=not args.no_build, settings=_settings(args))
     extra = []
     for swap in args.swap:
         system = _apply_swap(system, swap, build=not args.no_build)
@@ -271,7 +275,7 @@ def cmd_compare(args) -> int:
 
     if not args.swap:
         raise UserError("compare: give each variant with --swap component=FILE.fmu")
-    system_path, base = _load(args, build=not args.no_build)
+    system_path, base = _load(args, build=not args.no_build, settings=_settings(args))
     out_dir = Path(args.out) if args.out else Path("results") / "compare"
     if out_dir.exists() and not out_dir.is_dir():
         raise UserError(f"--out {out_dir}: not a folder")

@@ -125,6 +125,7 @@ def coerce(value: object, var: Variable, where: str):
             raise UserError(f"{where}: {value!r} is not a finite number")
         return value
     if var.kind in ("Integer", "Enumeration"):
+        text = value
         if isinstance(value, str):
             try:
                 value = float(value) if any(ch in value for ch in ".eE") else int(value)
@@ -132,7 +133,7 @@ def coerce(value: object, var: Variable, where: str):
                 raise UserError(f"{where}: {value!r} is not an integer") from None
         if isinstance(value, float):
             if not (math.isfinite(value) and value == int(value)):
-                raise UserError(f"{where}: {value!r} is not an integer")
+                raise UserError(f"{where}: {text!r} is not an integer")
             value = int(value)
         return int(value)
     if var.kind == "Boolean":

@@ -3,8 +3,10 @@
 Layers (after libcosim): ``ssp.ssd`` reads the description into ``ssp.model``; this module
 runs it with one of two algorithms; ``ssp.observers`` records and writes the results.
 
-Stepping counts integer steps: t_k = t0 + k h, never an accumulated float. The run
-ends at the last communication point not after the stop time.
+Stepping counts integer steps: t_k = t0 + k h, never an accumulated float, evaluated in
+exact rational arithmetic on the decimal values of t0 and h and then rounded once
+(so t_9 = 0.54, not 9 * 0.06 = 0.5399999999999999; libcosim's integer nanoseconds give
+the same doubles). The run ends at the last communication point not after the stop.
 
 Algorithms
     ``jacobi`` (libcosim's fixed-step algorithm): every FMU steps from t_k with inputs
@@ -36,8 +38,10 @@ from __future__ import annotations
 
 import ctypes
 import math
+import re
 import shutil
 import sys
+from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -87,6 +91,14 @@ def experiment_times(system: System, settings: Settings) -> tuple[float, float, 
     return t0, stop, h, n
 
 
+def communication_points(t0: float, h: float, n: int) -> np.ndarray:
+    """t_k = t0 + k h for k = 0..n, each rounded once from the exact decimal value."""
+    from fractions import Fraction
+
+    f0, fh = Fraction(repr(float(t0))), Fraction(repr(float(h)))
+    return np.array([float(f0 + k * fh) for k in range(n + 1)])
+
+
 def _loop_order(system: System, opener) -> list[str]:
     """Topological order of the components; where every remaining component waits on
     another (a loop), ``opener`` (max or min) picks by the number of signals it waits
@@ -125,7 +137,7 @@ class _Log:
                                fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
         from fmpy import calloc, free
 
-        self.messages: dict[str, list[tuple[int, str]]] = {}
+        self.messages: dict[str, deque] = {}
         self.callbacks = fmi2CallbackFunctions()
         self._logger = fmi2CallbackLoggerTYPE(self._log)
         self.callbacks.logger = self._logger
@@ -140,12 +152,18 @@ class _Log:
     def _log(self, env, instance, status, category, message):
         name = instance.decode("utf-8", "replace") if instance else "?"
         text = message.decode("utf-8", "replace") if message else ""
-        self.messages.setdefault(name, []).append((int(status), text))
+        self.messages.setdefault(name, deque(maxlen=20)).append((int(status), text))
 
     def last_error(self, instance: str) -> str | None:
-        for status, text in reversed(self.messages.get(instance, [])):
-            if status >= 3:
-                return " ".join(text.split())
+        """The FMU's own last error message; pythonfmu's wrapper text as a fallback."""
+        errors = [" ".join(text.split()) for status, text in self.messages.get(instance, ())
+                  if status >= 3]
+        own = [e for e in errors if not e.startswith("Fatal py exception")]
+        if own:
+            return own[-1]
+        if errors:
+            return re.sub(r"^Fatal py exception encountered: \[\w+\] PyObject_CallMethod ",
+                          "", errors[-1])
         return None
 
 
@@ -213,7 +231,7 @@ class Simulation:
             self.units[comp.name] = _Unit(comp.name, fmu, slices[comp.name], vrs, src, self.y)
         self._log = None
         self.result = None
-        self.time_of_step = lambda k: self.t0 + k * self.h
+        self.times = communication_points(self.t0, self.h, self.n_steps)
 
     # -- life cycle ---------------------------------------------------------------
 
@@ -235,7 +253,7 @@ class Simulation:
             slave = FMU2Slave(guid=fmu.guid, unzipDirectory=unit.unzipdir,
                               modelIdentifier=fmu.identifier, instanceName=name)
             self._call(name, "instantiate", self.t0,
-                       lambda: slave.instantiate(callbacks=self._log.callbacks))
+                       lambda: slave.instantiate(callbacks=self._log.callbacks, loggingOn=True))
             unit.slave = slave
 
     def close(self) -> None:
@@ -325,7 +343,8 @@ class Simulation:
         getter = {"Real": unit.slave.getReal, "Integer": unit.slave.getInteger,
                   "Enumeration": unit.slave.getInteger,
                   "Boolean": unit.slave.getBoolean}[var.kind]
-        return getter([var.vr])[0]
+        value = getter([var.vr])[0]
+        return bool(value) if var.kind == "Boolean" else value
 
     # -- stepping -----------------------------------------------------------------
 
@@ -339,7 +358,7 @@ class Simulation:
         recorder.record(0, self.y)
         units = [self.units[n] for n in self.order]
         jacobi = self.settings.algorithm == "jacobi"
-        t0, h = self.t0, self.h
+        times, h = self.times.tolist(), self.h
         bar = _progress(self.n_steps, self.settings.progress)
         from fmpy.fmi1 import FMICallException
         chunk = max(1, self.n_steps // 100)
@@ -347,7 +366,7 @@ class Simulation:
         unit = units[0]
         try:
             for k in range(self.n_steps):
-                t = t0 + k * h
+                t = times[k]
                 if jacobi:
                     for unit in units:
                         self._write_inputs(unit)
@@ -367,8 +386,8 @@ class Simulation:
             detail = self._log.last_error(unit.name) or str(error)
             raise SimulationError(
                 f"component '{unit.name}' ({unit.interface.path.name}) failed in the step "
-                f"from t = {t0 + k * h:.6g} s: {detail}", unit.name, t0 + k * h,
-                t0 + k * h) from None
+                f"from t = {times[k]:.6g} s: {detail}", unit.name, times[k],
+                times[k]) from None
         finally:
             if bar is not None:
                 bar.close()

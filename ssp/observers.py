@@ -23,6 +23,7 @@ class Recorder:
 
     def __init__(self, sim):
         self.t0, self.h = sim.t0, sim.h
+        self._times = sim.times
         self.data = np.empty((sim.n_steps + 1, len(sim.columns)))
         self.rows = 0
         order = []
@@ -39,7 +40,7 @@ class Recorder:
 
     @property
     def time(self) -> np.ndarray:
-        return self.t0 + np.arange(self.rows) * self.h
+        return self._times[: self.rows]
 
     def column(self, name: str) -> np.ndarray:
         """The recorded values of ``component.variable``."""
@@ -57,8 +58,7 @@ class Recorder:
 
 
 def format_time(t: float) -> str:
-    # 15 significant digits show t0 + k h without the float noise of the product
-    return "%.15g" % t
+    return repr(float(t))
 
 
 def write_csv(path: Path | str, names: list[str], time: np.ndarray, table: np.ndarray) -> Path:

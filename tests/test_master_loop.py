@@ -1,0 +1,136 @@
+"""The master on tiny FMUs (a gain, an integrator): algorithms, time, parameters, failure."""
+import numpy as np
+import pytest
+
+from ssp.errors import SimulationError, UserError
+from ssp.master import (Settings, Simulation, communication_points, exit_order_for,
+                        gauss_seidel_order, simulate)
+from ssp.ssd import load_system, read_ssd
+from ssp.builds import DEFAULT_SSD
+from ssp.testing import build_test_fmus, write_loop_ssd
+
+K, H, X0 = -0.5, 0.1, 1.0
+
+
+@pytest.fixture(scope="module")
+def test_fmus(tmp_path_factory):
+    return build_test_fmus(tmp_path_factory.mktemp("test_fmus"))
+
+
+@pytest.fixture
+def loop(tmp_path, test_fmus):
+    return load_system(write_loop_ssd(tmp_path, test_fmus))
+
+
+def test_jacobi_is_the_parallel_recurrence(loop):
+    rec = simulate(loop, Settings(algorithm="jacobi"))
+    x, y = [X0], [0.0]  # y(t0) = k u with u read in initialisation mode (0, like libcosim)
+    for _ in range(20):
+        x, y = x + [x[-1] + H * y[-1]], y + [K * x[-1]]
+    assert np.array_equal(rec.column("integrator.y"), x)
+    assert np.array_equal(rec.column("gain.y"), y)
+    # an input column is the output it is connected to, at the same time
+    assert np.array_equal(rec.column("gain.u"), rec.column("integrator.y"))
+
+
+def test_gauss_seidel_uses_the_fresh_output(loop):
+    assert gauss_seidel_order(loop) == ["integrator", "gain"]
+    rec = simulate(loop, Settings())
+    x, y = [X0], [K * X0]  # integrator leaves initialisation first: y(t0) = k x(t0)
+    for _ in range(20):
+        x.append(x[-1] + H * y[-1])
+        y.append(K * x[-1])
+    assert np.array_equal(rec.column("integrator.y"), x)
+    assert np.array_equal(rec.column("gain.y"), y)
+
+
+def test_riser_orders():
+    system = read_ssd(DEFAULT_SSD)
+    assert gauss_seidel_order(system) == ["controller", "actuator", "plant"]
+    assert exit_order_for(system) == ["plant", "controller", "actuator"]
+
+
+def test_time_is_counted_in_integer_steps(loop):
+    rec = simulate(loop, Settings(stop=1.0, step=0.06))
+    assert rec.rows == 17  # 0, 0.06, ..., 0.96: the last point not after the stop
+    assert rec.time[9] == 0.54 and rec.time[-1] == 0.96
+    t = communication_points(0.0, 0.1, 3000)
+    assert t[3000] == 300.0 and np.all(np.diff(t) > 0)
+
+
+def test_parameters_apply_in_order_and_read_back(loop):
+    # FMU default k = 2, the inline binding says -0.5, --param says -0.25
+    with Simulation(loop, Settings()) as sim:
+        sim.initialize()
+        assert sim.read("gain", "k") == K
+        assert sim.read("gain", "n") == 3 and sim.read("gain", "on") is True
+    params = [("gain", "k", "-0.25"), ("gain", "n", "7"), ("gain", "on", "false"),
+              ("integrator", "x0", "2.5")]
+    with Simulation(loop, Settings(params=params)) as sim:
+        sim.initialize()
+        assert sim.read("gain", "k") == -0.25
+        assert sim.read("gain", "n") == 7 and sim.read("gain", "on") is False
+        assert sim.read("integrator", "x0") == 2.5
+        rec = sim.run()
+    assert rec.column("integrator.y")[0] == 2.5
+    assert np.all(rec.column("gain.y") == 0.0)  # switched off
+
+
+def test_ssv_file_binding_reaches_the_fmu(tmp_path, test_fmus):
+    (tmp_path / "gain.ssv").write_text(
+        '<?xml version="1.0" encoding="UTF-8"?>\n'
+        '<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"'
+        ' version="1.0" name="g"><ssv:Parameters>'
+        '<ssv:Parameter name="k"><ssv:Real value="-3.75"/></ssv:Parameter>'
+        '<ssv:Parameter name="n"><ssv:Integer value="11"/></ssv:Parameter>'
+        '</ssv:Parameters></ssv:ParameterSet>\n')
+    system = load_system(write_loop_ssd(
+        tmp_path, test_fmus, k=None,
+        gain_binding='<ssd:ParameterBinding source="gain.ssv"/>'))
+    with Simulation(system) as sim:
+        sim.initialize()
+        assert sim.read("gain", "k") == -3.75 and sim.read("gain", "n") == 11
+
+
+def test_bad_parameters_are_named(loop):
+    cases = [
+        ([("gain", "kk", "1")], "has no variable 'kk'"),
+        ([("gain", "k", "fast")], "'fast' is not a number"),
+        ([("gain", "n", "2.5")], "'2.5' is not an integer"),
+        ([("gain", "on", "maybe")], "not a boolean"),
+        ([("nobody", "k", "1")], "unknown component 'nobody'"),
+        ([("gain", "y", "1")], "only parameters and inputs can be set"),
+    ]
+    for params, message in cases:
+        with pytest.raises(UserError, match=message):
+            Simulation(loop, Settings(params=params))
+
+
+@pytest.mark.parametrize("settings, message", [
+    (Settings(step=0.0), "step 0.0 must be > 0"),
+    (Settings(step=-1.0), "must be > 0"),
+    (Settings(stop=0.0), "stop 0.0 must be > start"),
+    (Settings(start=5.0, stop=1.0), "must be > start"),
+    (Settings(algorithm="newton"), "unknown algorithm"),
+])
+def test_bad_times(loop, settings, message):
+    with pytest.raises(UserError, match=message):
+        Simulation(loop, settings)
+
+
+def test_failure_mid_run_keeps_the_good_rows(loop, test_fmus):
+    system = loop.with_source("integrator", test_fmus["failing"])
+    with Simulation(system, Settings(stop=2.0)) as sim:
+        with pytest.raises(SimulationError) as info:
+            sim.run()
+        rows = sim.result.rows
+    message = str(info.value)
+    assert "component 'integrator'" in message and "failing.fmu" in message
+    assert "t = 1 s" in message and "deliberate failure" in message
+    assert rows == 11 and sim.result.time[-1] == 1.0  # t = 0 .. 1.0, the last good point
+
+
+def test_recorded_columns(loop):
+    rec = simulate(loop, Settings(stop=0.3))
+    assert rec.names == ["integrator.u", "integrator.y", "gain.u", "gain.y"]
+    assert rec.table().shape == (4, 4)

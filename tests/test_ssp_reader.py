@@ -1,0 +1,139 @@
+"""The SSD/SSV reader: schema validation, safe parsing, archives, the shipped files."""
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from ssp import ssd
+from ssp.builds import DEFAULT_SSD, PARAMETER_SETS
+from ssp.errors import UserError
+from ssp.testing import loop_ssd_text
+
+SSP_DIR = DEFAULT_SSD.parent
+
+
+def test_riser_ssd_is_the_paper_system():
+    system = ssd.read_ssd(DEFAULT_SSD)
+    assert system.component_names() == ["plant", "actuator", "controller"]
+    assert len(system.connections) == 18
+    assert system.experiment.start_time == 0.0
+    assert system.experiment.stop_time == 200.0
+    assert system.experiment.step_size == 0.06
+    # libcosim applies only the first binding of a component: one each, the paper set
+    for comp in system.components:
+        assert len(comp.bindings) == 1
+        assert Path(comp.bindings[0].source).name == "paper.ssv"
+        assert comp.source_text.startswith("resources/")
+
+
+def test_riser_ssd_meets_libcosim_requirements():
+    text = DEFAULT_SSD.read_text()
+    assert 'xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations"' in text
+    assert '<osp:FixedStepAlgorithm baseStepSize="0.06"/>' in text
+    for prefix in ("ssd", "ssc", "ssv"):  # libcosim needs these literal prefixes
+        assert f"xmlns:{prefix}=" in text
+    root = ssd.parse_xml(DEFAULT_SSD.read_bytes(), "riser.ssd")
+    connectors = root.findall(".//ssd:Connector", ssd.NS)
+    assert connectors and all(len(list(c)) == 1 for c in connectors)  # a type element each
+
+
+@pytest.mark.parametrize("name", PARAMETER_SETS)
+def test_parameter_sets_validate(name):
+    pset = ssd.read_ssv(SSP_DIR / name)
+    assert pset.name == Path(name).stem
+    values = {p.name: p.value for p in pset.parameters}
+    assert values["initial_tip_offset"] == 4.0 and values["n_segments"] == 20
+    if name == "paper_no_current.ssv":
+        assert values["current_load"] == 0.0
+    if name == "faults_midrun.ssv":
+        assert all(values[f"{k}_{j}"] == 60.0 for k in ("effectiveness_start", "fault_start")
+                   for j in "def")
+
+
+def _write(tmp_path, text, name="bad.ssd"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_doctype_and_entity_refused_before_parsing(tmp_path):
+    bomb = ('<?xml version="1.0"?>\n<!DOCTYPE lolz [<!ENTITY lol "lol">'
+            '<!ENTITY lol2 "&lol;&lol;&lol;">]>\n<ssd:SystemStructureDescription/>')
+    with pytest.raises(UserError, match="DOCTYPE declarations are not allowed"):
+        ssd.read_ssd(_write(tmp_path, bomb))
+    entity = '<?xml version="1.0"?><!ENTITY x SYSTEM "file:///etc/passwd"><a/>'
+    with pytest.raises(UserError, match="ENTITY declarations are not allowed"):
+        ssd.read_ssv(_write(tmp_path, entity, "bad.ssv"))
+
+
+def test_malformed_xml_names_file_and_line(tmp_path):
+    path = _write(tmp_path, loop_ssd_text().replace("</ssd:System>", "</ssd:Sys>"))
+    with pytest.raises(UserError, match=r"bad\.ssd: malformed XML at line \d+") as info:
+        ssd.read_ssd(path)
+    assert "\n" not in str(info.value)
+
+
+def test_schema_invalid_ssd(tmp_path):
+    text = loop_ssd_text().replace('endConnector="u"/>', '/>', 1)
+    with pytest.raises(UserError, match="not valid against the SSP schema.*endConnector"):
+        ssd.read_ssd(_write(tmp_path, text))
+
+
+def test_inline_parameter_set_checked_against_ssv_schema(tmp_path):
+    # the SSD schema lets an inline ssv:ParameterSet through (lax); the SSV schema does not
+    text = loop_ssd_text(k=None, gain_binding=(
+        '<ssd:ParameterBinding><ssd:ParameterValues>'
+        '<ssv:ParameterSet version="1.0" name="s"><ssv:Parameters>'
+        '<ssv:Parameter name="k"><ssv:Real value="not-a-number"/></ssv:Parameter>'
+        '</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding>'))
+    with pytest.raises(UserError, match="inline parameter set 's'.*SystemStructureParameterValues"):
+        ssd.read_ssd(_write(tmp_path, text))
+
+
+def test_unknown_component_in_connection(tmp_path):
+    text = loop_ssd_text(extra_connection=(
+        '<ssd:Connection startElement="gain" startConnector="y" endElement="nowhere" '
+        'endConnector="u"/>'))
+    with pytest.raises(UserError, match="unknown component 'nowhere'"):
+        ssd.read_ssd(_write(tmp_path, text))
+
+
+def test_sources_fall_back_to_the_built_fmus_by_name(tmp_path):
+    built = tmp_path / "built"
+    built.mkdir()
+    (built / "gain.fmu").write_bytes(b"")
+    path = _write(tmp_path, loop_ssd_text(), "loop.ssd")
+    system = ssd.read_ssd(path, fallbacks=(built,))
+    assert system.component("gain").source == built / "gain.fmu"
+    # a missing source stays relative to the .ssd, for the error message
+    assert system.component("integrator").source == tmp_path / "resources" / "integrator.fmu"
+
+
+@pytest.mark.parametrize("member", ["../escaped.txt", "/tmp/absolute.txt", "a/../../up.txt"])
+def test_archive_member_escaping_is_refused(tmp_path, member):
+    archive = tmp_path / "evil.ssp"
+    with zipfile.ZipFile(archive, "w") as z:
+        z.writestr("SystemStructure.ssd", loop_ssd_text())
+        z.writestr(member, "x")
+    with pytest.raises(UserError, match="escapes the extraction folder"):
+        ssd.load_system(archive)
+    assert not (tmp_path.parent / "escaped.txt").exists()
+
+
+def test_archive_is_read(tmp_path):
+    archive = tmp_path / "ok.ssp"
+    with zipfile.ZipFile(archive, "w") as z:
+        z.writestr("SystemStructure.ssd", loop_ssd_text())
+        z.writestr("resources/gain.fmu", b"")
+    system = ssd.load_system(archive)
+    assert system.component("gain").source.name == "gain.fmu"
+    assert system.component("gain").source.is_file()
+
+
+def test_system_argument_forms(tmp_path):
+    with pytest.raises(UserError, match="not found"):
+        ssd.ssd_path(tmp_path / "nothing.ssd")
+    with pytest.raises(UserError, match="not a system description"):
+        ssd.ssd_path(_write(tmp_path, "x", "notes.txt"))
+    (tmp_path / "SystemStructure.ssd").write_text(loop_ssd_text())
+    assert ssd.ssd_path(tmp_path) == tmp_path / "SystemStructure.ssd"
