@@ -194,6 +194,7 @@ class RiserModel:
         self._w = np.zeros((2, m))
         self._wf = self._w.ravel()
         self._wrel = np.zeros(2 * m)
+        self._v_pred = np.zeros(2 * m)
         self._w_osc = np.zeros((2, 1))
         self._speed = np.zeros(m)
         self._tip3 = np.zeros(3)
@@ -218,6 +219,7 @@ class RiserModel:
         self._acc_scale = scale.ravel()
         self._acc_scale_tip = half_dt * self._inv_mass[self._n]
         self._gamma_v = self._acc_scale_tip * self._gamma_gain
+        self._gamma_implicit = 1.0 / (1.0 - self._gamma_v)
         self._drag_half = half_dt * self._drag_acc
 
     # ------------------------------------------------------------------ state
@@ -339,8 +341,8 @@ class RiserModel:
         return force
 
     def _kick(self, t: float) -> None:
-        """v += dt/2 a: the cached position part, plus Gamma's velocity part at the tip and
-        the current drag along the riser, both with the velocity before the kick."""
+        """First half kick, v_n -> v_{n+1/2}: the cached position part, plus Gamma's
+        velocity part at the tip and the relative-velocity drag, explicit in v_n."""
         if self._gamma_on:
             np.multiply(self._v_tip, self._gamma_v, out=self._vtip3)
         if self._drag_kick:
@@ -349,6 +351,21 @@ class RiserModel:
         np.add(self._vf, self._accf, out=self._vf)
         if self._gamma_on:
             np.add(self._v_tip, self._vtip3, out=self._v_tip)
+
+    def _kick_implicit(self, t: float) -> None:
+        """Second half kick, v_{n+1/2} -> v_{n+1}, implicit in the velocity-dependent forces
+        so that the pair of kicks is second order and time-symmetric: Gamma's linear
+        velocity term exactly, the drag by one predictor-corrector pass."""
+        if self._drag_kick:
+            self._drag(t, self._v_de)                         # drag at v_{n+1/2}
+            np.add(self._vf, self._accf, out=self._vf)
+            np.add(self._v_de, self._wf, out=self._v_pred)    # predicted v_{n+1}
+            self._drag(t, self._v_pred)                       # drag at predicted v_{n+1}
+            np.add(self._v_de, self._wf, out=self._v_de)
+        else:
+            np.add(self._vf, self._accf, out=self._vf)
+        if self._gamma_on:
+            np.multiply(self._v_tip, self._gamma_implicit, out=self._v_tip)
 
     def _drag(self, t: float, v_de: np.ndarray | None) -> None:
         """dt/2 times the current load per node mass into ``self._w`` (rows d, e):
@@ -400,7 +417,7 @@ class RiserModel:
             tip3[0], tip3[1], tip3[2] = c * du[0], c * du[1], c * du[2]
             np.add(self._acc_tip, tip3, out=self._acc_tip)
         qf, vf, buf = self._qf, self._vf, self._buf
-        kick, position_acc = self._kick, self._position_acc
+        kick, kick_implicit, position_acc = self._kick, self._kick_implicit, self._position_acc
         t0 = self.t
         k = 0
         try:
@@ -411,7 +428,7 @@ class RiserModel:
                     np.add(qf, buf, out=qf)
                     self.t = t0 + (k + 1) * dt
                     position_acc()
-                    kick(self.t)
+                    kick_implicit(self.t)
                 finite = math.isfinite(float(self._x.sum()))
         except FloatingPointError as exc:
             self.t = t0 + (k + 1) * dt
