@@ -211,10 +211,13 @@ def test_relative_velocity_drag_damps_the_swing():
 
 
 # --------------------------------------------------------------- the discrete energy
-@pytest.mark.parametrize("n, amplitude", [(20, 0.1), (6, 8.0)])
-def test_force_is_minus_gradient_of_energy(n, amplitude):
+@pytest.mark.parametrize("n, amplitude, ei", [(20, 0.1, P0.EI), (6, 8.0, P0.EI),
+                                              (8, 1.0, 1e12)])
+def test_force_is_minus_gradient_of_energy(n, amplitude, ei):
+    """Central differences of V; the paper's EI is ~1e-7 of the tension forces, so a stiff
+    riser (EI = 1e12 N m^2, bending ~20 % of the force) checks the bending terms."""
     rng = np.random.default_rng(n)
-    model = RiserModel(RiserParameters(n_segments=n, **FREE))
+    model = RiserModel(RiserParameters(n_segments=n, EI=ei, **FREE))
     q = amplitude * rng.standard_normal(model.q.shape)
     q[:, 0] = 0.0
     model.set_state(q=q)
