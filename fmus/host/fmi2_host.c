@@ -21,8 +21,9 @@
  *                  is applied (sample and hold), to every instance
  *   -o VAR         record Real VAR (repeatable; default: every Real output)
  *   -c FILE        write the CSV there (default: standard output)
- *   -l             loggingOn=fmi2True and print every log message
- *   -q             print only log messages of status Warning and worse
+ *   -l             print every log message (default: Warning and worse)
+ *   -q             instantiate with loggingOn=fmi2False (pythonfmu then
+ *                  forwards no message at all, not even errors)
  *   -k             keep the library loaded at exit (skip dlclose)
  *   -F             after freeing the instances, call the FMU's exported
  *                  finalizePythonInterpreter() if it has one (pythonfmu):
@@ -109,7 +110,7 @@ typedef struct {
 
 /* ---- small utilities ---- */
 
-static int g_verbose = 1; /* 0: warnings and worse, 1: all received, 2: loggingOn */
+static int g_verbose = 1; /* 0: loggingOn off, 1: Warning and worse, 2: everything */
 
 static void fail(const char *fmt, ...)
 {
@@ -151,7 +152,7 @@ static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status
                    fmi2String category, fmi2String message, ...)
 {
     (void)env;
-    if (status == fmi2OK && g_verbose < 1) return;
+    if (status == fmi2OK && g_verbose < 2) return;
     /* pythonfmu passes the message through as the format: print it as is
        unless it carries format arguments the FMU asked us to expand. */
     fprintf(stderr, "[%s] %s %s: ", status_name(status), instance ? instance : "?",
@@ -703,7 +704,7 @@ int main(int argc, char **argv)
     for (int k = 1; k <= n_instances; k++) {
         snprintf(name, sizeof name, "instance%d", k);
         comps[k - 1] = api.instantiate(name, fmi2CoSimulation, mi.guid, resources, &callbacks,
-                                       fmi2False, g_verbose >= 2 ? fmi2True : fmi2False);
+                                       fmi2False, g_verbose >= 1 ? fmi2True : fmi2False);
         if (!comps[k - 1]) {
             fail("fmi2Instantiate returned NULL (instance %d)", k);
             goto cleanup;
