@@ -6,7 +6,9 @@ runs it with one of two algorithms; ``ssp.observers`` records and writes the res
 Stepping counts integer steps: t_k = t0 + k h, never an accumulated float, evaluated in
 exact rational arithmetic on the decimal values of t0 and h and then rounded once
 (so t_9 = 0.54, not 9 * 0.06 = 0.5399999999999999; libcosim's integer nanoseconds give
-the same doubles). The run ends at the last communication point not after the stop.
+the same doubles). Each doStep gets the step t_{k+1} - t_k of those doubles, as libcosim
+does, so an FMU that adds up its steps lands on the communication points. The run ends
+at the last communication point not after the stop time.
 
 Algorithms
     ``jacobi`` (libcosim's fixed-step algorithm): every FMU steps from t_k with inputs
@@ -53,6 +55,7 @@ from .interface import (FmuInterface, check_connections, read_interfaces,
 from .model import System
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
+_ABANDONED: list = []  # loggers of instances left alive after a fatal error
 
 
 @dataclass
@@ -178,6 +181,7 @@ class _Unit:
         self.interface = fmu
         self.slave = None
         self.unzipdir = None
+        self.status = 0  # worst FMI status seen (3 error, 4 fatal)
         self.outputs = fmu.outputs()
         n_out = len(self.outputs)
         self.n_out = n_out
@@ -257,15 +261,26 @@ class Simulation:
             unit.slave = slave
 
     def close(self) -> None:
+        """Terminate and free every instance, as far as FMI 2.0 allows: after an error
+        only fmi2FreeInstance, after a fatal error no call at all (the instances are
+        left to the process exit)."""
+        fatal = any(u.status >= 4 for u in self.units.values())
+        if fatal and self._log is not None:
+            _ABANDONED.append(self._log)  # the instances may still call the logger
         for unit in self.units.values():
-            if unit.slave is not None:
-                for action in (unit.slave.terminate, unit.slave.freeInstance):
+            slave = unit.slave
+            if slave is not None and not fatal:
+                # free the instance but keep the library loaded (pythonfmu binaries
+                # cannot be unloaded cleanly)
+                actions = [] if unit.status >= 3 else [slave.terminate]
+                actions.append(lambda: slave.fmi2FreeInstance(slave.component))
+                for action in actions:
                     try:
                         action()
                     except Exception:
                         pass
-                unit.slave = None
-            if unit.unzipdir:
+            unit.slave = None
+            if unit.unzipdir and not fatal:
                 shutil.rmtree(unit.unzipdir, ignore_errors=True)
                 unit.unzipdir = None
 
@@ -277,6 +292,7 @@ class Simulation:
         except (FMICallException, Exception) as error:
             if isinstance(error, UserError):
                 raise
+            self.units[name].status = max(self.units[name].status, _status_of(error))
             detail = (self._log.last_error(name) if self._log else None) or str(error)
             raise SimulationError(
                 f"component '{name}' ({self.interfaces[name].path.name}) failed in {what} "
@@ -358,7 +374,8 @@ class Simulation:
         recorder.record(0, self.y)
         units = [self.units[n] for n in self.order]
         jacobi = self.settings.algorithm == "jacobi"
-        times, h = self.times.tolist(), self.h
+        times = self.times.tolist()
+        steps = np.diff(self.times).tolist()
         bar = _progress(self.n_steps, self.settings.progress)
         from fmpy.fmi1 import FMICallException
         chunk = max(1, self.n_steps // 100)
@@ -366,7 +383,7 @@ class Simulation:
         unit = units[0]
         try:
             for k in range(self.n_steps):
-                t = times[k]
+                t, h = times[k], steps[k]
                 if jacobi:
                     for unit in units:
                         self._write_inputs(unit)
@@ -383,6 +400,7 @@ class Simulation:
                 if bar is not None and (k + 1) % chunk == 0:
                     bar.update(chunk)
         except FMICallException as error:
+            unit.status = max(unit.status, _status_of(error))
             detail = self._log.last_error(unit.name) or str(error)
             raise SimulationError(
                 f"component '{unit.name}' ({unit.interface.path.name}) failed in the step "
@@ -392,6 +410,12 @@ class Simulation:
             if bar is not None:
                 bar.close()
         return recorder
+
+
+def _status_of(error: Exception) -> int:
+    """The FMI status of a failed call (fmpy puts it in the message only)."""
+    found = re.search(r"with status (\d)", str(error))
+    return int(found.group(1)) if found else 3
 
 
 def _progress(n_steps: int, wanted: bool | None):

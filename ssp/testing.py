@@ -18,14 +18,19 @@ import io
 import logging
 from pathlib import Path
 
-_HEADER = ("from pythonfmu import Fmi2Slave, Fmi2Causality, Fmi2Variability, "
+# pythonfmu 0.7.0's loader releases a borrowed reference to the script's namespace once
+# per fmi2Instantiate; every instance keeps one reference to balance it (the garbage
+# collector crashes otherwise; fmus/slavekit.py does the same for our slaves).
+_HEADER = ("import sys as _sys\n"
+           "from pythonfmu import Fmi2Slave, Fmi2Causality, Fmi2Variability, "
            "Real, Integer, Boolean\n\n")
+_KEEP = "        _sys.__dict__.setdefault('_pythonfmu_namespaces', []).append(globals())\n"
 
 _GAIN = _HEADER + '''
 class {cls}(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.k = 2.0
+{keep}        self.k = 2.0
         self.n = 3
         self.on = True
         self.u = 0.0
@@ -51,7 +56,7 @@ _INTEGRATOR = _HEADER + '''
 class {cls}(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.x0 = 1.0
+{keep}        self.x0 = 1.0
         self.fail_at = {fail_at}
         self.u = 0.0
         self.y = 0.0
@@ -73,10 +78,10 @@ class {cls}(Fmi2Slave):
 '''
 
 SOURCES = {
-    "gain": _GAIN.format(cls="gain", out="y"),
-    "gain_renamed": _GAIN.format(cls="gain_renamed", out="z"),
-    "integrator": _INTEGRATOR.format(cls="integrator", fail_at="float('inf')"),
-    "failing": _INTEGRATOR.format(cls="failing", fail_at="1.0"),
+    "gain": _GAIN.format(cls="gain", out="y", keep=_KEEP),
+    "gain_renamed": _GAIN.format(cls="gain_renamed", out="z", keep=_KEEP),
+    "integrator": _INTEGRATOR.format(cls="integrator", fail_at="float('inf')", keep=_KEEP),
+    "failing": _INTEGRATOR.format(cls="failing", fail_at="1.0", keep=_KEEP),
 }
 
 
@@ -161,3 +166,32 @@ def write_loop_ssd(folder: Path | str, fmus: dict[str, Path], name: str = "loop.
     target = folder / name
     target.write_text(loop_ssd_text(**kwargs))
     return target
+
+
+def riser_folder(folder: Path | str, fmus: dict[str, Path]) -> Path:
+    """A loose copy of the riser system: SystemStructure.ssd, the .ssv files and every
+    FMU in ``fmus`` under resources/ (as ``riser-cosim build`` lays out the .ssp)."""
+    import shutil
+
+    from .builds import DEFAULT_SSD, PARAMETER_SETS
+
+    folder = Path(folder)
+    (folder / "resources").mkdir(parents=True, exist_ok=True)
+    shutil.copy2(DEFAULT_SSD, folder / "SystemStructure.ssd")
+    for name in PARAMETER_SETS:
+        shutil.copy2(DEFAULT_SSD.parent / name, folder / name)
+    for path in fmus.values():
+        shutil.copy2(path, folder / "resources" / Path(path).name)
+    return folder / "SystemStructure.ssd"
+
+
+def riser_fmus(request, tmp_path_factory) -> dict[str, Path]:
+    """The project's FMUs: the ``built_fmus`` fixture when the suite has it, else built
+    here into a temporary folder."""
+    import pytest
+
+    try:
+        return request.getfixturevalue("built_fmus")
+    except pytest.FixtureLookupError:
+        from fmus.build import build_all
+        return build_all(tmp_path_factory.mktemp("riser_fmus"))

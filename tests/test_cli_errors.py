@@ -150,5 +150,21 @@ def test_unknown_command(capsys):
 
 def test_host_env_without_helper(capsys, monkeypatch):
     import sys
+
+    import fmus
     monkeypatch.setitem(sys.modules, "fmus.hostenv", None)  # as if the module were absent
+    monkeypatch.delattr(fmus, "hostenv", raising=False)
     fails(capsys, ["host-env"], "host-env", "fmus.hostenv")
+
+
+def test_host_env_hands_its_arguments_over(monkeypatch):
+    import sys
+    import types
+
+    import fmus
+    seen = []
+    fake = types.SimpleNamespace(main=lambda argv: seen.append(argv) or 0)
+    monkeypatch.setitem(sys.modules, "fmus.hostenv", fake)
+    monkeypatch.setattr(fmus, "hostenv", fake, raising=False)
+    assert main(["host-env", "--json"]) == 0
+    assert seen == [["--json"]]

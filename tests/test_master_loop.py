@@ -9,7 +9,7 @@ from ssp.ssd import load_system, read_ssd
 from ssp.builds import DEFAULT_SSD
 from ssp.testing import build_test_fmus, write_loop_ssd
 
-K, H, X0 = -0.5, 0.1, 1.0
+K, X0 = -0.5, 1.0
 
 
 @pytest.fixture(scope="module")
@@ -24,9 +24,10 @@ def loop(tmp_path, test_fmus):
 
 def test_jacobi_is_the_parallel_recurrence(loop):
     rec = simulate(loop, Settings(algorithm="jacobi"))
+    h = np.diff(rec.time)  # the steps t_{k+1} - t_k, as libcosim passes them
     x, y = [X0], [0.0]  # y(t0) = k u with u read in initialisation mode (0, like libcosim)
-    for _ in range(20):
-        x, y = x + [x[-1] + H * y[-1]], y + [K * x[-1]]
+    for k in range(20):
+        x, y = x + [x[-1] + h[k] * y[-1]], y + [K * x[-1]]
     assert np.array_equal(rec.column("integrator.y"), x)
     assert np.array_equal(rec.column("gain.y"), y)
     # an input column is the output it is connected to, at the same time
@@ -36,9 +37,10 @@ def test_jacobi_is_the_parallel_recurrence(loop):
 def test_gauss_seidel_uses_the_fresh_output(loop):
     assert gauss_seidel_order(loop) == ["integrator", "gain"]
     rec = simulate(loop, Settings())
+    h = np.diff(rec.time)
     x, y = [X0], [K * X0]  # integrator leaves initialisation first: y(t0) = k x(t0)
-    for _ in range(20):
-        x.append(x[-1] + H * y[-1])
+    for k in range(20):
+        x.append(x[-1] + h[k] * y[-1])
         y.append(K * x[-1])
     assert np.array_equal(rec.column("integrator.y"), x)
     assert np.array_equal(rec.column("gain.y"), y)
