@@ -234,6 +234,7 @@ class Simulation:
             self.connected_inputs += [(comp.name, c.end_connector, s) for c, s in zip(conns, src)]
             self.units[comp.name] = _Unit(comp.name, fmu, slices[comp.name], vrs, src, self.y)
         self._log = None
+        self._initialized = False
         self.result = None
         self.times = communication_points(self.t0, self.h, self.n_steps)
 
@@ -259,6 +260,7 @@ class Simulation:
             self._call(name, "instantiate", self.t0,
                        lambda: slave.instantiate(callbacks=self._log.callbacks, loggingOn=True))
             unit.slave = slave
+        _arm_exit_fix()
 
     def close(self) -> None:
         """Terminate and free every instance, as far as FMI 2.0 allows: after an error
@@ -318,6 +320,9 @@ class Simulation:
 
     def initialize(self) -> None:
         """FMI 2.0 initialisation; afterwards ``self.y`` holds the outputs at t0."""
+        if self._initialized:
+            raise RuntimeError("the simulation is initialised already")
+        self._initialized = True
         if self._log is None:
             self.instantiate()
         t0 = self.t0
@@ -370,7 +375,8 @@ class Simulation:
 
         recorder = recorder or Recorder(self)
         self.result = recorder
-        self.initialize()
+        if not self._initialized:
+            self.initialize()
         recorder.record(0, self.y)
         units = [self.units[n] for n in self.order]
         jacobi = self.settings.algorithm == "jacobi"
@@ -410,6 +416,20 @@ class Simulation:
             if bar is not None:
                 bar.close()
         return recorder
+
+
+def _arm_exit_fix() -> None:
+    """pythonfmu 0.7.0 binaries clear their interpreter state twice at process exit
+    (an abort after all work is done); ``fmus.hostfix`` puts the clean-up in order
+    for every such library loaded. Without that module nothing is done."""
+    try:
+        from fmus.hostfix import arm_exit_fix
+    except ImportError:
+        return
+    try:
+        arm_exit_fix()
+    except Exception:
+        pass
 
 
 def _status_of(error: Exception) -> int:

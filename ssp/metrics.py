@@ -56,7 +56,8 @@ def chattering_index(t: np.ndarray, u: np.ndarray) -> float:
 def run_metrics(t: np.ndarray, columns: Mapping[str, np.ndarray],
                 plant: str = "plant", actuator: str = "actuator") -> dict[str, float]:
     """One table row: per direction j, max |tip_j| over the last 20 s, settling time into
-    0.5 m, peak and RMS force, chattering index of the force; and the final energy."""
+    0.5 m, peak and RMS force, chattering index of the force and of the command (the
+    actuator input, NaN if not recorded); and the final energy."""
     row: dict[str, float] = {}
     for j in DIRECTIONS:
         tip = columns[f"{plant}.tip_{j}"]
@@ -67,11 +68,16 @@ def run_metrics(t: np.ndarray, columns: Mapping[str, np.ndarray],
         row[f"peak_force_{j}"] = peak(force)
         row[f"rms_force_{j}"] = rms(force)
         row[f"chattering_{j}"] = chattering_index(t, force)
+    for j in DIRECTIONS:
+        command = columns.get(f"{actuator}.command_{j}")
+        row[f"command_chattering_{j}"] = (chattering_index(t, command) if command is not None
+                                          else math.nan)
     row["final_energy"] = float(np.asarray(columns[f"{plant}.energy"])[-1])
     return row
 
 
 METRIC_COLUMNS = (
     [f"max_tip_last20_{j}" for j in DIRECTIONS] + [f"settling_{j}" for j in DIRECTIONS]
-    + [f"{m}_{j}" for m in ("peak_force", "rms_force", "chattering") for j in DIRECTIONS]
+    + [f"{m}_{j}" for m in ("peak_force", "rms_force", "chattering", "command_chattering")
+       for j in DIRECTIONS]
     + ["final_energy"])

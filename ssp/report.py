@@ -21,12 +21,15 @@ HEADINGS = [
     ("peak_force", "peak force (N)", "{:.3g}"),
     ("rms_force", "RMS force (N)", "{:.3g}"),
     ("chattering", "chattering: TV(force)/s (N/s)", "{:.3g}"),
+    ("command_chattering", "TV(command)/s (N/s)", "{:.3g}"),
 ]
 
 
 def _fmt(value: float, pattern: str) -> str:
     if math.isinf(value):
         return "never"
+    if math.isnan(value):
+        return "-"
     return pattern.format(value)
 
 

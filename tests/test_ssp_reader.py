@@ -137,3 +137,18 @@ def test_system_argument_forms(tmp_path):
         ssd.ssd_path(_write(tmp_path, "x", "notes.txt"))
     (tmp_path / "SystemStructure.ssd").write_text(loop_ssd_text())
     assert ssd.ssd_path(tmp_path) == tmp_path / "SystemStructure.ssd"
+
+
+def test_metrics_on_known_signals():
+    import numpy as np
+
+    from ssp import metrics
+    t = np.linspace(0.0, 100.0, 1001)
+    x = 4.0 * np.exp(-t / 10.0)
+    assert metrics.settling_time(t, x) == pytest.approx(10.0 * np.log(8.0), abs=0.1)
+    assert metrics.settling_time(t, np.full_like(t, 4.0)) == np.inf
+    assert metrics.max_abs_last(t, x) == pytest.approx(4.0 * np.exp(-8.0), rel=1e-12)
+    u = 3.0 * np.sin(2 * np.pi * t / 20.0)  # 5 periods, TV = 4 * 3 per period
+    assert metrics.chattering_index(t, u) == pytest.approx(5 * 12.0 / 100.0, rel=1e-3)
+    assert metrics.rms(u) == pytest.approx(3.0 / np.sqrt(2), rel=1e-3)
+    assert metrics.peak(-u) == pytest.approx(3.0, rel=1e-3)
