@@ -14,9 +14,9 @@ the process exits:
    the freed control block and decrements its use count in freed heap memory.
 
 Whether step 2 aborts depends on what the allocator has put into the freed
-chunk: with numpy loaded and two or more instances, glibc reports
-``free(): corrupted unsorted chunks`` and the host dies with SIGABRT after it
-has done all its work. Valgrind shows the invalid read in
+chunk: for our plant FMU, and for two or more instances of any numpy FMU,
+glibc reports ``free(): corrupted unsorted chunks`` and the host dies with
+SIGABRT after it has done all its work. Valgrind shows the invalid read in
 ``finalizePythonInterpreter`` under ``_dl_fini`` of a block freed by
 ``__run_exit_handlers``. A dlclose does not help: the library has GNU unique
 symbols, so glibc never unloads it.
@@ -43,62 +43,63 @@ FINALIZE_SYMBOL = "finalizePythonInterpreter"
 _armed: set[str] = set()
 
 
-def _mapped_shared_objects(maps: str = "/proc/self/maps") -> list[str]:
-    """Paths of the shared objects mapped into this process, in map order."""
+def _candidate_libraries(maps: str = "/proc/self/maps") -> list[str]:
+    """Mapped files ``.../linux64/<name>.so`` (where FMU binaries live), in map order."""
     try:
-        with open(maps, encoding="utf-8", errors="replace") as f:
-            lines = f.readlines()
+        with open(maps, "rb") as f:
+            data = f.read()
     except OSError:
         return []
-    seen: dict[str, None] = {}
-    for line in lines:
+    found: dict[str, None] = {}
+    for line in data.split(b"\n"):
+        if b"/linux64/" not in line:
+            continue
         fields = line.split(maxsplit=5)
         if len(fields) == 6:
-            path = fields[5].strip()
-            if path.startswith("/") and ".so" in os.path.basename(path):
-                seen.setdefault(path, None)
-    return list(seen)
+            path = os.fsdecode(fields[5].strip())
+            if path.startswith("/") and path.endswith(".so") and \
+                    os.path.basename(os.path.dirname(path)) == "linux64":
+                found.setdefault(path, None)
+    return list(found)
 
 
-def _pythonfmu_libraries() -> list[str]:
-    """Mapped libraries that look like an FMU binary exporting the symbol."""
-    found = []
-    for path in _mapped_shared_objects():
-        if os.path.basename(os.path.dirname(path)) != "linux64":
-            continue
-        try:
-            lib = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_NOW)
-        except OSError:
-            continue
-        if hasattr(lib, FINALIZE_SYMBOL):
-            found.append(path)
-    return found
+def _exports_finalize(path: str) -> bool:
+    try:
+        lib = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_NOW)
+    except OSError:  # not loaded (any more), or not a library dlopen accepts
+        return False
+    return hasattr(lib, FINALIZE_SYMBOL)
+
+
+def _register_at_exit(path: str) -> bool:
+    """Pin the library at ``path`` and put its finalizer on the C atexit list."""
+    # RTLD_NODELETE: the atexit entry must never outlive the code it points to
+    lib = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_NOW | os.RTLD_NODELETE)
+    finalize = ctypes.cast(getattr(lib, FINALIZE_SYMBOL), ctypes.c_void_p)
+    register = ctypes.CDLL(None).__cxa_atexit
+    register.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
+    register.restype = ctypes.c_int
+    return register(finalize, None, None) == 0
 
 
 def arm_exit_fix() -> list[str]:
     """Arm the exit fix for every pythonfmu library loaded and not yet armed.
 
-    Cheap and idempotent: call it whenever a slave is instantiated. Returns
-    the paths armed by this call (empty when there is nothing to do, e.g. at
-    build time, where no FMU binary is loaded).
+    A pythonfmu library is one in a ``linux64`` folder that exports
+    ``finalizePythonInterpreter``; every FMU in the process has its own copy, and
+    each copy has the fault.  Cheap and idempotent: call it whenever a slave is
+    instantiated.  Returns the paths armed by this call (none at build time, when
+    no FMU binary is loaded, and none outside Linux).
     """
     if not sys.platform.startswith("linux"):
         return []
     newly = []
-    for path in _pythonfmu_libraries():
+    for path in _candidate_libraries():
         if path in _armed:
             continue
-        # pin the library: the atexit entry must never outlive its code
-        lib = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_NOW | os.RTLD_NODELETE)
-        finalize = ctypes.cast(getattr(lib, FINALIZE_SYMBOL), ctypes.c_void_p)
-        libc = ctypes.CDLL(None)
-        register = libc.__cxa_atexit
-        register.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
-        register.restype = ctypes.c_int
-        if register(finalize, None, None) != 0:
-            continue
-        _armed.add(path)
-        newly.append(path)
+        if _exports_finalize(path) and _register_at_exit(path):
+            _armed.add(path)
+            newly.append(path)
     return newly
 
 
