@@ -156,14 +156,16 @@ def test_instances_take_their_own_parameters(host, tiny, tmp_path):
     np.testing.assert_allclose(x3, 1 - np.exp(-t / 2), rtol=0, atol=1e-14)
 
 
-def test_an_fmu_error_stops_the_host_with_a_message(host, tiny, tmp_path):
+@pytest.mark.parametrize("instances", [1, 2])
+def test_an_fmu_error_stops_the_host_with_a_message(host, tiny, tmp_path, instances):
     _, folder = tiny["LagFixed"]
-    run = run_host(host, folder, stop=1.0, step=0.1, parameters=["fail_at=0.3"],
-                   csv=tmp_path / "out.csv")
-    assert run.returncode == 1
-    assert "fmi2DoStep returned" in run.stderr
-    assert "asked to fail" in run.stderr  # the FMU's own log line reaches the user
-    assert run.values.shape[0] == 4  # rows up to t = 0.3 were written
+    for _ in range(3):  # exit status 1, never a crash in the shutdown after the error
+        run = run_host(host, folder, stop=1.0, step=0.1, instances=instances,
+                       parameters=["fail_at=0.3"], csv=tmp_path / "out.csv")
+        assert run.returncode == 1, run.stderr
+        assert "fmi2DoStep returned" in run.stderr
+        assert "asked to fail" in run.stderr  # the FMU's own log line reaches the user
+        assert run.values.shape[0] == 4  # rows up to t = 0.3 were written
 
 
 @pytest.mark.parametrize("args, message", [

@@ -34,8 +34,9 @@
  * after each step; step k starts at START + k*STEP (never accumulated).
  * With N > 1 the columns are named "<instance>.<variable>".
  *
- * Shutdown: fmi2Terminate and fmi2FreeInstance for every instance, then
- * dlclose, then return from main.  Nothing but the FMI 2.0 API is used
+ * Shutdown: fmi2Terminate for every initialised instance, fmi2FreeInstance
+ * (skipped, as FMI 2.0 requires, once any call returned fmi2Fatal), dlclose,
+ * then return from main.  Nothing but the FMI 2.0 API is used
  * unless -F is given.  fmus/host/README.md explains why pythonfmu FMUs can
  * abort at process exit and how our FMUs avoid it.
  *
@@ -527,11 +528,19 @@ static int load_api(const char *fmu_dir, const char *model_identifier, Fmi2Api *
     return 0;
 }
 
-/* Checks an FMI status: warnings pass, anything worse is an error. */
+/* Instance states that decide which calls the shutdown may still make. */
+enum { INSTANTIATED, INITIALISED, FAILED };
+static int *g_state;        /* per instance, indexed 1..N */
+static int g_fatal = 0;     /* after fmi2Fatal no FMI function may be called */
+
+/* Checks an FMI status: warnings pass, anything worse is an error and marks
+   the instance failed (fmi2Error) or every instance unusable (fmi2Fatal). */
 static int check(fmi2Status s, const char *call, int instance)
 {
     if (s == fmi2OK || s == fmi2Warning) return 0;
     fail("%s returned fmi2%s (instance %d)", call, status_name(s), instance);
+    if (s == fmi2Fatal) g_fatal = 1;
+    if (g_state) g_state[instance] = FAILED;
     return -1;
 }
 
@@ -698,8 +707,8 @@ int main(int argc, char **argv)
     fmi2Component *comps = xcalloc((size_t)n_instances, sizeof *comps);
     fmi2Real *values = xcalloc(nout ? nout : 1, sizeof *values);
     int rc = 1;
-    int initialised = 0;
     char name[64];
+    g_state = xcalloc((size_t)n_instances + 1, sizeof *g_state);
 
     for (int k = 1; k <= n_instances; k++) {
         snprintf(name, sizeof name, "instance%d", k);
@@ -720,8 +729,8 @@ int main(int argc, char **argv)
             check(api.enterInitializationMode(c), "fmi2EnterInitializationMode", k) ||
             check(api.exitInitializationMode(c), "fmi2ExitInitializationMode", k))
             goto cleanup;
+        g_state[k] = INITIALISED;
     }
-    initialised = 1;
 
     fputs("time", csv);
     for (int k = 1; k <= n_instances; k++) {
@@ -756,10 +765,13 @@ int main(int argc, char **argv)
     rc = 0;
 
 cleanup:
-    for (int k = 1; k <= n_instances; k++) {
+    /* FMI 2.0: fmi2Terminate only for initialised instances, fmi2FreeInstance
+       also after fmi2Error, and nothing at all after fmi2Fatal. */
+    for (int k = 1; k <= n_instances && !g_fatal; k++) {
         if (!comps[k - 1]) continue;
-        if (initialised && check(api.terminate(comps[k - 1]), "fmi2Terminate", k)) rc = 1;
-        api.freeInstance(comps[k - 1]);
+        if (g_state[k] == INITIALISED && check(api.terminate(comps[k - 1]), "fmi2Terminate", k))
+            rc = 1;
+        if (!g_fatal) api.freeInstance(comps[k - 1]);
         comps[k - 1] = NULL;
     }
     if (csv != stdout) {
@@ -770,7 +782,7 @@ cleanup:
     } else if (fflush(stdout) != 0) {
         rc = 1;
     }
-    if (finalize_python && api.lib) {
+    if (finalize_python && api.lib && !g_fatal) {
         void (*finalize)(void);
         *(void **)&finalize = dlsym(api.lib, "finalizePythonInterpreter");
         if (finalize) finalize();
