@@ -55,6 +55,14 @@ def _balance_pythonfmu_module_reference(cls) -> None:
         _NAMESPACE_REFERENCES.append(vars(module))
 
 
+# When a Python exception leaves a slave method, pythonfmu 0.7.0's handle_py_exception()
+# releases the instance, its class and its log queue (cleanPyObject) without clearing
+# the pointers, and the instance's destructor releases them again at fmi2FreeInstance:
+# a double free per error. Before an error leaves a slave, one more reference to each
+# is kept here, so every release the binary makes has a reference to take.
+_RELEASED_ON_ERROR: list[object] = []
+
+
 class SlaveError(Exception):
     """An error a slave reports to the importer as one log line."""
 
@@ -195,6 +203,7 @@ class TableSlave(Fmi2Slave):
             message = getattr(error, "fmi_message", None) or str(error) or type(error).__name__
             self.log(f"{self.instance_name}: {where} at t = {time:.6g} s: {message}",
                      Fmi2Status.error)
+            _RELEASED_ON_ERROR.extend((self, type(self), self.log_queue))
             raise SlaveError(message) from None
 
     def check_finite_parameters(self) -> None:

@@ -59,3 +59,31 @@ def test_non_finite_input_fails_the_step_naming_it(toy_fmu, tmp_path):
     with pytest.raises(FMICallException):
         slave.fmu.doStep(0.0, 0.1)
     assert "input 'u'" in slave.errors()[0] and "t = 0 s" in slave.errors()[0]
+
+
+def test_errors_leave_reference_counts_balanced(toy_fmu, tmp_path):
+    """pythonfmu releases the instance, class and log queue once more per error than it
+    owns; slavekit makes up for it, so failing instances can be freed safely and the
+    class keeps its reference count however often a slave fails."""
+    import gc
+    import sys
+
+    def cycle(k, gain):
+        slave = Slave(toy_fmu, tmp_path / f"x{k}", name=f"toy{k}")
+        try:
+            slave.initialize(gain=gain)
+        except FMICallException:
+            pass
+        slave.fmu.fmi2FreeInstance(slave.fmu.component)
+        gc.collect()
+
+    cycle(0, 1.0)  # load the module and the class once
+    cls = sys.modules["toy_gain"].toy_gain
+    healthy = sys.getrefcount(cls)
+    cycle(1, 1.0)
+    assert sys.getrefcount(cls) == healthy
+    for k in range(2, 8):
+        cycle(k, -1.0)  # every instance fails at initialisation
+        gc.collect()
+    # one reference is kept per error (the instance, its class, its queue), never fewer
+    assert sys.getrefcount(cls) == healthy + 6
