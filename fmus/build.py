@@ -52,7 +52,8 @@ RECIPES = {
 
 def sources(recipe: Recipe) -> list[Path]:
     """Every file whose change makes the FMU stale."""
-    files = [HERE / f"{recipe.module}.py", HERE / "slavekit.py", Path(__file__).resolve()]
+    files = [HERE / f"{recipe.module}.py", HERE / "slavekit.py", HERE / "hostfix.py",
+             Path(__file__).resolve()]
     files += sorted((ROOT / recipe.package).rglob("*.py"))
     return files
 
@@ -107,13 +108,13 @@ def build_one(name: str, dest: Path | None = None) -> Path:
 def build_slave(script: Path, target: Path, project_files=(), documentation=None) -> Path:
     """Build one slave script into the FMU file ``target``, atomically.
 
-    ``slavekit.py`` is always packed; the folder of this module is importable while
+    ``slavekit.py`` and ``hostfix.py`` are always packed; the folder of this module is importable while
     pythonfmu loads the script, so slave modules can import slavekit and each other.
     """
     from pythonfmu.builder import FmuBuilder
 
     target = Path(target)
-    project_files = {Path(p) for p in project_files} | {HERE / "slavekit.py"}
+    project_files = {Path(p) for p in project_files} | {HERE / "slavekit.py", HERE / "hostfix.py"}
     if str(HERE) not in sys.path:
         sys.path.insert(0, str(HERE))
     with tempfile.TemporaryDirectory(prefix="riser_fmu_") as tmp:

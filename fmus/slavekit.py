@@ -20,6 +20,11 @@ import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
 
+try:  # packed flat beside this module inside an FMU
+    from hostfix import arm_exit_fix
+except ImportError:  # imported as fmus.slavekit from the source tree
+    from fmus.hostfix import arm_exit_fix
+
 
 @dataclass(frozen=True)
 class Variable:
@@ -85,6 +90,7 @@ class TableSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        arm_exit_fix()  # a clean exit in non-Python hosts: see fmus/hostfix.py
         self.description = self.MODEL_DESCRIPTION or None
         rows = list(self.VARIABLES)
         names = [row.name for row in rows]
