@@ -1,4 +1,4 @@
-"""The ``riser-cosim`` command line: build, run, compare, validate, host-env.
+"""The ``riser-cosim`` command line: build, run, compare, sweep, validate, host-env.
 
 One small parser per subcommand. Every bad input ends with one line on stderr,
 ``riser-cosim: error: ...``, naming the file, component, variable or value, and a
@@ -35,6 +35,18 @@ def _float(label):
             raise argparse.ArgumentTypeError(f"{label} {text!r} is not a number") from None
         if not math.isfinite(value):
             raise argparse.ArgumentTypeError(f"{label} {text!r} is not a finite number")
+        return value
+    return parse
+
+
+def _count(label, minimum=1):
+    def parse(text):
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{label} {text!r} is not a whole number") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"{label} {text!r} must be at least {minimum}")
         return value
     return parse
 
@@ -106,6 +118,9 @@ def _run_arguments(p):
                    help="do not build missing or stale FMUs of ours first")
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="show a progress bar (default: on a terminal, for long runs)")
+    p.add_argument("--scenario", metavar="FILE.json",
+                   help="apply the time-stamped changes of this scenario (libcosim's JSON "
+                        "scenario format; examples in ssp/scenarios/) during the run")
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -136,6 +151,33 @@ def make_parser() -> argparse.ArgumentParser:
     _run_arguments(p)
     p.add_argument("--out", metavar="DIR", help="report folder (default: results/compare)")
     p.add_argument("--no-plots", action="store_true", help="skip the plots")
+
+    p = sub.add_parser("sweep", help="run many parameter cases on Dask, write one table",
+                       description="Run one co-simulation per case: every combination of "
+                                   "the --grid values, or --samples cases drawn from "
+                                   "--range (and --grid) with --seed. Cases run on a Dask "
+                                   "LocalCluster (--workers processes), on an existing "
+                                   "cluster (--scheduler), or here one by one (--workers "
+                                   "0). Writes sweep.csv, sweep.md and a settling plot; a "
+                                   "failed case is a row with its error.")
+    _system_arguments(p, "replace a component's FMU for every case (repeatable)")
+    _run_arguments(p)
+    p.add_argument("--grid", action="append", default=[], metavar="component.name=v1,v2,...",
+                   help="values of one parameter (repeatable; every combination runs)")
+    p.add_argument("--range", action="append", default=[], metavar="component.name=low:high",
+                   help="a Real parameter drawn uniformly in [low, high) (with --samples)")
+    p.add_argument("--samples", type=_count("--samples"), metavar="N",
+                   help="run N random cases instead of the full grid")
+    p.add_argument("--seed", type=_count("--seed", minimum=0), default=0, metavar="S",
+                   help="seed of the random cases (default 0)")
+    p.add_argument("--workers", type=_count("--workers", minimum=0), metavar="N",
+                   help="worker processes of the local Dask cluster (default: one per CPU; "
+                        "0: run the cases one by one in this process, no Dask needed)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run on an existing Dask cluster (e.g. tcp://host:8786); its "
+                        "workers must see the FMUs at the same paths")
+    p.add_argument("--out", metavar="DIR", help="results folder (default: results/sweep)")
+    p.add_argument("--no-plots", action="store_true", help="skip the plot")
 
     p = sub.add_parser("validate", help="check a system against the schema and the FMUs",
                        description="Check the description against the SSP 1.0 schemas and "
@@ -209,7 +251,18 @@ def _settings(args, extra_params=()):
 
     params = list(args.param) + list(extra_params)
     return Settings(start=args.start, stop=args.stop, step=args.step,
-                    algorithm=args.algorithm, params=params, progress=args.progress)
+                    algorithm=args.algorithm, params=params, progress=args.progress,
+                    scenario=_scenario(args))
+
+
+def _scenario(args):
+    """The --scenario file, read (and its form checked) once per command."""
+    if not getattr(args, "scenario", None):
+        return None
+    if getattr(args, "_scenario_read", None) is None:
+        from .scenario import read_scenario
+        args._scenario_read = read_scenario(args.scenario)
+    return args._scenario_read
 
 
 def _run_one(system, settings, out: Path | None):
@@ -261,8 +314,10 @@ def cmd_run(args) -> int:
     for swap in args.swap:
         system = _apply_swap(system, swap, build=not args.no_build)
         extra += [(swap.component, n, v) for n, v in swap.params]
-    out = _check_out_file(Path(args.out) if args.out else
-                          Path("results") / f"{_default_name(system_path, args.ssv)}.csv")
+    name = _default_name(system_path, args.ssv)
+    if args.scenario:
+        name += f"-{Path(args.scenario).stem}"
+    out = _check_out_file(Path(args.out) if args.out else Path("results") / f"{name}.csv")
     recorder = _run_one(system, _settings(args, extra), out)
     for line in summary_lines(recorder):
         print(line)
@@ -286,6 +341,11 @@ def cmd_compare(args) -> int:
     labels = [s.label for s, _ in variants]
     if len(set(labels)) != len(labels):
         raise UserError(f"compare: variant {labels[0]!r} is given twice")
+    if args.scenario:
+        from .scenario import check_scenario
+        for swap, system in variants:
+            extra = [(swap.component, n, v) for n, v in swap.params]
+            check_scenario(_scenario(args), system, _settings(args, extra))
     results = []
     for swap, system in variants:
         _say(f"riser-cosim: running {swap.label}")
@@ -296,6 +356,51 @@ def cmd_compare(args) -> int:
     for line in Path(paths["markdown"]).read_text().splitlines():
         print(line)
     print(f"report: {out_dir} ({', '.join(Path(p).name for p in paths.values())})")
+    return 0
+
+
+def cmd_sweep(args) -> int:
+    from . import sweep
+
+    grids = [sweep.parse_grid(text) for text in args.grid]
+    ranges = [sweep.parse_range(text) for text in args.range]
+    if args.samples is None:
+        if ranges:
+            raise UserError("sweep: --range needs --samples N (a grid lists its values "
+                            "with --grid)")
+        cases = sweep.grid_cases(grids)
+    else:
+        cases = sweep.sample_cases(grids, ranges, args.samples, args.seed)
+    axes = [*ranges, *grids] if args.samples is not None else grids
+    if args.scheduler is not None and args.workers is not None:
+        raise UserError("sweep: --scheduler and --workers exclude each other (the "
+                        "cluster at the address has its own workers)")
+    settings = _settings(args)
+    _, system = _load(args, build=not args.no_build, settings=settings)
+    for swap in args.swap:
+        if swap.params:
+            settings.params.extend((swap.component, n, v) for n, v in swap.params)
+        system = _apply_swap(system, swap, build=not args.no_build)
+    out_dir = Path(args.out) if args.out else Path("results") / "sweep"
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UserError(f"--out {out_dir}: not a folder")
+    sweep.check_cases(system, settings, axes, cases)  # every name and value, before any run
+    where = (f"the cluster at {args.scheduler}" if args.scheduler else
+             "this process" if args.workers == 0 else "a local Dask cluster")
+    _say(f"riser-cosim: sweep of {len(cases)} cases on {where}")
+    on_done, bar = sweep.progress_printer(len(cases), args.progress)
+    try:
+        rows = sweep.run_sweep(system, settings, cases, workers=args.workers,
+                               scheduler=args.scheduler, on_done=on_done)
+    finally:
+        if bar is not None:
+            bar.close()
+    paths = sweep.write_results(rows, cases, axes, out_dir, plots=not args.no_plots,
+                                command=_command_line())
+    for line in Path(paths["markdown"]).read_text().splitlines():
+        print(line)
+    print(f"{sweep.summary(rows)}; results: {out_dir} "
+          f"({', '.join(Path(p).name for p in paths.values())})")
     return 0
 
 
@@ -335,7 +440,7 @@ def _command_line() -> str:
 
 
 COMMANDS = {"build": cmd_build, "run": cmd_run, "compare": cmd_compare,
-            "validate": cmd_validate}
+            "sweep": cmd_sweep, "validate": cmd_validate}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -31,6 +31,10 @@ plant -> controller -> actuator), each with inputs set from the outputs at t0 of
 before it, so the recorded row at t0 is consistent. Jacobi mode leaves
 initialisation mode like libcosim, with the values read in initialisation mode.
 
+Scenario changes (``ssp.scenario``, ``Settings.scenario``): set before the step that
+starts at their communication point t_k, so row k still holds the outputs computed
+without them and the step [t_k, t_k + h] is the first to use them.
+
 Recording: row k holds every output at t_k (plus each connected input, equal to the
 output it is connected to at t_k). An FMU that fails ends the run: the rows up to the
 last completed step are kept and a :class:`SimulationError` names the component and
@@ -68,6 +72,7 @@ class Settings:
     algorithm: str = "gauss-seidel"
     params: list[tuple[str, str, str]] = field(default_factory=list)  # (comp, name, text)
     progress: bool | None = None  # None: a bar on a terminal for runs over 1000 steps
+    scenario: object | None = None  # an ssp.scenario.Scenario: changes during the run
 
 
 def experiment_times(system: System, settings: Settings) -> tuple[float, float, float, int]:
@@ -237,6 +242,13 @@ class Simulation:
         self._initialized = False
         self.result = None
         self.times = communication_points(self.t0, self.h, self.n_steps)
+        # scenario changes by step index, applied before the step (checked here, before
+        # any FMU is loaded); empty without a scenario: one dict lookup per step
+        self.events: dict[int, tuple] = {}
+        if self.settings.scenario is not None:
+            from .scenario import schedule
+            self.events = schedule(self.settings.scenario, self.interfaces, self.plan,
+                                   self.t0, self.h, self.n_steps)
 
     # -- life cycle ---------------------------------------------------------------
 
@@ -309,6 +321,16 @@ class Simulation:
         if unit.n_in:
             np.take(self.y, unit.in_src, out=unit.u)
             unit.slave.fmi2SetReal(unit.slave.component, unit.in_vr, unit.n_in, unit.in_ptr)
+
+    def _apply_events(self, k: int) -> None:
+        """Set the scenario's changes due at t_k (before the step from t_k)."""
+        t = self.times[k]
+        for name, var, value in self.events[k]:
+            slave = self.units[name].slave
+            setter = {"Real": slave.setReal, "Integer": slave.setInteger,
+                      "Enumeration": slave.setInteger, "Boolean": slave.setBoolean}[var.kind]
+            self._call(name, f"scenario change '{var.name}' = {value!r}", t,
+                       lambda: setter([var.vr], [value]), last_good=t)
 
     def _set_parameters(self, name: str) -> None:
         slave = self.units[name].slave
@@ -388,8 +410,11 @@ class Simulation:
         k = 0
         unit = units[0]
         try:
+            events = self.events
             for k in range(self.n_steps):
                 t, h = times[k], steps[k]
+                if k in events:
+                    self._apply_events(k)
                 if jacobi:
                     for unit in units:
                         self._write_inputs(unit)

@@ -1,0 +1,469 @@
+"""Parameter sweeps: many whole co-simulations, one results row each, on Dask distributed.
+
+A sweep is a list of :class:`Case` s, each a set of parameter values (component, name,
+text) applied after the .ssd/.ssv bindings and --param, like --param. The cases are
+
+- every combination of the ``--grid component.name=v1,v2,...`` axes (itertools.product,
+  in the order the axes are given, the last one varying fastest), or
+- ``--samples N`` cases drawn with ``numpy.random.default_rng(seed)``: every
+  ``--range component.name=lo:hi`` uniformly in [lo, hi), every --grid axis uniformly
+  among its values.
+
+Each case is one task: :func:`run_case` builds its own :class:`ssp.master.Simulation`
+(its own FMU instances, loaded in the worker process) from plain data, the system
+description (a frozen dataclass of names, paths and values) and the settings, and returns
+a plain dict: the case's metrics (``ssp.metrics.run_metrics``, the columns of the
+comparison report) or its error. A case that fails (an FMU that rejects a value at
+initialisation, a run that diverges, even a worker process that dies) becomes a row with
+its error; the other cases go on.
+
+Where the tasks run: ``workers=0`` one after the other in this process (no Dask
+needed); otherwise a ``dask.distributed.LocalCluster(n_workers, threads_per_worker=1,
+processes=True)`` on this machine, or an existing cluster at ``scheduler`` (its workers
+must see the FMU files at the same paths and have this package installed). One thread
+per worker process: pythonfmu slaves run Python code under the GIL, so processes, not
+threads, give parallel co-simulations.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import itertools
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from .errors import UserError
+from .metrics import DIRECTIONS, METRIC_COLUMNS
+
+INSTALL_HINT = ("install the sweeps extra (pip install 'riser-cosim[sweeps]'), or run the "
+                "cases one after the other in this process with --workers 0")
+
+
+# -- axes and cases ---------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class GridAxis:
+    """``component.name=v1,v2,...``: the values as given (the FMU's type decides)."""
+
+    component: str
+    name: str
+    values: tuple[str, ...]
+    text: str
+
+    @property
+    def key(self) -> str:
+        return f"{self.component}.{self.name}"
+
+
+@dataclass(frozen=True)
+class RangeAxis:
+    """``component.name=lo:hi``: a Real parameter drawn uniformly in [lo, hi)."""
+
+    component: str
+    name: str
+    low: float
+    high: float
+    text: str
+
+    @property
+    def key(self) -> str:
+        return f"{self.component}.{self.name}"
+
+
+@dataclass(frozen=True)
+class Case:
+    number: int                              # 1-based, the row order of the table
+    params: tuple[tuple[str, str, str], ...]  # (component, name, text)
+
+    @property
+    def label(self) -> str:
+        return ", ".join(f"{c}.{n}={v}" for c, n, v in self.params)
+
+
+def _split(text: str, option: str, form: str) -> tuple[str, str, str]:
+    name, eq, rest = text.partition("=")
+    comp, dot, var = name.strip().partition(".")
+    if not (eq and dot and comp.strip() and var.strip() and rest.strip()):
+        raise UserError(f"{option} {text!r}: expected {form}")
+    return comp.strip(), var.strip(), rest.strip()
+
+
+def parse_grid(text: str) -> GridAxis:
+    """``component.name=v1,v2,...`` -> a :class:`GridAxis` (UserError if malformed)."""
+    comp, var, rest = _split(text, "--grid", "component.name=v1,v2,...")
+    values = tuple(v.strip() for v in rest.split(","))
+    if any(not v for v in values):
+        raise UserError(f"--grid {text!r}: empty value in {rest!r}")
+    if len(set(values)) != len(values):
+        raise UserError(f"--grid {text!r}: a value is listed twice")
+    return GridAxis(comp, var, values, text)
+
+
+def parse_range(text: str) -> RangeAxis:
+    """``component.name=lo:hi`` -> a :class:`RangeAxis` (UserError if malformed)."""
+    comp, var, rest = _split(text, "--range", "component.name=low:high")
+    low_text, colon, high_text = rest.partition(":")
+    if not colon:
+        raise UserError(f"--range {text!r}: expected component.name=low:high")
+    bounds = []
+    for bound in (low_text, high_text):
+        try:
+            value = float(bound)
+        except ValueError:
+            raise UserError(f"--range {text!r}: {bound.strip()!r} is not a number") from None
+        if not math.isfinite(value):
+            raise UserError(f"--range {text!r}: {bound.strip()!r} is not a finite number")
+        bounds.append(value)
+    if not bounds[0] < bounds[1]:
+        raise UserError(f"--range {text!r}: low {bounds[0]:g} must be below high {bounds[1]:g}")
+    return RangeAxis(comp, var, bounds[0], bounds[1], text)
+
+
+def _check_unique(axes) -> None:
+    seen = set()
+    for axis in axes:
+        if axis.key in seen:
+            raise UserError(f"sweep: {axis.key} is given by two --grid/--range options")
+        seen.add(axis.key)
+
+
+def grid_cases(grids: list[GridAxis]) -> list[Case]:
+    """Every combination of the grid values, the last axis varying fastest."""
+    if not grids:
+        raise UserError("sweep: give at least one --grid component.name=v1,v2,... "
+                        "(or --samples N with --range/--grid)")
+    _check_unique(grids)
+    combos = itertools.product(*[[(g.component, g.name, v) for v in g.values] for g in grids])
+    return [Case(i, tuple(combo)) for i, combo in enumerate(combos, start=1)]
+
+
+def sample_cases(grids: list[GridAxis], ranges: list[RangeAxis], samples: int,
+                 seed: int) -> list[Case]:
+    """``samples`` cases drawn from the ranges (uniform) and grids (uniform choice),
+    reproducible from ``seed``; the axes are drawn in the order given."""
+    import numpy as np
+
+    if samples < 1:
+        raise UserError(f"--samples {samples}: must be at least 1")
+    if not (grids or ranges):
+        raise UserError("sweep: --samples needs at least one --range component.name=low:high "
+                        "or --grid")
+    axes = [*ranges, *grids]
+    _check_unique(axes)
+    rng = np.random.default_rng(seed)
+    cases = []
+    for i in range(1, samples + 1):
+        params = []
+        for axis in axes:
+            if isinstance(axis, RangeAxis):
+                value = repr(float(rng.uniform(axis.low, axis.high)))
+            else:
+                value = axis.values[int(rng.integers(len(axis.values)))]
+            params.append((axis.component, axis.name, value))
+        cases.append(Case(i, tuple(params)))
+    return cases
+
+
+def check_cases(system, settings, axes, cases: list[Case]) -> None:
+    """Every axis names a settable variable and every value fits it; the scenario and
+    --param check out too. Reads model descriptions only: nothing runs."""
+    from .interface import coerce, read_interfaces, resolve_parameters, settable
+    from .master import experiment_times
+
+    experiment_times(system, settings)
+    interfaces = read_interfaces(system)
+    plan = resolve_parameters(system, interfaces, settings.params)
+    for axis in axes:
+        option = "--grid" if isinstance(axis, GridAxis) else "--range"
+        where = f"{option} {axis.text}"
+        if axis.component not in interfaces:
+            raise UserError(f"{where}: unknown component '{axis.component}' "
+                            f"(components: {', '.join(interfaces)})")
+        fmu = interfaces[axis.component]
+        var = fmu.variables.get(axis.name)
+        if var is None:
+            raise UserError(f"{where}: component '{axis.component}' ({fmu.path.name}) has "
+                            f"no variable '{axis.name}'")
+        settable(var, where)
+        if isinstance(axis, RangeAxis) and var.kind != "Real":
+            raise UserError(f"{where}: '{axis.name}' is {var.kind}; ranges are for Real "
+                            f"parameters (list the values with --grid)")
+        if isinstance(axis, GridAxis):
+            for value in axis.values:
+                coerce(value, var, where)
+    if settings.scenario is not None:
+        from .scenario import schedule
+        t0, _, h, n = experiment_times(system, settings)
+        schedule(settings.scenario, interfaces, plan, t0, h, n)
+    if not cases:
+        raise UserError("sweep: no cases")
+
+
+# -- one case -----------------------------------------------------------------------------
+
+def run_case(system, settings, case: Case) -> dict:
+    """Run one case to the end (in whatever process calls it); a plain dict row:
+    ``case``, ``status`` ("ok" or "error"), ``error``, ``seconds`` and the metrics."""
+    from .master import Simulation
+    from .report import metrics_of
+
+    started = time.perf_counter()
+    row = {"case": case.number, "status": "ok", "error": ""}
+    try:
+        run_settings = replace(settings, params=[*settings.params, *case.params],
+                               progress=False)
+        with Simulation(system, run_settings) as sim:
+            recorder = sim.run()
+        metrics = metrics_of(recorder)
+        if metrics is None:
+            metrics = {name: math.nan for name in METRIC_COLUMNS}
+        row.update(metrics)
+    except UserError as error:
+        row.update(status="error", error=str(error))
+    except Exception as error:  # a row, never a lost sweep
+        message = " ".join(str(error).split()) or "no message"
+        row.update(status="error", error=f"{type(error).__name__}: {message}")
+    row["seconds"] = time.perf_counter() - started
+    return row
+
+
+def _error_row(case: Case, message: str) -> dict:
+    return {"case": case.number, "status": "error", "error": " ".join(message.split()),
+            "seconds": math.nan}
+
+
+# -- many cases ---------------------------------------------------------------------------
+
+def run_serial(system, settings, cases: list[Case], on_done=None) -> list[dict]:
+    rows = []
+    for case in cases:
+        rows.append(run_case(system, settings, case))
+        if on_done:
+            on_done(rows[-1])
+    return rows
+
+
+def run_on_client(client, system, settings, cases: list[Case], on_done=None) -> list[dict]:
+    """Submit one task per case to a ``dask.distributed.Client``; rows in case order."""
+    from dask.distributed import as_completed
+
+    futures = {client.submit(run_case, system, settings, case, pure=False): case
+               for case in cases}
+    rows = {}
+    for future in as_completed(futures):
+        case = futures[future]
+        try:
+            row = future.result()
+        except Exception as error:  # the task itself died (e.g. its worker was killed)
+            message = " ".join(str(error).split()) or type(error).__name__
+            row = _error_row(case, f"task failed: {type(error).__name__}: {message}")
+        rows[case.number] = row
+        if on_done:
+            on_done(row)
+        future.release()
+    return [rows[case.number] for case in cases]
+
+
+def local_cluster(workers: int):
+    """A LocalCluster of ``workers`` single-threaded worker processes, and its client."""
+    import logging
+
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError:
+        raise UserError(f"sweep: Dask distributed is not installed; {INSTALL_HINT}") from None
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                           dashboard_address=None, silence_logs=logging.ERROR)
+    return cluster, Client(cluster)
+
+
+def run_sweep(system, settings, cases: list[Case], workers: int | None = None,
+              scheduler: str | None = None, client=None, on_done=None) -> list[dict]:
+    """Run every case; one row each, in case order.
+
+    ``client``: an existing ``dask.distributed.Client`` (used as it is); else
+    ``scheduler``: the address of a running cluster; else ``workers`` > 0: a LocalCluster
+    made and closed here (default: one worker per CPU, at most one per case);
+    ``workers`` = 0: one after the other in this process.
+    """
+    system = absolute_sources(system)
+    if client is not None:
+        return run_on_client(client, system, settings, cases, on_done)
+    if scheduler is None and workers == 0:
+        return run_serial(system, settings, cases, on_done)
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise UserError(f"sweep: Dask distributed is not installed; {INSTALL_HINT}") from None
+    if scheduler is not None:
+        try:
+            own = Client(scheduler, timeout="10s")
+        except Exception as error:
+            message = " ".join(str(error).split()) or type(error).__name__
+            raise UserError(f"--scheduler {scheduler}: cannot connect: {message}") from None
+        with own:
+            return run_on_client(own, system, settings, cases, on_done)
+    n = workers if workers is not None else (os.cpu_count() or 1)
+    n = max(1, min(n, len(cases)))
+    cluster, own = local_cluster(n)
+    try:
+        return run_on_client(own, system, settings, cases, on_done)
+    finally:
+        own.close()
+        cluster.close()
+
+
+def absolute_sources(system):
+    """The system with every FMU path absolute (workers may run in another folder)."""
+    for comp in system.components:
+        path = Path(comp.source)
+        if not path.is_absolute():
+            system = system.with_source(comp.name, path.resolve())
+    return system
+
+
+# -- the results table and the plot -----------------------------------------------------
+
+def table_columns(axes) -> list[str]:
+    return ["case", *[a.key for a in axes], "status", "error", *METRIC_COLUMNS, "seconds"]
+
+
+def _case_values(case: Case) -> dict[str, str]:
+    return {f"{c}.{n}": v for c, n, v in case.params}
+
+
+def write_results(rows: list[dict], cases: list[Case], axes, out_dir: Path,
+                  plots: bool = True, command: str = "") -> dict[str, Path]:
+    """sweep.csv (every column), sweep.md (the report's headings) and, with matplotlib,
+    sweep_settling.png. Every file is written atomically."""
+    from .report import _atomic_text
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    by_case = {c.number: c for c in cases}
+    columns = table_columns(axes)
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(columns)
+    for row in rows:
+        values = {**_case_values(by_case[row["case"]]), **row}
+        writer.writerow([_csv_cell(values.get(c, "")) for c in columns])
+    paths = {"csv": out_dir / "sweep.csv", "markdown": out_dir / "sweep.md"}
+    _atomic_text(paths["csv"], buffer.getvalue())
+    _atomic_text(paths["markdown"], markdown_table(rows, cases, axes, command))
+    if plots:
+        try:
+            import matplotlib
+        except ImportError:
+            return paths
+        matplotlib.use("Agg")
+        plotted = plot_settling(rows, cases, axes, out_dir / "sweep_settling.png")
+        if plotted is not None:
+            paths["plot"] = plotted
+    return paths
+
+
+def _csv_cell(value):
+    if isinstance(value, float):
+        return repr(value)
+    return value
+
+
+def markdown_table(rows: list[dict], cases: list[Case], axes, command: str = "") -> str:
+    from .report import HEADINGS, _fmt
+
+    by_case = {c.number: c for c in cases}
+    head = (["case", *[a.key for a in axes]]
+            + [f"{title}, d / e / f" for _, title, _ in HEADINGS] + ["final energy (J)", "error"])
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for row in rows:
+        values = _case_values(by_case[row["case"]])
+        cells = [str(row["case"]), *[values.get(a.key, "") for a in axes]]
+        if row["status"] == "ok":
+            for key, _, pattern in HEADINGS:
+                cells.append(" / ".join(_fmt(row[f"{key}_{j}"], pattern) for j in DIRECTIONS))
+            cells += [_fmt(row["final_energy"], "{:.3g}"), ""]
+        else:
+            cells += ["-"] * (len(HEADINGS) + 1) + [row["error"].replace("|", "\\|")]
+        lines.append("| " + " | ".join(cells) + " |")
+    failed = sum(1 for r in rows if r["status"] != "ok")
+    text = "\n".join(lines) + "\n"
+    text += f"\n{len(rows)} cases, {len(rows) - failed} ran to the end, {failed} failed.\n"
+    if command:
+        text += f"\nProduced by: `{command}`\n"
+    return text
+
+
+def _number(text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        return math.nan
+
+
+def plot_settling(rows, cases, axes, path: Path) -> Path | None:
+    """Settling time into 0.5 m per direction against the first swept parameter, coloured
+    by the second (if any); a case that never settles is drawn as x at the top."""
+    import matplotlib.pyplot as plt
+
+    if not axes:
+        return None
+    by_case = {c.number: c for c in cases}
+    ok = [r for r in rows if r["status"] == "ok"]
+    if not ok:
+        return None
+    x_key = axes[0].key
+    c_key = axes[1].key if len(axes) > 1 else None
+    fig, panels = plt.subplots(1, len(DIRECTIONS), figsize=(13, 4), sharey=True)
+    finite = [r[f"settling_{j}"] for r in ok for j in DIRECTIONS
+              if math.isfinite(r[f"settling_{j}"])]
+    top = max(finite) * 1.1 if finite else 1.0
+    colour_values = ([_number(_case_values(by_case[r["case"]]).get(c_key, "nan")) for r in ok]
+                     if c_key else None)
+    scatter = None
+    for ax, j in zip(panels, DIRECTIONS):
+        xs = [_number(_case_values(by_case[r["case"]]).get(x_key, "nan")) for r in ok]
+        ys = [r[f"settling_{j}"] for r in ok]
+        settled = [i for i, y in enumerate(ys) if math.isfinite(y)]
+        never = [i for i, y in enumerate(ys) if not math.isfinite(y)]
+        kwargs = {}
+        if colour_values is not None:
+            kwargs = dict(c=[colour_values[i] for i in settled], cmap="viridis")
+        scatter = ax.scatter([xs[i] for i in settled], [ys[i] for i in settled], **kwargs) \
+            if settled else scatter
+        if never:
+            ax.scatter([xs[i] for i in never], [top] * len(never), marker="x", color="red",
+                       label="never settles")
+            ax.legend(fontsize=7)
+        ax.set_xlabel(x_key)
+        ax.set_title(f"direction {j}")
+    panels[0].set_ylabel("settling into 0.5 m (s)")
+    if c_key and scatter is not None and colour_values is not None:
+        fig.colorbar(scatter, ax=list(panels), label=c_key)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def summary(rows: list[dict]) -> str:
+    failed = [r for r in rows if r["status"] != "ok"]
+    return (f"{len(rows)} cases: {len(rows) - len(failed)} ran to the end, "
+            f"{len(failed)} failed")
+
+
+def progress_printer(total: int, wanted: bool | None):
+    """A callback that advances a tqdm bar per finished case (on a terminal), or None."""
+    if wanted is None:
+        wanted = sys.stderr.isatty()
+    if not wanted:
+        return None, None
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return None, None
+    bar = tqdm(total=total, unit="case", desc="sweep", leave=False, file=sys.stderr)
+    return (lambda row: bar.update(1)), bar
