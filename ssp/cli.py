@@ -375,6 +375,8 @@ def cmd_sweep(args) -> int:
     if args.scheduler is not None and args.workers is not None:
         raise UserError("sweep: --scheduler and --workers exclude each other (the "
                         "cluster at the address has its own workers)")
+    if args.workers != 0:
+        sweep.require_dask()
     settings = _settings(args)
     _, system = _load(args, build=not args.no_build, settings=settings)
     for swap in args.swap:

@@ -268,6 +268,14 @@ def run_on_client(client, system, settings, cases: list[Case], on_done=None) -> 
     return [rows[case.number] for case in cases]
 
 
+def require_dask() -> None:
+    """A UserError naming the extra to install when Dask distributed is missing."""
+    try:
+        import dask.distributed  # noqa: F401
+    except ImportError:
+        raise UserError(f"sweep: Dask distributed is not installed; {INSTALL_HINT}") from None
+
+
 def local_cluster(workers: int):
     """A LocalCluster of ``workers`` single-threaded worker processes, and its client."""
     import logging
@@ -277,7 +285,7 @@ def local_cluster(workers: int):
     except ImportError:
         raise UserError(f"sweep: Dask distributed is not installed; {INSTALL_HINT}") from None
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+                           dashboard_address=":0", silence_logs=logging.ERROR)
     return cluster, Client(cluster)
 
 
