@@ -12,6 +12,7 @@ law through the box projection of eq. (40).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Mapping
 
@@ -69,7 +70,7 @@ class AfftcGains:
 
 def r_of_t(t: float, r_decay: float) -> float:
     """r(t) = e^{-r_decay t} (SPEC section 3), floored at e^{-700}."""
-    return float(np.exp(max(-r_decay * t, _LOG_R_FLOOR)))
+    return math.exp(max(-r_decay * t, _LOG_R_FLOOR))
 
 
 def sliding_variable(vel, slope, c_pi, length):
@@ -91,10 +92,17 @@ def project_box(theta, rate, lo, hi):
     return np.where(outward, 0.0, rate)
 
 
+def _clip(x, lo, hi):
+    """np.clip's values for finite bounds, as two ufuncs (np.clip's Python layers cost
+    more than the arithmetic on these (3,) and (3, 3) arrays)."""
+    return np.minimum(np.maximum(x, lo), hi)
+
+
 def adaptive_rates(g: AfftcGains, state: dict, s, y, w, gr, gl, eps_sq):
     """Right-hand sides of eqs. (28)-(39) at the current signals and estimates."""
     d_lambda = g.z * s**2 / (4.0 * g.iota * eps_sq) - g.epsilon * state["lambda_hat"]  # (28)-(30)
-    nu = np.stack([w, -gr, -gl], axis=1)                                  # nu_j, after eq. (15)
+    nu = np.empty((len(w), 3))                                            # nu_j, after eq. (15)
+    nu[:, 0], nu[:, 1], nu[:, 2] = w, -gr, -gl
     d_theta = project_box(state["theta_hat"],                             # eqs. (31)-(33), (40)
                           g.delta[:, None] * s[:, None] * nu - state["theta_hat"],
                           g.theta_min, g.theta_max)
@@ -152,7 +160,7 @@ class AfftcController:
         rates = adaptive_rates(g, st, s, y, w, gr, gl, eps_sq)
         for key, rate in rates.items():                                   # forward Euler
             st[key] = st[key] + h * rate
-        st["theta_hat"] = np.clip(st["theta_hat"], g.theta_min, g.theta_max)   # eq. (40)
+        st["theta_hat"] = _clip(st["theta_hat"], g.theta_min, g.theta_max)    # eq. (40)
         self.command, self.pi, self.pi_rate, self.s = w, pi, pi_rate, s
 
     def monitors(self) -> np.ndarray:

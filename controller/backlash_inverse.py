@@ -42,12 +42,15 @@ class SmoothInverse:
 
     def __init__(self, p: np.ndarray):
         self.p = np.asarray(p, dtype=float)
+        self._limit = _ARG_LIMIT / self.p
 
     def reset(self) -> None:
         pass
 
     def __call__(self, pi, pi_rate, theta):
-        gr, gl = g_right(pi_rate, self.p), g_left(pi_rate, self.p)
+        # g_right and g_left of one tanh (the same values as calling both)
+        th = np.tanh(self.p * np.minimum(np.maximum(pi_rate, -self._limit), self._limit))
+        gr, gl = 0.5 * (1.0 + th), 0.5 * (1.0 - th)
         return inverse_command(pi, theta, gr, gl), gr, gl
 
 

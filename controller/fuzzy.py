@@ -22,6 +22,9 @@ CENTRES = np.array([-1.0, 0.0, 1.0, 2.0, 3.0])
 N_RULES = CENTRES.size
 N_INPUTS = 5
 
+_TWO_CENTRES = 2.0 * CENTRES
+_CENTRES_SQ = CENTRES**2
+
 # Shifted logits below this are clamped before exp(): exp(-700) ~ 1e-304 is still a normal
 # double, so no underflow is raised; the clamped rule's weight is negligible anyway.
 _LOGIT_FLOOR = -700.0
@@ -45,12 +48,13 @@ def fuzzy_basis(a: np.ndarray) -> np.ndarray:
     ``a`` has the n inputs in its last axis (shape (3, 5) for the three directions).
     """
     a = np.asarray(a, dtype=float)
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise ValueError(f"fuzzy inputs must be finite, got {a!r}")
     n = a.shape[-1]
-    s = np.clip(a.sum(axis=-1), -_SUM_LIMIT, _SUM_LIMIT)[..., None]
+    # ufuncs rather than np.clip: the same values, without np.clip's Python layers
+    s = np.minimum(np.maximum(a.sum(axis=-1), -_SUM_LIMIT), _SUM_LIMIT)[..., None]
     # log prod_i mu_l(a_i) up to the rule-independent term -sum a_i^2, eq. (55)
-    logits = 2.0 * CENTRES * s - n * CENTRES**2
+    logits = _TWO_CENTRES * s - n * _CENTRES_SQ
     shifted = logits - logits.max(axis=-1, keepdims=True)
     weights = np.exp(np.maximum(shifted, _LOGIT_FLOOR))
     return weights / weights.sum(axis=-1, keepdims=True)   # eq. (56)

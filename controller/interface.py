@@ -78,7 +78,7 @@ class Measurements:
         meas = np.asarray(meas, dtype=float)
         if meas.shape != (12,):
             raise ValueError(f"measurement vector must have shape (12,), got {meas.shape}")
-        if not np.all(np.isfinite(meas)):
+        if not np.isfinite(meas).all():
             bad = [MEASUREMENT_NAMES[i] for i in np.flatnonzero(~np.isfinite(meas))]
             raise ValueError(f"non-finite measurement at t = {t!r}: {', '.join(bad)}")
         pos, vel, slope, slope_rate = meas[0:3], meas[3:6], meas[6:9], meas[9:12]

@@ -98,18 +98,38 @@ class TableSlave(Fmi2Slave):
             raise ValueError(f"{type(self).__name__}: duplicate variable names")
         self.input_names = [r.name for r in rows if r.causality == "input"]
         self.output_names = [r.name for r in rows if r.causality == "output"]
-        self.inputs = np.array([r.start for r in rows if r.causality == "input"], dtype=float)
-        self.outputs = np.zeros(len(self.output_names))
+        # inputs and outputs are views of one array, so that get_real/set_real move a
+        # whole list of value references with one take/put (see get_real)
+        n_in = len(self.input_names)
+        self._io = np.zeros(n_in + len(self.output_names))
+        self.inputs = self._io[:n_in]
+        self.outputs = self._io[n_in:]
+        self.inputs[:] = [r.start for r in rows if r.causality == "input"]
         self.parameters: dict[str, float] = {
             r.name: r.start for r in rows if r.causality == "parameter"
         }
         self.parameters_changed = False
         self.start_time = 0.0
         self._rows = rows
+        self._by_name = {r.name: r for r in rows}
         input_index = {n: i for i, n in enumerate(self.input_names)}
         output_index = {n: i for i, n in enumerate(self.output_names)}
         for row in rows:
             self.register_variable(self._make_variable(row, input_index, output_index))
+        # value reference -> position in self._io of every Real input/output (get_real)
+        # and of every Real input (set_real); others go through pythonfmu's loops
+        self._get_slot: dict[int, int] = {}
+        self._set_slot: dict[int, int] = {}
+        for vr, var in self.vars.items():
+            row = self._by_name[var.name]
+            if row.integer or row.causality not in ("input", "output"):
+                continue
+            if row.causality == "input":
+                self._get_slot[vr] = self._set_slot[vr] = input_index[row.name]
+            else:
+                self._get_slot[vr] = n_in + output_index[row.name]
+        self._get_index: dict[tuple, np.ndarray | None] = {}
+        self._set_index: dict[tuple, np.ndarray | None] = {}
 
     # -- registration -------------------------------------------------------------
 
@@ -133,6 +153,38 @@ class TableSlave(Fmi2Slave):
                         getter=lambda: self.parameters[row.name],
                         setter=lambda v: self._set_parameter(row.name, v))
         raise ValueError(f"{row.name}: unknown causality {row.causality!r}")
+
+    # -- vectorised access ----------------------------------------------------------
+    # pythonfmu's get_real/set_real loop over the value references with an isinstance
+    # check and a getter call per variable. A list of Real inputs/outputs is moved here
+    # with one take/put of self._io; its index array is cached per list of references
+    # (an importer asks for the same lists every step). Anything else (parameters,
+    # Integer variables, unknown references, setting an output) takes pythonfmu's path,
+    # with its checks and errors.
+
+    _INDEX_CACHE_SIZE = 64
+
+    def _index(self, vrs, slots: dict, cache: dict):
+        key = tuple(vrs)
+        index = cache.get(key, False)
+        if index is False:
+            found = [slots.get(vr, -1) for vr in key]
+            index = None if -1 in found else np.array(found, dtype=np.intp)
+            if len(cache) < self._INDEX_CACHE_SIZE:
+                cache[key] = index
+        return index
+
+    def get_real(self, vrs):
+        index = self._index(vrs, self._get_slot, self._get_index)
+        if index is None:
+            return super().get_real(vrs)
+        return self._io.take(index).tolist()
+
+    def set_real(self, vrs, values):
+        index = self._index(vrs, self._set_slot, self._set_index)
+        if index is None or len(values) != len(index):
+            return super().set_real(vrs, values)
+        self._io.put(index, values)
 
     def _set_parameter(self, name: str, value) -> None:
         self.parameters[name] = value
@@ -188,15 +240,16 @@ class TableSlave(Fmi2Slave):
     def _step(self, current_time, step_size):
         if not step_size > 0.0:
             raise SlaveError(f"communication step = {step_size!r}: must be positive")
-        for name, value in zip(self.input_names, self.inputs):
-            if not math.isfinite(value):
-                raise SlaveError(f"input '{name}' = {value!r} is not finite")
+        if not np.isfinite(self.inputs).all():
+            for name, value in zip(self.input_names, self.inputs.tolist()):
+                if not math.isfinite(value):
+                    raise SlaveError(f"input '{name}' = {value!r} is not finite")
         if self.parameters_changed:
             self.check_finite_parameters()
             self.retune_core()
             self.parameters_changed = False
         self.step_core(float(current_time), float(step_size))
-        if not np.all(np.isfinite(self.outputs)):
+        if not np.isfinite(self.outputs).all():
             bad = self.output_names[int(np.flatnonzero(~np.isfinite(self.outputs))[0])]
             raise SlaveError(f"output '{bad}' became non-finite")
         return True

@@ -87,3 +87,32 @@ def test_errors_leave_reference_counts_balanced(toy_fmu, tmp_path):
         gc.collect()
     # one reference is kept per error (the instance, its class, its queue), never fewer
     assert sys.getrefcount(cls) == healthy + 6
+
+
+def test_vectorised_get_and_set_real_match_pythonfmu(monkeypatch):
+    """get_real/set_real take one take/put for Real inputs and outputs and fall back to
+    pythonfmu's loops (and its errors) for anything else."""
+    from pythonfmu import Fmi2Slave
+
+    monkeypatch.syspath_prepend(str(HERE.parent / "fmus"))
+    monkeypatch.syspath_prepend(str(HERE / "data"))
+    from toy_gain import toy_gain
+
+    slave = toy_gain(instance_name="toy")
+    vr = {var.name: var.value_reference for var in slave.vars.values()}
+    slave.set_real([vr["u"]], [1.5])
+    slave.outputs[0] = 7.0
+    for vrs in ([vr["u"]], [vr["y"], vr["u"]], [vr["gain"], vr["y"]], [vr["y"]] * 3):
+        assert slave.get_real(vrs) == Fmi2Slave.get_real(slave, vrs)
+        assert slave.get_real(vrs) == Fmi2Slave.get_real(slave, vrs)   # cached index
+    assert slave.get_real([vr["y"], vr["u"]]) == [7.0, 1.5]
+    assert all(type(x) is float for x in slave.get_real([vr["u"], vr["y"]]))
+    slave.set_real([vr["gain"], vr["u"]], [3.0, -2.0])                 # mixed: pythonfmu
+    assert slave.parameters["gain"] == 3.0 and slave.inputs[0] == -2.0
+    assert slave.parameters_changed
+    with pytest.raises(TypeError):
+        slave.get_real([vr["cells"]])                                  # an Integer
+    with pytest.raises(TypeError):
+        slave.set_real([vr["y"]], [1.0])                               # an output
+    with pytest.raises(KeyError):
+        slave.get_real([99])
