@@ -48,15 +48,15 @@ def last_max(tips):
 
 @pytest.fixture(scope="module")
 def default_runs():
-    """The plant's default scenario (paper disturbances, faults and the current load)."""
+    """The plant's default scenario: the paper's disturbances and faults and the current
+    load; the uncontrolled tip keeps swinging at about 4 m as in the paper's Fig. 2."""
     return {v: closed_loop(v) for v in
             ("none", "afftc", "afftc_nonsmooth", "afftc_no_inverse", "pd")}
 
 
 @pytest.fixture(scope="module")
 def calm_runs():
-    """The same without the distributed current load (Phi = 0), where the uncontrolled tip
-    keeps swinging at about 4 m as in the paper's Fig. 2."""
+    """The same without the distributed current load (Phi = 0)."""
     return {v: closed_loop(v, {"current_load": 0.0}) for v in ("none", "afftc")}
 
 
@@ -70,9 +70,9 @@ def test_every_variant_stays_finite_and_bounded(default_runs):
 
 
 def test_afftc_reduces_the_offset_below_no_control(default_runs, calm_runs):
-    # measured: default scenario none 1.31 / 1.31 / 4.05 m, afftc 0.77 / 0.77 / 0.067 m;
-    # Phi = 0: none 4.44 / 4.44 / 4.04 m, afftc 0.65 / 0.65 / 0.058 m (last 20 s)
-    for runs, transverse in ((default_runs, 0.7), (calm_runs, 0.2)):
+    # measured (last 20 s): default scenario none 4.60 / 4.60 / 4.04 m, afftc 0.77 / 0.77 /
+    # 0.077 m; Phi = 0: none 4.44 / 4.44 / 4.04 m, afftc 0.65 / 0.65 / 0.058 m
+    for runs, transverse in ((default_runs, 0.2), (calm_runs, 0.2)):
         none, afftc = last_max(runs["none"][0]), last_max(runs["afftc"][0])
         assert np.all(afftc[:2] < transverse * none[:2]), (afftc, none)
         assert afftc[2] < 0.05 * none[2], (afftc, none)
