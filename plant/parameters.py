@@ -52,6 +52,9 @@ class RiserParameters:
     #                                          1: Morison drag of the relative velocity
     # numerics
     stability_safety: float = 0.8            # internal dt = safety * explicit stability limit
+    integrator: int = 0                      # 0: explicit velocity Verlet; 1: IMEX, the
+    #                                          linear stiffness implicit (plant/README.md)
+    implicit_step: float = 0.03              # largest internal step of the IMEX integrator, s
 
     def validate(self) -> None:
         """Raise ``ParameterError`` naming the first field that is not acceptable."""
@@ -62,6 +65,11 @@ class RiserParameters:
                     raise ParameterError(f.name, value, "must be an integer")
                 if value < 2:
                     raise ParameterError(f.name, value, "must be an integer >= 2")
+                continue
+            if f.name == "integrator":
+                if isinstance(value, bool) or not isinstance(value, numbers.Integral) \
+                        or value not in INTEGRATORS:
+                    raise ParameterError(f.name, value, "must be 0 (explicit) or 1 (IMEX)")
                 continue
             if isinstance(value, bool) or not isinstance(value, numbers.Real):
                 raise ParameterError(f.name, value, "must be a real number")
@@ -80,7 +88,11 @@ class RiserParameters:
 
 
 _POSITIVE = frozenset({"L", "rho", "T", "EA", "EI", "m", "water_density", "outer_diameter",
-                       "current_period"})
+                       "current_period", "implicit_step"})
+
+#: Values of the ``integrator`` parameter.
+EXPLICIT, IMEX = 0, 1
+INTEGRATORS = {EXPLICIT: "explicit velocity Verlet", IMEX: "IMEX (implicit linear stiffness)"}
 
 _UNITS_AND_MEANING: dict[str, tuple[str, str]] = {
     "L": ("m", "riser length"),
@@ -104,7 +116,11 @@ _UNITS_AND_MEANING: dict[str, tuple[str, str]] = {
     "current_heading": ("rad", "current direction in the d-e plane, from the d axis"),
     "drag_relative_velocity": ("1", "weight a of the riser velocity in the drag's relative "
                                "velocity U - a v (0 = current alone, 1 = full Morison)"),
-    "stability_safety": ("1", "internal step as a fraction of the explicit stability limit"),
+    "stability_safety": ("1", "internal step as a fraction of the stability limit of the "
+                         "explicitly treated forces"),
+    "integrator": ("1", "time integrator: 0 = explicit velocity Verlet, 1 = IMEX (linear "
+                   "stiffness implicit midpoint, nonlinear remainder explicit)"),
+    "implicit_step": ("s", "largest internal step of the IMEX integrator (accuracy bound)"),
 }
 
 #: (fmi_name, default, unit, description) for every plant parameter, in field order.

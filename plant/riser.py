@@ -4,16 +4,26 @@ The conservative forces are the exact gradient of a discrete energy (SPEC sectio
 the free system conserves that energy up to the integrator's bounded O(dt^2) error; the
 vessel disturbance Gamma, the model uncertainty Theta, the ocean-current load Phi and the
 control force act at the tip (Phi along the riser) as explicit non-conservative forces.
-Time integration is velocity Verlet with as many equal internal steps per communication
-step as the explicit stability limit needs. See plant/README.md.
+Two time integrators (parameter ``integrator``), both with as many equal internal steps
+per communication step as they need:
+
+- explicit velocity Verlet, the step from the stability limit of the grid (wave speeds);
+- IMEX: the linear stiffness (tension, axial stiffness, bending) by the implicit midpoint
+  rule, unconditionally stable and exactly energy-conserving for that part, with the
+  small nonlinear remainder and the tip forces as explicit kicks around it; the step
+  from accuracy (``implicit_step``) and from the stability of the explicit remainder,
+  which is about 1/sqrt(strain + slope) times the wave-speed limit.
+
+See plant/README.md.
 """
 from __future__ import annotations
 
 import math
 
 import numpy as np
+from scipy.linalg import lapack
 
-from .parameters import ParameterError, RiserParameters
+from .parameters import IMEX, ParameterError, RiserParameters
 
 DIRECTIONS: tuple[str, ...] = ("d", "e", "f")
 
@@ -80,7 +90,15 @@ class RiserModel:
         self._inv_mass = np.zeros(n + 1)
         self._inv_mass[1:] = 1.0 / mass[1:]
 
-        self.dt_internal = p.stability_safety * self._stability_limit()
+        self._imex = p.integrator == IMEX
+        if self._imex:
+            # the state-dependent limit of the explicit remainder is applied in step()
+            self.dt_internal = min(p.implicit_step,
+                                   p.stability_safety * self._imex_static_limit())
+        else:
+            self.dt_internal = p.stability_safety * self._stability_limit()
+        #: internal step of the last communication step (s)
+        self.dt_last = self.dt_internal
 
         # ocean current (Morison drag): mean profile times heading, lumped at the nodes
         drag_on = p.current_load != 0.0 and p.drag_coefficient != 0.0
@@ -136,6 +154,40 @@ class RiserModel:
             limit = min(limit, 2.0 / rate)
         return limit
 
+    def _imex_static_limit(self) -> float:
+        """Stability limit of the explicit tip and drag forces of the IMEX integrator:
+        2 / omega of the tip stiffness of Theta and of Gamma's position term on the tip
+        mass, and the drag limit of ``_stability_limit``. The state-dependent limit of
+        the nonlinear remainder is ``_remainder_limit``."""
+        p, dz = self.params, self._dz
+        k_tip = abs(p.model_uncertainty) * ((p.T + 2.0 * p.EA) / dz + p.EI / dz**3) \
+            + abs(p.vessel_disturbance) * float(_GAMMA_GAIN.max())
+        limit = math.inf
+        if k_tip > 0.0:
+            limit = 2.0 / math.sqrt(k_tip / self._mass[self._n])
+        u_peak = max(abs(p.current_speed_surface), abs(p.current_speed_seabed)) \
+            + abs(p.current_oscillation)
+        rate = abs(p.current_load * p.drag_relative_velocity) * p.water_density \
+            * p.drag_coefficient * p.outer_diameter * 2.0 * u_peak / p.rho
+        if rate > 0.0:
+            limit = min(limit, 2.0 / rate)
+        return limit
+
+    def _remainder_limit(self) -> float:
+        """2 / omega_max of the explicit nonlinear remainder at the current state.
+
+        Per segment the Hessian of EA/2 (f' g + g^2/4), g = d'^2 + e'^2, in the slopes
+        (d', e', f') is EA [[eps + d'^2, d'e', d'], [d'e', eps + e'^2, e'], [d', e', 0]];
+        its rows sum to at most EA (|eps| + 1.5 g + |d'| + |e'|) <= EA (|eps| + 1.5 g
+        + sqrt(2 g)) =: H, and the nodal Gershgorin bound is omega^2 <= 4 H / (rho dz^2),
+        so the limit is dz sqrt(rho / H). Maxima are taken separately (an upper bound).
+        """
+        p, dz = self.params, self._dz
+        tau = self._tau
+        g = float(self._dl_g.max()) / dz**2                  # max of d'^2 + e'^2
+        h = max(float(tau.max()), -float(tau.min())) + p.EA * (1.5 * g + math.sqrt(2.0 * g))
+        return dz * math.sqrt(p.rho / h) if h > 0.0 else math.inf
+
     def _build_workspace(self) -> None:
         """Preallocated buffers and views for the fast path.
 
@@ -173,6 +225,12 @@ class RiserModel:
         self._seg_rows_de = self._seg[:2]
         self._seg_hi, self._seg_lo = segf[1:], segf[:-1]
         self._seg_f_in = self._seg[2, :n]
+        # EA eps_k: the f-row segment force of the explicit scheme; the IMEX remainder
+        # puts only its nonlinear part in that row, so it keeps EA eps apart
+        self._tau = np.zeros(m) if self._imex else self._seg_f
+        self._coef_nl = 0.5 * p.EA / dz**2
+        self._mid = np.zeros(3 * m)
+        self._factors: dict[float, tuple] = {}
         self._ten = np.zeros(m)
         self._ten_in = self._ten[:n]
         # EI kappa_i at nodes i = 0..N of d and e (0 at both ends, eq. (7)) and dz * shear
@@ -211,8 +269,11 @@ class RiserModel:
         self._set_half_dt(0.5 * self.dt_internal)
 
     def _set_half_dt(self, half_dt: float) -> None:
-        """Fold dt/2 and 1/M (and 1/dz for the d, e rows) into the acceleration scales."""
+        """Fold dt/2 and 1/M (and 1/dz for the d, e rows) into the acceleration scales;
+        for IMEX also pick (or make) the factorisation for dt."""
         self._half_dt = half_dt
+        if self._imex:
+            self._factor = self._factorisation(2.0 * half_dt)
         scale = np.empty((3, self._n + 1))
         scale[:] = half_dt * self._inv_mass
         scale[:2] /= self._dz
@@ -221,6 +282,101 @@ class RiserModel:
         self._gamma_v = self._acc_scale_tip * self._gamma_gain
         self._gamma_implicit = 1.0 / (1.0 - self._gamma_v)
         self._drag_half = half_dt * self._drag_acc
+
+    # ------------------------------------------------------------------ IMEX parts
+    def linear_stiffness(self) -> tuple[np.ndarray, np.ndarray]:
+        """Bands of the linear stiffness K (N/m) of one direction block, nodes 0..N:
+        (transverse d and e, shape (3, N+1), axial f, shape (2, N+1)); row k holds the
+        k-th super-diagonal, left-aligned (row 0 the diagonal).
+
+        K is the Hessian of the quadratic part of the discrete energy,
+        sum_k dz [EA/2 f'_k^2 + T/2 (d'_k^2 + e'_k^2)] + sum_i dz EI/2 kappa_i^2, so -K q is
+        the conservative force with eps replaced by f' and EA eps + T by T. The rows and
+        columns of the pinned node 0 are zero.
+        """
+        from scipy import sparse
+
+        p, n, dz = self.params, self._n, self._dz
+        m = n + 1
+        one = np.ones(n)
+        diff = sparse.diags([-one, one], [0, 1], shape=(n, m))          # segments
+        curv = sparse.diags([one[1:], -2.0 * one[1:], one[1:]], [0, 1, 2],
+                            shape=(n - 1, m))                            # nodes 1..N-1
+        free = sparse.diags(np.r_[0.0, np.ones(n)])                      # node 0 pinned
+        lap = free @ (diff.T @ diff) @ free
+        bend = free @ (curv.T @ curv) @ free
+        transverse = (p.T / dz) * lap + (p.EI / dz**3) * bend
+        axial = (p.EA / dz) * lap
+        bands_t = np.zeros((3, m))
+        bands_a = np.zeros((2, m))
+        for k in range(3):
+            bands_t[k, :m - k] = transverse.diagonal(k)
+        for k in range(2):
+            bands_a[k, :m - k] = axial.diagonal(k)
+        return bands_t, bands_a
+
+    def _factorisation(self, dt: float) -> tuple:
+        """Cholesky factors of A = M + dt^2/4 K (banded: d and e share one, f is
+        tridiagonal), node 0 an identity row; cached per dt."""
+        found = self._factors.get(dt)
+        if found is not None:
+            return found
+        if len(self._factors) >= 8:
+            self._factors.clear()
+        n = self._n
+        transverse, axial = self.linear_stiffness()
+        c = 0.25 * dt * dt
+        mass = self._mass.copy()
+        mass[0] = 1.0                               # node 0: the identity row, x_0 = 0
+        ab = np.zeros((3, n + 1))                   # LAPACK upper band storage, kd = 2
+        ab[2] = mass + c * transverse[0]
+        ab[1, 1:] = c * transverse[1, :n]
+        ab[0, 2:] = c * transverse[2, :n - 1]
+        fac_de, info = lapack.dpbtrf(ab)
+        if info != 0:
+            raise FloatingPointError(f"IMEX factorisation failed (dpbtrf info {info})")
+        fac_d, fac_e, info = lapack.dpttrf(mass + c * axial[0], c * axial[1, :n])
+        if info != 0:
+            raise FloatingPointError(f"IMEX factorisation failed (dpttrf info {info})")
+        found = self._factors[dt] = (fac_de, fac_d, fac_e)
+        return found
+
+    def _remainder(self) -> np.ndarray:
+        """The nonlinear remainder of the conservative force, -dV/dq - (-K q), d and e
+        rows times dz, into and returned as ``self._acc`` (unscaled); also leaves EA eps
+        in ``self._tau`` and EI kappa in ``self._kap`` (energy, Theta).
+
+        With eps = f' + g/2, g = d'^2 + e'^2, the segment forces less their linear parts
+        are EA eps d' (d, e) and EA g / 2 (f); bending is linear and entirely implicit.
+        """
+        np.subtract(self._q_hi, self._q_lo, out=self._dl_q)           # q_k - q_{k-1}
+        np.multiply(self._dl_de, self._dl_de, out=self._sq)
+        np.add(self._sq_d_in, self._sq_e_in, out=self._dl_g_in)
+        np.dot(self._coef_f, self._dl, out=self._tau)                  # EA eps_k
+        np.multiply(self._dl[:2], self._tau, out=self._seg_rows_de)    # dz EA eps d'
+        np.multiply(self._dl_g, self._coef_nl, out=self._seg_f)        # EA g / 2
+        np.subtract(self._dl_de_hi, self._dl_de_lo, out=self._kap_to)
+        np.multiply(self._kap, self._kap_mask, out=self._kap)         # EI kappa_i
+        np.subtract(self._seg_hi, self._seg_lo, out=self._acc_to)
+        return self._acc
+
+    def _linear_flow(self) -> None:
+        """The implicit midpoint rule over dt for M q'' = -K q (node 0 stays 0):
+        A q_mid = M (q + dt/2 v), A = M + dt^2/4 K; q <- 2 q_mid - q,
+        v <- 4 (q_mid - q) / dt - v. Exactly conserves v.M v / 2 + q.K q / 2."""
+        qf, vf, mid, buf = self._qf, self._vf, self._mid, self._buf
+        fac_de, fac_d, fac_e = self._factor
+        np.multiply(vf, self._half_dt, out=mid)
+        np.add(mid, qf, out=mid)
+        np.multiply(mid, self._mass3, out=mid)
+        rows = mid.reshape(3, -1)
+        lapack.dpbtrs(fac_de, rows[:2].T, overwrite_b=1)          # in place: q_mid
+        lapack.dpttrs(fac_d, fac_e, rows[2], overwrite_b=1)
+        np.subtract(mid, qf, out=mid)                              # q_mid - q
+        np.multiply(mid, 2.0 / self._half_dt, out=buf)
+        np.subtract(buf, vf, out=vf)
+        np.multiply(mid, 2.0, out=mid)
+        np.add(qf, mid, out=qf)
 
     # ------------------------------------------------------------------ state
     @property
@@ -303,7 +459,10 @@ class RiserModel:
         """dt/2 times the accelerations that depend on (q, t) only, into ``self._acc``: the
         conservative forces and, at the tip, the control force u (held over the step),
         Theta and the position/time part of Gamma."""
-        self._conservative()
+        if self._imex:
+            self._remainder()
+        else:
+            self._conservative()
         np.multiply(self._accf, self._acc_scale, out=self._accf)
         tip = self._tip_force()
         c = self._acc_scale_tip
@@ -402,9 +561,13 @@ class RiserModel:
             if not math.isfinite(x):
                 raise ValueError(f"input 'force_{DIRECTIONS[j]}' = {x!r}: must be finite")
 
+        dt_max = self.dt_internal
+        if self._imex:
+            dt_max = min(dt_max, self.params.stability_safety * self._remainder_limit())
         # a small relative tolerance so that h = 3.0000000001 dt_max still takes 3 steps
-        n_sub = max(1, math.ceil(h / self.dt_internal * (1.0 - 1e-9)))
+        n_sub = max(1, math.ceil(h / dt_max * (1.0 - 1e-9)))
         dt = h / n_sub
+        self.dt_last = dt
         if 0.5 * dt != self._half_dt:
             self._u = u
             self._set_half_dt(0.5 * dt)
@@ -418,14 +581,18 @@ class RiserModel:
             np.add(self._acc_tip, tip3, out=self._acc_tip)
         qf, vf, buf = self._qf, self._vf, self._buf
         kick, kick_implicit, position_acc = self._kick, self._kick_implicit, self._position_acc
+        flow = self._linear_flow if self._imex else None
         t0 = self.t
         k = 0
         try:
             with np.errstate(over="raise", invalid="raise", divide="raise", under="ignore"):
                 for k in range(n_sub):
                     kick(t0 + k * dt)
-                    np.multiply(vf, dt, out=buf)                      # drift
-                    np.add(qf, buf, out=qf)
+                    if flow is None:
+                        np.multiply(vf, dt, out=buf)                  # drift
+                        np.add(qf, buf, out=qf)
+                    else:
+                        flow()                                        # implicit linear part
                     self.t = t0 + (k + 1) * dt
                     position_acc()
                     kick_implicit(self.t)
@@ -464,7 +631,7 @@ class RiserModel:
         + sum_{i=1}^{N-1} dz EI/2 (kappa_d,i^2 + kappa_e,i^2)  (paper eq. (42)),
         from the workspace, which always matches the current state."""
         p, dz = self.params, self._dz
-        tau, kap = self._seg_f, self._kap
+        tau, kap = self._tau, self._kap
         return (0.5 * dz / p.EA) * float(np.dot(tau, tau)) \
             + (0.5 * p.T / dz) * float(self._dl_g.sum()) \
             + (0.5 * dz / p.EI) * float(np.dot(kap, kap))

@@ -1,16 +1,18 @@
 """Riser plant core: analytic reference figures first (SPEC section 1), then the scenario,
-the discrete energy, and the error paths."""
+the discrete energy, and the error paths. The physics tests run with both integrators
+(explicit velocity Verlet and IMEX)."""
 import math
 
 import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from plant import (OUTPUT_NAMES, OUTPUT_UNITS, DivergenceError, ParameterError, RiserModel,
-                   RiserParameters)
+from plant import (EXPLICIT, IMEX, OUTPUT_NAMES, OUTPUT_UNITS, DivergenceError, ParameterError,
+                   RiserModel, RiserParameters)
 
 FREE = dict(vessel_disturbance=0.0, model_uncertainty=0.0, current_load=0.0)
 P0 = RiserParameters()
+INTEGRATORS = pytest.mark.parametrize("integrator", [EXPLICIT, IMEX], ids=["explicit", "imex"])
 
 
 def tip_mass_root(p: RiserParameters = P0) -> float:
@@ -46,12 +48,14 @@ def crossing_period(t: np.ndarray, x: np.ndarray) -> float:
     return 2.0 * np.polyfit(np.arange(len(tc)), tc, 1)[0]
 
 
-@pytest.fixture(scope="module")
-def free_runs():
-    """Free system, 0.01 m initial offset, 160 s at h = 0.06 s, for several grids."""
+@pytest.fixture(scope="module", params=[EXPLICIT, IMEX], ids=["explicit", "imex"])
+def free_runs(request):
+    """Free system, 0.01 m initial offset, 160 s at h = 0.06 s, for several grids, with
+    each integrator."""
     out = {}
     for n in (10, 20, 40, 80):
-        model = RiserModel(RiserParameters(n_segments=n, initial_tip_offset=0.01, **FREE))
+        model = RiserModel(RiserParameters(n_segments=n, initial_tip_offset=0.01,
+                                           integrator=request.param, **FREE))
         out[n] = run(model, 160.0, 0.06)
     return out
 
@@ -87,17 +91,19 @@ def test_free_energy_is_conserved(free_runs):
     assert drift < 1e-5
 
 
-def test_free_energy_conserved_at_large_amplitude():
+@INTEGRATORS
+def test_free_energy_conserved_at_large_amplitude(integrator):
     """Paper's 4 m initial offset: the nonlinear axial-transverse coupling is exercised."""
-    model = RiserModel(RiserParameters(**FREE))
+    model = RiserModel(RiserParameters(integrator=integrator, **FREE))
     _, _, energy = run(model, 120.0, 0.06)
     assert np.abs(energy - energy[0]).max() / energy[0] < 1e-5
 
 
 def test_period_error_does_not_grow_with_refinement(free_runs):
     # The errors are ~1e-5..1e-7, where the crossing fit and the O(dt^2) phase error of the
-    # integrator (dt changes with the grid) add noise of order 1e-6; 1e-5 of slack is an
-    # order of magnitude below the 5e-3 acceptance band and still fails a grid that diverges.
+    # integrator (dt changes with the grid for the explicit one) add noise of order 1e-6;
+    # 1e-5 of slack is an order of magnitude below the 5e-3 acceptance band and still
+    # fails a grid that diverges.
     slack = 1e-5
     errors = [period_errors(free_runs[n]) for n in (10, 20, 40, 80)]
     for coarse, fine in zip(errors, errors[1:]):
@@ -130,8 +136,9 @@ def test_static_profile_matches_linear_theory():
     assert not np.allclose(tip, linear, rtol=1e-5)      # the correction is really there
 
 
-def test_static_profile_stays_at_rest():
-    model = RiserModel(RiserParameters(initial_tip_offset=0.0, **FREE))
+@INTEGRATORS
+def test_static_profile_stays_at_rest(integrator):
+    model = RiserModel(RiserParameters(initial_tip_offset=0.0, integrator=integrator, **FREE))
     q_static = exact_static_profile(model, F_STATIC)
     model.set_state(q=q_static)
     v_max = 0.0
@@ -142,11 +149,12 @@ def test_static_profile_stays_at_rest():
     np.testing.assert_allclose(model.q, q_static, atol=1e-9)
 
 
-def test_time_average_from_rest_approaches_static_offset():
+@INTEGRATORS
+def test_time_average_from_rest_approaches_static_offset(integrator):
     # From rest at zero the tip oscillates about the static offset with that amplitude;
     # averaged over 4 transverse (5 axial) periods the residue is the unfinished part of a
     # period, below h / (n T) ~ 4e-4 relative; rtol 2e-3.
-    model = RiserModel(RiserParameters(initial_tip_offset=0.0, **FREE))
+    model = RiserModel(RiserParameters(initial_tip_offset=0.0, integrator=integrator, **FREE))
     static_tip = exact_static_profile(model, F_STATIC)[:, -1]
     h = 0.06
     t, tips, _ = run(model, 160.0, h, F_STATIC)
@@ -158,39 +166,45 @@ def test_time_average_from_rest_approaches_static_offset():
 
 
 # --------------------------------------------------------------- step independence
-def test_communication_step_does_not_change_the_trajectory():
+@INTEGRATORS
+def test_communication_step_does_not_change_the_trajectory(integrator):
     """Paper scenario, h = 0.01, 0.06, 0.5 s, compared at t = 3, 6, ..., 60 s.
 
-    The internal steps are dt = 0.01, 0.02, 0.0208 s. Velocity Verlet is second order; its
-    dominant error is the phase error of the fundamental, A w t (w dt)^2 / 24 per run, so
-    two runs differ by about A w t w^2 |dt_a^2 - dt_b^2| / 24 (~2e-5 m and ~2e-6 m here);
-    the tolerance is three times that bound.
+    The internal steps are dt = 0.01, 0.02, 0.0208 s (explicit) and 0.01, 0.03, 0.0294 s
+    (IMEX). Both are second order; the dominant error is the phase error of the
+    fundamental, A w t (w dt)^2 / c per run, c = 24 for velocity Verlet and 12 for the
+    implicit midpoint rule of the IMEX scheme, so two runs differ by about
+    A w t w^2 |dt_a^2 - dt_b^2| / c (~2e-5 m and ~2e-6 m here); the tolerance is three
+    times that bound.
     """
     t_end, every = 60.0, 3.0
+    c = 24 if integrator == EXPLICIT else 12
     omega = 2 * math.pi / analytic_periods()[0]
     results, dts = {}, {}
     for h in (0.01, 0.06, 0.5):
-        model = RiserModel(P0)
-        n_sub = math.ceil(h / model.dt_internal * (1 - 1e-9))
-        dts[h] = h / n_sub
+        model = RiserModel(RiserParameters(integrator=integrator))
         stride = int(round(every / h))
-        samples = []
+        samples, steps = [], set()
         for k in range(1, int(round(t_end / h)) + 1):
             model.step(np.zeros(3), h)
+            steps.add(model.dt_last)
             if k % stride == 0:
                 samples.append(model.tip())
+        assert len(steps) == 1                      # one internal step throughout
+        dts[h] = steps.pop()
         results[h] = np.array(samples)
     assert len(results[0.5]) == 20
     amplitude = np.abs(results[0.01]).max()
     for a, b in ((0.01, 0.06), (0.06, 0.5)):
-        bound = amplitude * omega * t_end * omega**2 * abs(dts[a]**2 - dts[b]**2) / 24
+        bound = amplitude * omega * t_end * omega**2 * abs(dts[a]**2 - dts[b]**2) / c
         diff = np.abs(results[a] - results[b]).max()
         assert diff < 3 * bound, (a, b, diff, bound)
 
 
 # --------------------------------------------------------------- paper scenario
-def test_paper_scenario_keeps_swinging_and_slowly_grows():
-    model = RiserModel(P0)
+@INTEGRATORS
+def test_paper_scenario_keeps_swinging_and_slowly_grows(integrator):
+    model = RiserModel(RiserParameters(integrator=integrator))
     h = 0.06
     t, tips, energy = run(model, 200.0, h)
     assert np.isfinite(tips).all() and np.isfinite(energy).all()
@@ -203,9 +217,10 @@ def test_paper_scenario_keeps_swinging_and_slowly_grows():
     assert 3.0 < np.abs(tips[last, 2]).max() < 6.0
 
 
-def test_relative_velocity_drag_damps_the_swing():
+@INTEGRATORS
+def test_relative_velocity_drag_damps_the_swing(integrator):
     """With the riser velocity in the drag (full Morison) the current damps the swing."""
-    model = RiserModel(RiserParameters(drag_relative_velocity=1.0))
+    model = RiserModel(RiserParameters(drag_relative_velocity=1.0, integrator=integrator))
     t, tips, _ = run(model, 100.0, 0.06)
     assert np.abs(tips[t >= 60.0, 0]).max() < 0.8 * np.abs(tips[t <= 40.0, 0]).max()
 
@@ -255,9 +270,10 @@ def test_output_table():
     assert len(set(OUTPUT_NAMES)) == 49
 
 
+@INTEGRATORS
 @pytest.mark.parametrize("n", [7, 20])
-def test_outputs_agree_with_accessors(n):
-    model = RiserModel(RiserParameters(n_segments=n))
+def test_outputs_agree_with_accessors(n, integrator):
+    model = RiserModel(RiserParameters(n_segments=n, integrator=integrator))
     for _ in range(20):
         model.step(np.array([1e5, -2e5, 5e4]), 0.06)
     out = model.outputs()
@@ -286,8 +302,9 @@ def test_initial_state_and_reset():
         model.q[0, 1] = 1.0                                 # the state is read-only
 
 
-def test_time_is_accurate_after_many_steps():
-    model = RiserModel(RiserParameters(**FREE))
+@INTEGRATORS
+def test_time_is_accurate_after_many_steps(integrator):
+    model = RiserModel(RiserParameters(integrator=integrator, **FREE))
     for _ in range(1000):
         model.step(np.zeros(3), 0.06)
     assert model.t == pytest.approx(60.0, abs=1e-9)
@@ -302,6 +319,8 @@ BAD = [
     ("L", math.nan), ("EA", math.inf), ("vessel_disturbance", math.nan),
     ("model_uncertainty", math.inf), ("current_load", -math.inf),
     ("initial_tip_offset", math.nan), ("current_heading", math.inf),
+    ("integrator", 2), ("integrator", 1.0), ("integrator", -1), ("implicit_step", 0.0),
+    ("implicit_step", math.nan),
 ]
 
 
