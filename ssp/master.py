@@ -409,6 +409,16 @@ class Simulation:
         chunk = max(1, self.n_steps // 100)
         k = 0
         unit = units[0]
+        # The FMI functions straight through ctypes (fmpy's FMU2Slave methods add a
+        # Python wrapper per call, ~1-2 us, 5-9 % of a riser step); a status above
+        # warning raises as fmpy's wrapper would.
+        y = self.y
+        calls = [(u, u.slave.component, u.slave.dll.fmi2SetReal, u.slave.dll.fmi2DoStep,
+                  u.slave.dll.fmi2GetReal) for u in units]
+
+        def failed(function, status):
+            return FMICallException(function=function, status=status)
+
         try:
             events = self.events
             for k in range(self.n_steps):
@@ -416,18 +426,34 @@ class Simulation:
                 if k in events:
                     self._apply_events(k)
                 if jacobi:
-                    for unit in units:
-                        self._write_inputs(unit)
-                    for unit in units:
-                        unit.slave.fmi2DoStep(unit.slave.component, t, h, 1)
-                    for unit in units:
-                        self._read_outputs(unit)
+                    for unit, c, set_real, do_step, get_real in calls:
+                        if unit.n_in:
+                            y.take(unit.in_src, out=unit.u)
+                            status = set_real(c, unit.in_vr, unit.n_in, unit.in_ptr)
+                            if status > 1:
+                                raise failed("fmi2SetReal", status)
+                    for unit, c, set_real, do_step, get_real in calls:
+                        status = do_step(c, t, h, 1)
+                        if status > 1:
+                            raise failed("fmi2DoStep", status)
+                    for unit, c, set_real, do_step, get_real in calls:
+                        status = get_real(c, unit.out_vr, unit.n_out, unit.out_ptr)
+                        if status > 1:
+                            raise failed("fmi2GetReal", status)
                 else:
-                    for unit in units:
-                        self._write_inputs(unit)
-                        unit.slave.fmi2DoStep(unit.slave.component, t, h, 1)
-                        self._read_outputs(unit)
-                recorder.record(k + 1, self.y)
+                    for unit, c, set_real, do_step, get_real in calls:
+                        if unit.n_in:
+                            y.take(unit.in_src, out=unit.u)
+                            status = set_real(c, unit.in_vr, unit.n_in, unit.in_ptr)
+                            if status > 1:
+                                raise failed("fmi2SetReal", status)
+                        status = do_step(c, t, h, 1)
+                        if status > 1:
+                            raise failed("fmi2DoStep", status)
+                        status = get_real(c, unit.out_vr, unit.n_out, unit.out_ptr)
+                        if status > 1:
+                            raise failed("fmi2GetReal", status)
+                recorder.record(k + 1, y)
                 if bar is not None and (k + 1) % chunk == 0:
                     bar.update(chunk)
         except FMICallException as error:

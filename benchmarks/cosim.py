@@ -1,0 +1,264 @@
+"""Co-simulation against in-process, and our master against libcosim (issue 6).
+
+The paper scenario (ssp/riser.ssd with paper.ssv: 200 s, step 0.06 s, 20 segments, AFFTC,
+all three FMUs) is run, in each repeat and in this order, as:
+
+1. ``in-process``: the three cores (plant, actuator, controller) called in one Python loop,
+   in the master's Gauss-Seidel order, every output recorded each step: the floor;
+2. ``co-simulation``: our master (ssp.master.Simulation, Gauss-Seidel) over the FMUs;
+3. ``master, jacobi``: our master with libcosim's algorithm (Jacobi);
+4. ``bare FMU calls``: the FMI calls the master makes each step (set inputs, doStep, get
+   outputs), on freshly initialised instances, with nothing else: the FMU work;
+5. ``libcosim``: libcosimpy's fixed-step (Jacobi) execution of the same .ssd and FMUs.
+
+Times are of the stepping only (instantiation and initialisation are reported apart);
+each figure is the median over the repeats (the machine is shared: medians, and CPU time
+next to wall time). Printed: seconds, the real-time factor, µs per step, and the ratios
+the issue asks for:
+
+- co-simulation / in-process (goal <= 1.25) and the RTF of the co-simulation (goal >= 200);
+- master overhead per step = (master, jacobi) - (bare FMU calls), against libcosim's
+  overhead = libcosim - (bare FMU calls); libcosim reads only the connected outputs, so
+  its bare FMU work is at most ours and its overhead estimate errs on the small side
+  (goal: ours <= 0.5 x libcosim's).
+
+The in-process loop and the co-simulation must agree (same cores, same order): the
+largest difference of the recorded plant tip is printed.
+
+    python benchmarks/cosim.py [--repeat 5] [--stop 200] [--param plant.integrator=1 ...]
+"""
+from __future__ import annotations
+
+import argparse
+import ctypes
+import shutil
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ssp import builds
+from ssp.master import Settings, Simulation
+from ssp.ssd import load_system
+from ssp.testing import riser_folder
+
+
+def clocks():
+    return time.perf_counter(), time.process_time()
+
+
+def since(start):
+    wall, cpu = clocks()
+    return wall - start[0], cpu - start[1]
+
+
+# -- 1. the in-process loop -------------------------------------------------------------
+
+def in_process_cores(sim: Simulation):
+    """The three cores with the parameters the master would set (FMU defaults, then
+    the .ssv bindings, then --param)."""
+    from actuator import Actuator, ActuatorParameters
+    from controller import make_controller
+    from plant import RiserModel, RiserParameters
+
+    values = {name: {v.name: value for v, value in sim.plan[name]} for name in sim.units}
+    plant_values = dict(values["plant"])
+    for name in ("n_segments", "integrator"):
+        if name in plant_values:
+            plant_values[name] = int(plant_values[name])
+    plant = RiserModel(RiserParameters(**plant_values))
+    actuator = Actuator(ActuatorParameters.from_flat(values["actuator"]))
+    source = Path(sim.system.component("controller").source).stem
+    controller = make_controller(source, values["controller"])
+    return plant, actuator, controller
+
+
+def run_in_process(sim: Simulation):
+    """Gauss-Seidel like the master: controller (plant outputs at t_k), actuator, plant;
+    all 85 outputs recorded per step. Returns (wall, cpu, recorded plant tip_d)."""
+    plant, actuator, controller = in_process_cores(sim)
+    times = sim.times.tolist()
+    steps = np.diff(sim.times).tolist()
+    n = sim.n_steps
+    rows = np.empty((n + 1, 49 + 6 + 30))
+    t0 = times[0]
+    plant.reset(t0)
+    controller.reset(t0)
+    y = plant.outputs()
+    actuator.reset(t0, np.zeros(3))
+    rows[0, :49] = y
+    start = clocks()
+    for k in range(n):
+        t, h = times[k], steps[k]
+        controller.step(t, h, y[:12])
+        command = controller.command
+        monitors = controller.monitors()
+        actuator.step(command, h, t_start=t)
+        force = actuator.force
+        backlash = actuator.backlash
+        plant.step(force, h)
+        y = plant.outputs()
+        row = rows[k + 1]
+        row[:49] = y
+        row[49:52], row[52:55] = force, backlash
+        row[55:58], row[58:] = command, monitors
+    wall, cpu = since(start)
+    return wall, cpu, rows[:, 0]
+
+
+# -- 2, 3. our master -----------------------------------------------------------------
+
+def run_master(system, settings: Settings):
+    with Simulation(system, settings) as sim:
+        start = clocks()
+        sim.initialize()
+        init = since(start)
+        start = clocks()
+        recorder = sim.run()
+        wall, cpu = since(start)
+        tip = recorder.column("plant.tip_d").copy()
+    return wall, cpu, init[0], tip
+
+
+# -- 4. the bare FMU calls ---------------------------------------------------------------
+
+def run_bare(system, settings: Settings):
+    """The master's FMI calls per step (Jacobi order) on initialised instances, inputs
+    held at their initial values, nothing recorded."""
+    with Simulation(system, settings) as sim:
+        sim.initialize()
+        units = list(sim.units.values())
+        calls = []
+        for u in units:
+            dll = u.slave.dll                 # through ctypes, as the master calls them
+            calls.append((dll.fmi2SetReal, dll.fmi2DoStep, dll.fmi2GetReal,
+                          u.slave.component, u))
+        times = sim.times.tolist()
+        steps = np.diff(sim.times).tolist()
+        start = clocks()
+        for k in range(sim.n_steps):
+            t, h = times[k], steps[k]
+            for set_real, do_step, get_real, c, u in calls:
+                set_real(c, u.in_vr, u.n_in, u.in_ptr)
+            for set_real, do_step, get_real, c, u in calls:
+                do_step(c, t, h, 1)
+            for set_real, do_step, get_real, c, u in calls:
+                get_real(c, u.out_vr, u.n_out, u.out_ptr)
+        return since(start)
+
+
+# -- 5. libcosim ------------------------------------------------------------------------
+
+def libcosim_folder(folder: Path, system, params) -> Path:
+    """A loose copy of the system for libcosim, --param values appended to paper.ssv
+    (libcosim applies component bindings only)."""
+    fmus = {c.name: Path(c.source) for c in system.components}
+    ssd = riser_folder(folder, fmus)
+    if params:
+        ssv = folder / "paper.ssv"
+        text = ssv.read_text()
+        extra = ""
+        for _, name, value in params:
+            kind = "Integer" if name in ("n_segments", "integrator") else "Real"
+            extra += (f'    <ssv:Parameter name="{name}"><ssv:{kind} value="{value}"/>'
+                      f"</ssv:Parameter>\n")
+        ssv.write_text(text.replace("  </ssv:Parameters>", extra + "  </ssv:Parameters>"))
+    return ssd
+
+
+def run_libcosim(ssd: Path, n_steps: int):
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+
+    log_output_level(CosimLogLevel.ERROR)
+    execution = CosimExecution.from_ssp_file(str(ssd))
+    execution.step(1)                       # initialisation and the first step, untimed
+    start = clocks()
+    execution.step(n_steps - 1)
+    wall, cpu = since(start)
+    scale = n_steps / (n_steps - 1)
+    return wall * scale, cpu * scale
+
+
+# -- the report -------------------------------------------------------------------------
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--stop", type=float, default=None, help="stop time (default: 200 s)")
+    parser.add_argument("--param", action="append", default=[],
+                        help="component.name=value, as for riser-cosim run")
+    parser.add_argument("--no-libcosim", action="store_true")
+    args = parser.parse_args(argv)
+    params = []
+    for text in args.param:
+        name, _, value = text.partition("=")
+        comp, _, var = name.partition(".")
+        params.append((comp, var, value))
+
+    system = builds.ensure_built(load_system(builds.DEFAULT_SSD,
+                                             fallbacks=(builds.fmus_folder(),)))
+    gs = Settings(stop=args.stop, params=params, progress=False)
+    jacobi = Settings(stop=args.stop, params=params, algorithm="jacobi", progress=False)
+    probe = Simulation(system, gs)
+    n_steps, sim_time = probe.n_steps, probe.times[-1] - probe.times[0]
+    try:
+        import libcosimpy  # noqa: F401
+        have_libcosim = not args.no_libcosim
+    except ImportError:
+        have_libcosim = False
+    tmp = Path(tempfile.mkdtemp(prefix="bench_cosim_"))
+    ssd = libcosim_folder(tmp, system, params) if have_libcosim else None
+
+    results: dict[str, list[tuple[float, float]]] = {}
+    inits, agreement = [], []
+    try:
+        for _ in range(args.repeat):
+            wall, cpu, tip_in = run_in_process(probe)
+            results.setdefault("in-process", []).append((wall, cpu))
+            wall, cpu, init, tip_co = run_master(system, gs)
+            results.setdefault("co-simulation", []).append((wall, cpu))
+            inits.append(init)
+            agreement.append(float(np.abs(tip_in - tip_co).max()))
+            wall, cpu, _, _ = run_master(system, jacobi)
+            results.setdefault("master, jacobi", []).append((wall, cpu))
+            results.setdefault("bare FMU calls", []).append(run_bare(system, jacobi))
+            if have_libcosim:
+                results.setdefault("libcosim", []).append(run_libcosim(ssd, n_steps))
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+    med = {k: (statistics.median(w for w, _ in v), statistics.median(c for _, c in v))
+           for k, v in results.items()}
+    print(f"paper scenario: {sim_time:g} s, {n_steps} steps of {probe.h:g} s, "
+          f"params {[f'{c}.{n}={v}' for c, n, v in params]}; medians of {args.repeat}")
+    print(f"{'run':<16} {'wall s':>8} {'cpu s':>8} {'RTF':>8} {'us/step':>9}")
+    for name, (wall, cpu) in med.items():
+        print(f"{name:<16} {wall:8.3f} {cpu:8.3f} {sim_time / wall:8.1f} "
+              f"{1e6 * wall / n_steps:9.1f}")
+    print(f"initialisation (instantiate + init), median: {statistics.median(inits):.3f} s")
+    print(f"in-process vs co-simulation, max |tip_d difference|: {max(agreement):.3g} m")
+    floor, cosim = med["in-process"], med["co-simulation"]
+    print(f"co-simulation / in-process: wall {cosim[0] / floor[0]:.2f}, "
+          f"cpu {cosim[1] / floor[1]:.2f}   (goal <= 1.25)")
+    print(f"RTF of the co-simulation: wall {sim_time / cosim[0]:.0f}, "
+          f"cpu {sim_time / cosim[1]:.0f}   (goal >= 200)")
+    bare = med["bare FMU calls"]
+    ours = [(med["master, jacobi"][i] - bare[i]) / n_steps * 1e6 for i in (0, 1)]
+    print(f"our master's overhead per step (jacobi - bare): wall {ours[0]:.1f} us, "
+          f"cpu {ours[1]:.1f} us")
+    if have_libcosim:
+        lc = med["libcosim"]
+        theirs = [(lc[i] - bare[i]) / n_steps * 1e6 for i in (0, 1)]
+        print(f"libcosim's overhead per step (libcosim - bare): wall {theirs[0]:.1f} us, "
+              f"cpu {theirs[1]:.1f} us")
+        print(f"ours / libcosim's overhead: wall {ours[0] / theirs[0]:.2f}, "
+              f"cpu {ours[1] / theirs[1]:.2f}   (goal <= 0.5); whole step: wall "
+              f"{med['master, jacobi'][0] / lc[0]:.2f}, cpu {med['master, jacobi'][1] / lc[1]:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
