@@ -19,6 +19,10 @@ from .backlash import play
 from .parameters import DIRECTIONS, ActuatorParameters
 
 
+_NEVER = np.zeros(len(DIRECTIONS), dtype=bool)   # the latched mask with the fault off
+_NEVER.setflags(write=False)
+
+
 def _as_command(command: ArrayLike) -> np.ndarray:
     """A finite command of shape (3,); ValueError naming the bad entry (command_d, ...)."""
     try:
@@ -55,7 +59,16 @@ class Actuator:
         self._params = ActuatorParameters() if params is None else params
         self._decay_h = np.nan  # step size for which _decay holds exp(-h / T)
         self._decay = np.zeros(len(DIRECTIONS))
+        self._note_switches()
         self.reset()
+
+    def _note_switches(self) -> None:
+        """Which stages any direction uses: an unused stage is skipped on the hot path."""
+        p = self._params
+        self._lagged = p.lag_time_constant > 0
+        self._any_lag = bool(self._lagged.any())
+        self._any_limit = bool(p.force_limit.any())
+        self._any_stuck = bool((p.stuck == 1).any())
 
     # -- outputs -----------------------------------------------------------------------
     @property
@@ -84,6 +97,7 @@ class Actuator:
             raise TypeError(f"params must be ActuatorParameters, not {type(params).__name__}")
         self._params = params
         self._decay_h = np.nan
+        self._note_switches()
         self._frozen, self._latched = self._stuck(self._force, self._t)
 
     def reset(self, t0: float = 0.0, command: ArrayLike = (0.0, 0.0, 0.0)) -> None:
@@ -135,10 +149,10 @@ class Actuator:
 
     def _lag(self, x: np.ndarray, target: np.ndarray, h: float) -> np.ndarray:
         """x' = (target - x) / T integrated exactly for the held target; T = 0: x = target."""
-        T = self._params.lag_time_constant
-        lagged = T > 0
-        if not lagged.any():
+        if not self._any_lag:
             return target
+        T = self._params.lag_time_constant
+        lagged = self._lagged
         if h != self._decay_h:
             # exp(-h/T) underflows to 0 for T << h: that is the exact limit, not an error.
             with np.errstate(over="ignore", under="ignore"):
@@ -149,13 +163,15 @@ class Actuator:
         return np.where(lagged, moved, target)
 
     def _saturate(self, x: np.ndarray) -> np.ndarray:
-        limit = self._params.force_limit
-        if not limit.any():
+        if not self._any_limit:
             return x
+        limit = self._params.force_limit
         return np.where(limit > 0, np.clip(x, -limit, limit), x)
 
     def _stuck(self, y: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
         """(frozen values, latched mask) at communication point t with output y."""
+        if not self._any_stuck:
+            return self._frozen, _NEVER             # no direction can be stuck
         p = self._params
         active = (p.stuck == 1) & (t >= p.stuck_start)
         frozen = np.where(active & ~self._latched, y, self._frozen)
@@ -164,7 +180,7 @@ class Actuator:
     def _commit(self, t: float, b: np.ndarray, x: np.ndarray) -> None:
         y = self._saturate(x)
         frozen, latched = self._stuck(y, t)
-        force = np.where(latched, frozen, y)
+        force = np.where(latched, frozen, y) if self._any_stuck else y
         finite = np.isfinite(force)
         if not finite.all():
             k = int(np.argmin(finite))  # first non-finite entry

@@ -30,19 +30,24 @@ largest difference of the recorded plant tip is printed.
 from __future__ import annotations
 
 import argparse
-import ctypes
+import os
 import shutil
 import statistics
+import sys
 import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
+# benchmarks/plant.py must not hide the plant package
+_HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _HERE]
 
-from ssp import builds
-from ssp.master import Settings, Simulation
-from ssp.ssd import load_system
-from ssp.testing import riser_folder
+import numpy as np  # noqa: E402
+
+from ssp import builds  # noqa: E402
+from ssp.master import Settings, Simulation  # noqa: E402
+from ssp.ssd import load_system  # noqa: E402
+from ssp.testing import riser_folder  # noqa: E402
 
 
 def clocks():

@@ -19,7 +19,7 @@ from typing import Mapping
 import numpy as np
 
 from .backlash_inverse import NoInverse, NonsmoothInverse, SmoothInverse
-from .fuzzy import fuzzy_basis, fuzzy_inputs
+from .fuzzy import fuzzy_basis_of_sum
 from .interface import BackwardDifference, Measurements, MONITOR_NAMES
 from .parameters import per_direction
 
@@ -49,6 +49,14 @@ class AfftcGains:
     length: float
     mass: float
     differentiate: bool
+
+    def __post_init__(self) -> None:
+        # products the law uses every step, formed once (the same values as inline)
+        derived = {"four_iota": 4.0 * self.iota, "two_k": 2.0 * self.k,
+                   "c_pi_length": self.c_pi * self.length,
+                   "mass_c_pi_length": self.mass * self.c_pi * self.length}
+        for name, value in derived.items():
+            object.__setattr__(self, name, value)
 
     @classmethod
     def from_values(cls, v: Mapping[str, float]) -> "AfftcGains":
@@ -80,9 +88,15 @@ def sliding_variable(vel, slope, c_pi, length):
 
 def upsilon(s, sigma_hat, r, lambda_hat, iota, eps_sq, mass, c_pi, length, slope_rate, k, vel):
     """Y_j of eqs. (25)-(27)."""
+    return _upsilon(s, sigma_hat, r, lambda_hat, 4.0 * iota * eps_sq,
+                    mass * c_pi * length * slope_rate, 2.0 * k * vel)
+
+
+def _upsilon(s, sigma_hat, r, lambda_hat, four_iota_eps_sq, inertia, damping):
+    """eqs. (25)-(27) with the products of gains and signals formed by the caller."""
     robust = s * sigma_hat**2 / np.hypot(s * sigma_hat, r)
-    fuzzy = lambda_hat * s / (4.0 * iota * eps_sq)
-    return robust + fuzzy + mass * c_pi * length * slope_rate + 2.0 * k * vel
+    fuzzy = lambda_hat * s / four_iota_eps_sq
+    return robust + fuzzy + inertia + damping
 
 
 def project_box(theta, rate, lo, hi):
@@ -100,11 +114,15 @@ def _clip(x, lo, hi):
 
 def adaptive_rates(g: AfftcGains, state: dict, s, y, w, gr, gl, eps_sq):
     """Right-hand sides of eqs. (28)-(39) at the current signals and estimates."""
-    d_lambda = g.z * s**2 / (4.0 * g.iota * eps_sq) - g.epsilon * state["lambda_hat"]  # (28)-(30)
+    return _adaptive_rates(g, state, s, y, w, gr, gl, g.four_iota * eps_sq)
+
+
+def _adaptive_rates(g: AfftcGains, state: dict, s, y, w, gr, gl, four_iota_eps_sq):
+    d_lambda = g.z * s**2 / four_iota_eps_sq - g.epsilon * state["lambda_hat"]  # (28)-(30)
     nu = np.empty((len(w), 3))                                            # nu_j, after eq. (15)
     nu[:, 0], nu[:, 1], nu[:, 2] = w, -gr, -gl
     d_theta = project_box(state["theta_hat"],                             # eqs. (31)-(33), (40)
-                          g.delta[:, None] * s[:, None] * nu - state["theta_hat"],
+                          (g.delta * s)[:, None] * nu - state["theta_hat"],
                           g.theta_min, g.theta_max)
     d_sigma = g.gamma_sigma * s - g.gamma_sigma * state["sigma_hat"]      # eqs. (34)-(36)
     d_q = g.gamma * s * y - state["q_hat"]                                # eqs. (37)-(39)
@@ -148,16 +166,19 @@ class AfftcController:
     def step(self, t: float, h: float, meas: np.ndarray) -> None:
         g, st = self.gains, self.state
         pos, vel, slope, slope_rate = self.sensors.update(t, meas)
-        s = sliding_variable(vel, slope, g.c_pi, g.length)
-        eps = fuzzy_basis(fuzzy_inputs(slope, vel, slope_rate))           # eqs. (55)-(56)
+        s = vel + g.c_pi_length * slope                                   # sliding_variable
+        # eqs. (55)-(56): the basis of a_j = [d_z, e_z, f_z, j_t, j_zt] depends on its sum
+        # only, summed in the order fuzzy_basis sums a_j (the same values)
+        eps = fuzzy_basis_of_sum(slope.sum() + vel + slope_rate)
         eps_sq = np.einsum("jl,jl->j", eps, eps)                          # eps^T eps in [1/5, 1]
+        four_iota_eps_sq = g.four_iota * eps_sq
         r = r_of_t(t, g.r_decay)
-        y = upsilon(s, st["sigma_hat"], r, st["lambda_hat"], g.iota, eps_sq,
-                    g.mass, g.c_pi, g.length, slope_rate, g.k, vel)       # eqs. (25)-(27)
+        y = _upsilon(s, st["sigma_hat"], r, st["lambda_hat"], four_iota_eps_sq,
+                     g.mass_c_pi_length * slope_rate, g.two_k * vel)      # eqs. (25)-(27)
         pi = -st["q_hat"] * y                                             # eq. (24)
         pi_rate = self.pi_rate_of(t, pi)
         w, gr, gl = self.inverse(pi, pi_rate, st["theta_hat"])           # eqs. (10)-(12)
-        rates = adaptive_rates(g, st, s, y, w, gr, gl, eps_sq)
+        rates = _adaptive_rates(g, st, s, y, w, gr, gl, four_iota_eps_sq)
         for key, rate in rates.items():                                   # forward Euler
             st[key] = st[key] + h * rate
         st["theta_hat"] = _clip(st["theta_hat"], g.theta_min, g.theta_max)    # eq. (40)

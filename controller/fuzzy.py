@@ -50,9 +50,15 @@ def fuzzy_basis(a: np.ndarray) -> np.ndarray:
     a = np.asarray(a, dtype=float)
     if not np.isfinite(a).all():
         raise ValueError(f"fuzzy inputs must be finite, got {a!r}")
-    n = a.shape[-1]
+    return fuzzy_basis_of_sum(a.sum(axis=-1), a.shape[-1])
+
+
+def fuzzy_basis_of_sum(total: np.ndarray, n: int = N_INPUTS) -> np.ndarray:
+    """eps_l from the input sums S = sum_i a_i (the basis depends on nothing else, see the
+    module docstring) of n inputs each; shape total.shape + (5,). The inputs' sums must
+    be finite (``fuzzy_basis`` checks its inputs)."""
     # ufuncs rather than np.clip: the same values, without np.clip's Python layers
-    s = np.minimum(np.maximum(a.sum(axis=-1), -_SUM_LIMIT), _SUM_LIMIT)[..., None]
+    s = np.minimum(np.maximum(total, -_SUM_LIMIT), _SUM_LIMIT)[..., None]
     # log prod_i mu_l(a_i) up to the rule-independent term -sum a_i^2, eq. (55)
     logits = _TWO_CENTRES * s - n * _CENTRES_SQ
     shifted = logits - logits.max(axis=-1, keepdims=True)

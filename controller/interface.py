@@ -82,14 +82,17 @@ class Measurements:
             bad = [MEASUREMENT_NAMES[i] for i in np.flatnonzero(~np.isfinite(meas))]
             raise ValueError(f"non-finite measurement at t = {t!r}: {', '.join(bad)}")
         pos, vel, slope, slope_rate = meas[0:3], meas[3:6], meas[6:9], meas[9:12]
-        if self.differentiate:
-            dt = None if self._t_prev is None else t - self._t_prev
-            if dt is not None and dt > 0.0:
-                vel = (pos - self._pos_prev) / dt
-                slope_rate = (slope - self._slope_prev) / dt
-            else:
-                vel, slope_rate = np.zeros(3), np.zeros(3)
-        self._t_prev = t
+        self._t_prev, t_prev = t, self._t_prev
+        if not self.differentiate:
+            # one copy, four views of it: the caller may reuse ``meas`` after the call
+            own = meas.copy()
+            return own[0:3], own[3:6], own[6:9], own[9:12]
+        dt = None if t_prev is None else t - t_prev
+        if dt is not None and dt > 0.0:
+            vel = (pos - self._pos_prev) / dt
+            slope_rate = (slope - self._slope_prev) / dt
+        else:
+            vel, slope_rate = np.zeros(3), np.zeros(3)
         self._pos_prev, self._slope_prev = pos.copy(), slope.copy()
         return pos.copy(), np.array(vel), slope.copy(), np.array(slope_rate)
 
