@@ -567,6 +567,11 @@ class RiserModel:
         # a small relative tolerance so that h = 3.0000000001 dt_max still takes 3 steps
         n_sub = max(1, math.ceil(h / dt_max * (1.0 - 1e-9)))
         dt = h / n_sub
+        if abs(0.5 * dt - self._half_dt) <= 1e-12 * self._half_dt:
+            # the same step up to rounding: a master's steps t_{k+1} - t_k of exactly
+            # rounded points differ in the last bits, which would otherwise rescale the
+            # cached accelerations (and refactorise for IMEX) on most steps
+            dt = 2.0 * self._half_dt
         self.dt_last = dt
         if 0.5 * dt != self._half_dt:
             self._u = u
