@@ -426,7 +426,8 @@ def plot_settling(rows, cases, axes, path: Path) -> Path | None:
         return None
     x_key = axes[0].key
     c_key = axes[1].key if len(axes) > 1 else None
-    fig, panels = plt.subplots(1, len(DIRECTIONS), figsize=(13, 4), sharey=True)
+    fig, panels = plt.subplots(1, len(DIRECTIONS), figsize=(13, 4), sharey=True,
+                               layout="constrained")
     finite = [r[f"settling_{j}"] for r in ok for j in DIRECTIONS
               if math.isfinite(r[f"settling_{j}"])]
     top = max(finite) * 1.1 if finite else 1.0
