@@ -61,7 +61,11 @@ def main() -> None:
         raise SystemExit(f"a case failed: {failed[0]}")
     same = all({m: a[m] for m in METRIC_COLUMNS} == {m: b[m] for m in METRIC_COLUMNS}
                for a, b in zip(rows_one, rows_many))
-    print(f"{len(cases)} cases x {args.stop:g} s simulated, {os.cpu_count()} CPUs")
+    load = os.getloadavg()[0]
+    print(f"{len(cases)} cases x {args.stop:g} s simulated, {os.cpu_count()} CPUs, "
+          f"load average {load:.2f} at the end")
+    if load > 0.5 * (os.cpu_count() or 1) + args.workers:
+        print("note: other work is running on this machine; the speed-up is understated")
     for label, best, times in (("1 worker: ", one, times_one),
                                (f"{args.workers} workers:", many, times_many)):
         print(f"{label} {best:6.2f} s (best of {', '.join(f'{t:.2f}' for t in times)})")
