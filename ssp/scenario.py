@@ -4,11 +4,11 @@ The file format is libcosim's JSON scenario format, so the same file runs in lib
 (``CosimExecution.load_scenario`` with a scenario manager) and here::
 
     {
-      "description": "floating fault in direction d from 51 s",
+      "description": "floating fault in direction d from 50 s",
       "defaults": {"model": "actuator", "action": "override"},
       "events": [
         {"time": 0.0, "variable": "fault_amplitude_d", "value": 0.0},
-        {"time": 51.0, "variable": "fault_amplitude_d", "value": 1e5}
+        {"time": 50.0, "variable": "fault_amplitude_d", "value": 1e5}
       ],
       "end": 200.0
     }
@@ -25,8 +25,10 @@ otherwise). Only what both masters do the same way is accepted:
   or an input the master drives from a connection cannot change during a run);
 - the value is a JSON number (an integral one for an Integer variable) or a JSON
   boolean for a Boolean variable, never a string;
-- each time must be a communication point t0 + k h before the stop time (k = 0 .. n-1),
-  exactly: 50 s is not one for h = 0.06 s (833.33 steps), 51 s is (850 steps);
+- a change takes effect at the first communication point t0 + k h at or after its time
+  (exact decimal arithmetic, as the master counts its points), as in libcosim: with
+  h = 0.06 s a change at 50 s is applied at 50.04 s (step 834), one at 51 s at 51 s;
+  a time whose point is not before the stop time is refused;
 - ``end`` (optional) must come after every event. libcosim reverts every changed
   variable when the scenario ends, and without ``end`` already one step after the last
   event; here too, if ``end`` falls inside the run, every changed variable returns at
@@ -193,20 +195,14 @@ def shipped_scenarios() -> dict[str, Path]:
 # -- scheduling against a system --------------------------------------------------------
 
 def step_index(time: float, t0: float, h: float, n_steps: int, where: str) -> int:
-    """k with t0 + k h = t0 + ``time`` exactly (decimal arithmetic, as the master counts
-    its communication points), 0 <= k < n_steps; else a UserError naming the neighbours."""
-    k_exact = Fraction(repr(float(time))) / Fraction(repr(float(h)))
-    if k_exact.denominator != 1:
-        lo = math.floor(k_exact)
-        fh = Fraction(repr(float(h)))
-        raise UserError(f"{where}: t = {time:g} s is not a communication point of the run "
-                        f"(step {h:g} s): the nearest are {float(lo * fh):g} s and "
-                        f"{float((lo + 1) * fh):g} s")
-    k = int(k_exact)
+    """The first k with t0 + k h >= t0 + ``time`` (decimal arithmetic, as the master counts
+    its communication points), 0 <= k < n_steps; else a UserError."""
+    fh = Fraction(repr(float(h)))
+    k = math.ceil(Fraction(repr(float(time))) / fh)
     if k >= n_steps:
-        last = float(Fraction(repr(float(h))) * (n_steps - 1))
         raise UserError(f"{where}: t = {time:g} s lies outside the run (the last step "
-                        f"starts at {last:g} s, the run ends at {float(n_steps * Fraction(repr(float(h)))):g} s)")
+                        f"starts at {float(fh * (n_steps - 1)):g} s, the run ends at "
+                        f"{float(n_steps * fh):g} s)")
     return k
 
 

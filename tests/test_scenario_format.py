@@ -36,7 +36,7 @@ def _schedule(events, n_steps=100, h=0.06, plan=None, **top):
 
 def test_shipped_scenarios_read_and_follow_the_issue():
     found = shipped_scenarios()
-    assert set(found) >= {"fault_d_51s", "effectiveness_drop_81s", "stuck_d_120s", "combined"}
+    assert set(found) >= {"fault_d_50s", "effectiveness_drop_80s", "stuck_d_120s", "combined"}
     for name, path in found.items():
         scenario = read_scenario(path)
         assert scenario.end == 200.0 and scenario.description
@@ -45,7 +45,7 @@ def test_shipped_scenarios_read_and_follow_the_issue():
             (f"{v}_{j}", x) for v, x in (("effectiveness", 1.0), ("fault_amplitude", 0.0))
             for j in "def"}
     changes = {(c.time, c.variable, c.value) for c in read_scenario(found["combined"]).changes}
-    assert {(51.0, "fault_amplitude_d", 1e5), (81.0, "effectiveness_e", 0.3),
+    assert {(50.0, "fault_amplitude_d", 1e5), (80.0, "effectiveness_e", 0.3),
             (120.0, "stuck_d", 1.0)} <= changes
 
 
@@ -62,13 +62,12 @@ def test_schedule_by_step_index_in_file_order():
     assert [(v.name, x) for _, v, x in events[10]] == [("mode", 2), ("on", False)]
 
 
-def test_exact_communication_points():
-    assert step_index(51.0, 0.0, 0.06, 3334, "w") == 850
+def test_first_communication_point_at_or_after_the_time():
+    assert step_index(51.0, 0.0, 0.06, 3334, "w") == 850            # exactly 51 s
     assert step_index(120.0, 0.0, 0.06, 3334, "w") == 2000
     assert step_index(0.3, 0.0, 0.1, 10, "w") == 3  # 0.3 / 0.1 = 2.9999999999999996 in floats
-    with pytest.raises(UserError, match=r"t = 50 s is not a communication point .*step "
-                                        r"0.06 s\): the nearest are 49.98 s and 50.04 s"):
-        step_index(50.0, 0.0, 0.06, 3334, "w")
+    assert step_index(50.0, 0.0, 0.06, 3334, "w") == 834            # 50.04 s, not 49.98 s
+    assert step_index(49.98, 0.0, 0.06, 3334, "w") == 833
 
 
 @pytest.mark.parametrize("time, message", [
@@ -158,5 +157,5 @@ def test_end_inside_the_run_restores_the_values_before():
                                                        ("stuck_d", 0.0)]
     # an end at or after the stop time changes nothing; one between points is refused
     assert list(_schedule([{"time": 0.6, "variable": "stuck_d", "value": 1}], end=200.0)) == [10]
-    with pytest.raises(UserError, match="'end': t = 3.01 s is not a communication point"):
-        _schedule([{"time": 0.6, "variable": "stuck_d", "value": 1}], end=3.01)
+    # an end between two points restores at the next one
+    assert list(_schedule([{"time": 0.6, "variable": "stuck_d", "value": 1}], end=2.99)) == [10, 50]

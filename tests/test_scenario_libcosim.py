@@ -11,7 +11,7 @@ from ssp.testing import riser_fmus, riser_folder
 pytest.importorskip("libcosimpy")
 pytestmark = pytest.mark.integration
 
-STOP = 54.0  # past the fault at 51 s of fault_d_51s.json
+STOP = 54.0  # past the fault at 50 s (applied at 50.04 s) of fault_d_50s.json
 
 
 def _libcosim(ssd, scenario_file, n_steps, names):
@@ -50,7 +50,7 @@ def _libcosim(ssd, scenario_file, n_steps, names):
 def test_fault_scenario_agrees_with_libcosim(request, tmp_path_factory):
     ssd = riser_folder(tmp_path_factory.mktemp("riser_lc_scenario"),
                        riser_fmus(request, tmp_path_factory))
-    path = shipped_scenarios()["fault_d_51s"]
+    path = shipped_scenarios()["fault_d_50s"]
     system = load_system(ssd)
     settings = Settings(algorithm="jacobi", stop=STOP, scenario=read_scenario(path))
     with Simulation(system, settings) as sim:
@@ -64,9 +64,9 @@ def test_fault_scenario_agrees_with_libcosim(request, tmp_path_factory):
         scale = float(np.max(np.abs(ref))) or 1.0
         error = float(np.max(np.abs(mine - ref))) / scale
         assert error < 1e-9, f"{comp}.{var}: {error:.3g}"
-    # and the scenario made a difference there: healthy actuator, then the fault at 51 s
+    # and the scenario made a difference there: healthy actuator, then the fault from 50.04 s
     force = ours.column("actuator.force_d")
     assert not np.array_equal(force, plain.column("actuator.force_d"))
-    k = 850  # 51 s
+    k = 834  # 50.04 s, the first communication point at or after 50 s
     np.testing.assert_array_equal(force[: k + 1], ours.column("actuator.backlash_d")[: k + 1])
     assert np.max(np.abs(force[k + 1:] - ours.column("actuator.backlash_d")[k + 1:])) > 1e4

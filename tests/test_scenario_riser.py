@@ -114,7 +114,7 @@ def test_shipped_scenarios_fit_the_paper_run(system):
         events = check_scenario(read_scenario(path), system, Settings())
         assert 0 in events, name
     combined = check_scenario(read_scenario(shipped_scenarios()["combined"]), system, Settings())
-    assert sorted(combined) == [0, 850, 1350, 2000]   # 0, 51, 81 and 120 s at h = 0.06 s
+    assert sorted(combined) == [0, 834, 1334, 2000]   # 0, 50.04, 80.04 and 120 s at h = 0.06 s
 
 
 def test_run_and_compare_take_a_scenario(tmp_path, riser, fmus, capsys):
@@ -142,7 +142,6 @@ def test_run_and_compare_take_a_scenario(tmp_path, riser, fmus, capsys):
 
 
 @pytest.mark.parametrize("entry, message", [
-    ({"time": 50.0, "variable": "stuck_d", "value": 1}, "t = 50 s is not a communication point"),
     ({"time": 3.0, "variable": "stuck_d", "value": 1}, "t = 3 s lies outside the run"),
     ({"time": 0.6, "variable": "stuck_x", "value": 1}, "has no variable 'stuck_x'"),
     ({"time": 0.6, "model": "plant", "variable": "EA", "value": 1e9},
