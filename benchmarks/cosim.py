@@ -18,9 +18,11 @@ the issue asks for:
 
 - co-simulation / in-process (goal <= 1.25) and the RTF of the co-simulation (goal >= 200);
 - master overhead per step = (master, jacobi) - (bare FMU calls), against libcosim's
-  overhead = libcosim - (bare FMU calls); libcosim reads only the connected outputs, so
-  its bare FMU work is at most ours and its overhead estimate errs on the small side
-  (goal: ours <= 0.5 x libcosim's).
+  overhead = libcosim - (bare FMU calls), each the median of the differences within a
+  repeat; libcosim reads only the connected outputs, so its bare FMU work is at most ours
+  and its overhead estimate errs on the small side (goal: ours <= 0.5 x libcosim's);
+- the same comparison on a trivial system (ssp.testing's integrator -> gain loop, two
+  pythonfmu FMUs doing almost nothing), where the whole step is master plus bridge.
 
 The in-process loop and the co-simulation must agree (same cores, same order): the
 largest difference of the recorded plant tip is printed.
@@ -187,6 +189,33 @@ def run_libcosim(ssd: Path, n_steps: int):
     return wall * scale, cpu * scale
 
 
+def trivial_comparison(folder: Path, n_steps: int, repeat: int) -> dict:
+    """µs per step of our master (Jacobi) and libcosim on the trivial loop, medians."""
+    from ssp.testing import build_test_fmus, write_loop_ssd
+
+    fmus = build_test_fmus(folder / "fmus")
+    stop = n_steps * 0.06
+    ssd = write_loop_ssd(folder / "loop", {k: fmus[k] for k in ("integrator", "gain")},
+                         name="SystemStructure.ssd", stop=stop, step=0.06)
+    system = load_system(ssd)
+    out: dict[str, list[float]] = {}
+    for _ in range(repeat):
+        wall, _, _, _ = run_master_loop(system, Settings(algorithm="jacobi", progress=False))
+        out.setdefault("ours", []).append(wall / n_steps * 1e6)
+        wall, _ = run_libcosim(ssd, n_steps)
+        out.setdefault("libcosim", []).append(wall / n_steps * 1e6)
+    return {k: statistics.median(v) for k, v in out.items()}
+
+
+def run_master_loop(system, settings):
+    with Simulation(system, settings) as sim:
+        sim.initialize()
+        start = clocks()
+        sim.run()
+        wall, cpu = since(start)
+    return wall, cpu, None, None
+
+
 # -- the report -------------------------------------------------------------------------
 
 def main(argv=None) -> int:
@@ -217,6 +246,15 @@ def main(argv=None) -> int:
     tmp = Path(tempfile.mkdtemp(prefix="bench_cosim_"))
     ssd = libcosim_folder(tmp, system, params) if have_libcosim else None
 
+    trivial = None
+    if have_libcosim:
+        # first: once an FMU has run in this process, the imported pythonfmu is the copy
+        # packed in that FMU's (since deleted) folder, and FMUs built then get no binary
+        tmp2 = Path(tempfile.mkdtemp(prefix="bench_trivial_"))
+        try:
+            trivial = trivial_comparison(tmp2, n_steps, args.repeat)
+        finally:
+            shutil.rmtree(tmp2, ignore_errors=True)
     results: dict[str, list[tuple[float, float]]] = {}
     inits, agreement = [], []
     try:
@@ -237,6 +275,13 @@ def main(argv=None) -> int:
 
     med = {k: (statistics.median(w for w, _ in v), statistics.median(c for _, c in v))
            for k, v in results.items()}
+
+    def paired(name):
+        """Median over the repeats of (name - bare FMU calls), µs per step (wall, cpu)."""
+        return [statistics.median((a[i] - b[i]) / n_steps * 1e6
+                                  for a, b in zip(results[name], results["bare FMU calls"]))
+                for i in (0, 1)]
+
     print(f"paper scenario: {sim_time:g} s, {n_steps} steps of {probe.h:g} s, "
           f"params {[f'{c}.{n}={v}' for c, n, v in params]}; medians of {args.repeat}")
     print(f"{'run':<16} {'wall s':>8} {'cpu s':>8} {'RTF':>8} {'us/step':>9}")
@@ -250,18 +295,20 @@ def main(argv=None) -> int:
           f"cpu {cosim[1] / floor[1]:.2f}   (goal <= 1.25)")
     print(f"RTF of the co-simulation: wall {sim_time / cosim[0]:.0f}, "
           f"cpu {sim_time / cosim[1]:.0f}   (goal >= 200)")
-    bare = med["bare FMU calls"]
-    ours = [(med["master, jacobi"][i] - bare[i]) / n_steps * 1e6 for i in (0, 1)]
+    ours = paired("master, jacobi")
     print(f"our master's overhead per step (jacobi - bare): wall {ours[0]:.1f} us, "
           f"cpu {ours[1]:.1f} us")
     if have_libcosim:
         lc = med["libcosim"]
-        theirs = [(lc[i] - bare[i]) / n_steps * 1e6 for i in (0, 1)]
+        theirs = paired("libcosim")
         print(f"libcosim's overhead per step (libcosim - bare): wall {theirs[0]:.1f} us, "
               f"cpu {theirs[1]:.1f} us")
         print(f"ours / libcosim's overhead: wall {ours[0] / theirs[0]:.2f}, "
               f"cpu {ours[1] / theirs[1]:.2f}   (goal <= 0.5); whole step: wall "
               f"{med['master, jacobi'][0] / lc[0]:.2f}, cpu {med['master, jacobi'][1] / lc[1]:.2f}")
+        print(f"trivial two-FMU loop, us per step (master + bridge): ours "
+              f"{trivial['ours']:.1f}, libcosim {trivial['libcosim']:.1f}, ratio "
+              f"{trivial['ours'] / trivial['libcosim']:.2f}")
     return 0
 
 
