@@ -68,6 +68,21 @@ def _balance_pythonfmu_module_reference(cls) -> None:
 _RELEASED_ON_ERROR: list[object] = []
 
 
+def _all_finite(x: np.ndarray, zeros: np.ndarray) -> bool:
+    """True when every entry of x is finite; ``zeros`` is np.zeros(len(x)).
+
+    x . zeros is 0 exactly when every entry is finite and NaN otherwise (0 inf is NaN),
+    in one call, about half the cost of isfinite().all() on these short vectors; the
+    entries are checked one by one only when it is not 0 or raises (0 inf under
+    np.seterr(invalid="raise"))."""
+    try:
+        if x.dot(zeros) == 0.0:
+            return True
+    except FloatingPointError:
+        pass
+    return bool(np.isfinite(x).all())
+
+
 class SlaveError(Exception):
     """An error a slave reports to the importer as one log line."""
 
@@ -105,6 +120,7 @@ class TableSlave(Fmi2Slave):
         self.inputs = self._io[:n_in]
         self.outputs = self._io[n_in:]
         self.inputs[:] = [r.start for r in rows if r.causality == "input"]
+        self._zeros_in, self._zeros_out = np.zeros(n_in), np.zeros(len(self.outputs))
         self.parameters: dict[str, float] = {
             r.name: r.start for r in rows if r.causality == "parameter"
         }
@@ -240,7 +256,7 @@ class TableSlave(Fmi2Slave):
     def _step(self, current_time, step_size):
         if not step_size > 0.0:
             raise SlaveError(f"communication step = {step_size!r}: must be positive")
-        if not np.isfinite(self.inputs).all():
+        if not _all_finite(self.inputs, self._zeros_in):
             for name, value in zip(self.input_names, self.inputs.tolist()):
                 if not math.isfinite(value):
                     raise SlaveError(f"input '{name}' = {value!r} is not finite")
@@ -249,7 +265,7 @@ class TableSlave(Fmi2Slave):
             self.retune_core()
             self.parameters_changed = False
         self.step_core(float(current_time), float(step_size))
-        if not np.isfinite(self.outputs).all():
+        if not _all_finite(self.outputs, self._zeros_out):
             bad = self.output_names[int(np.flatnonzero(~np.isfinite(self.outputs))[0])]
             raise SlaveError(f"output '{bad}' became non-finite")
         return True
