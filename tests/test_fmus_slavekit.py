@@ -92,10 +92,14 @@ def test_errors_leave_reference_counts_balanced(toy_fmu, tmp_path):
 def test_vectorised_get_and_set_real_match_pythonfmu(monkeypatch):
     """get_real/set_real take one take/put for Real inputs and outputs and fall back to
     pythonfmu's loops (and its errors) for anything else."""
+    import sys
+
     from pythonfmu import Fmi2Slave
 
     monkeypatch.syspath_prepend(str(HERE.parent / "fmus"))
     monkeypatch.syspath_prepend(str(HERE / "data"))
+    if "toy_gain" not in sys.modules:   # leave no module behind for the FMU's loader
+        monkeypatch.delitem(sys.modules, "toy_gain", raising=False)
     from toy_gain import toy_gain
 
     slave = toy_gain(instance_name="toy")
