@@ -3,7 +3,10 @@
 A slave declares one table of :class:`Variable` rows and wraps a core; this module
 registers the rows with pythonfmu, keeps inputs and outputs in flat numpy arrays,
 completes the model description (units, output dependencies, InitialUnknowns) and
-turns a core's error into one FMI log line with status error.
+turns a core's error into one FMI log line with status error. The call then fails;
+pythonfmu's binary reports every error that leaves a slave as fmi2Fatal. Cores run with
+floating-point overflow, division by zero and invalid operations raising, so a numerical
+failure is such an error and never a warning on the host's console or a NaN output.
 
 The module is packed flat into every FMU (``resources/slavekit.py``), next to the
 slave script, so it imports no other module of the project.
@@ -273,7 +276,8 @@ class TableSlave(Fmi2Slave):
     def _guard(self, where: str, time: float, action, *args):
         """Run ``action``; turn any error into one log line with status error, then fail."""
         try:
-            return action(*args)
+            with np.errstate(over="raise", divide="raise", invalid="raise", under="ignore"):
+                return action(*args)
         except Exception as error:  # the importer gets the message, never a traceback
             message = getattr(error, "fmi_message", None) or str(error) or type(error).__name__
             self.log(f"{self.instance_name}: {where} at t = {time:.6g} s: {message}",

@@ -120,3 +120,25 @@ def test_vectorised_get_and_set_real_match_pythonfmu(monkeypatch):
         slave.set_real([vr["y"]], [1.0])                               # an output
     with pytest.raises(KeyError):
         slave.get_real([99])
+
+
+def test_numerical_failure_in_a_core_is_an_fmi_error_not_a_warning(toy_fmu, tmp_path):
+    """Whatever the host's numpy error settings, an overflow in a core fails the step
+    with a log line, instead of a RuntimeWarning and an infinite output."""
+    import warnings
+
+    import numpy as np
+
+    slave = Slave(toy_fmu, tmp_path)
+    slave.initialize(gain=1e300)
+    slave.set(u=1e300)
+    old = np.seterr(all="warn")  # a host that only warns
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            with pytest.raises(FMICallException):
+                slave.fmu.doStep(0.0, 1.0)
+    finally:
+        np.seterr(**old)
+    assert caught == []
+    assert "overflow" in slave.errors()[0]
