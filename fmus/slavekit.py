@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import sys
+import uuid
 from dataclasses import dataclass
 from typing import ClassVar, Sequence
 from xml.etree.ElementTree import Element, SubElement
@@ -111,6 +112,9 @@ class TableSlave(Fmi2Slave):
         arm_exit_fix()  # a clean exit in non-Python hosts: see fmus/hostfix.py
         self.description = self.MODEL_DESCRIPTION or None
         rows = list(self.VARIABLES)
+        # the GUID names the interface: the same table gives the same GUID on every build
+        self.guid = uuid.uuid5(uuid.NAMESPACE_URL, "riser-cosim:" + repr(
+            (type(self).__name__, self.MODEL_DESCRIPTION, tuple(rows))))
         names = [row.name for row in rows]
         if len(set(names)) != len(names):
             raise ValueError(f"{type(self).__name__}: duplicate variable names")

@@ -109,3 +109,11 @@ def test_many_instances_in_one_process(built_fmus, tmp_path, name):
         if k % 2:
             slave.close()
         gc.collect()
+
+
+def test_guid_names_the_interface(built_fmus, tmp_path):
+    """Rebuilding gives the same GUID; another interface gets another one."""
+    again = build_one("pd", tmp_path)
+    guids = {name: read_model_description(path).guid for name, path in built_fmus.items()}
+    assert read_model_description(again).guid == guids["pd"]
+    assert len(set(guids.values())) == len(guids)
