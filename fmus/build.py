@@ -111,8 +111,7 @@ def build_slave(script: Path, target: Path, project_files=(), documentation=None
     ``slavekit.py`` and ``hostfix.py`` are always packed; the folder of this module is importable while
     pythonfmu loads the script, so slave modules can import slavekit and each other.
     """
-    from pythonfmu.builder import FmuBuilder
-
+    FmuBuilder = _pythonfmu_builder()
     target = Path(target)
     project_files = {Path(p) for p in project_files} | {HERE / "slavekit.py", HERE / "hostfix.py"}
     if str(HERE) not in sys.path:
@@ -127,6 +126,26 @@ def build_slave(script: Path, target: Path, project_files=(), documentation=None
         target.parent.mkdir(parents=True, exist_ok=True)
         shutil.move(str(partial), target)  # a half-built FMU never lands in dest
     return target
+
+
+def _pythonfmu_builder():
+    """pythonfmu's FmuBuilder, packing the files of the installed distribution.
+
+    Once an FMU has run in this process, ``pythonfmu`` may be the copy packed inside that
+    FMU (its resources folder comes first on sys.path), which has no binaries: FMUs built
+    from it would have none either. The builder then takes its files from the installed
+    distribution.
+    """
+    from importlib import metadata
+
+    from pythonfmu import builder
+
+    if not (builder.HERE / "resources" / "binaries").is_dir():
+        installed = Path(metadata.distribution("pythonfmu").locate_file("pythonfmu"))
+        if not (installed / "resources" / "binaries").is_dir():
+            raise RuntimeError(f"pythonfmu at {installed} has no binaries to pack")
+        builder.HERE = installed
+    return builder.FmuBuilder
 
 
 def _strip_caches(fmu: Path) -> None:

@@ -117,3 +117,29 @@ def test_guid_names_the_interface(built_fmus, tmp_path):
     guids = {name: read_model_description(path).guid for name, path in built_fmus.items()}
     assert read_model_description(again).guid == guids["pd"]
     assert len(set(guids.values())) == len(guids)
+
+
+def test_building_after_an_fmu_has_run_still_packs_the_binaries(built_fmus, tmp_path):
+    """In a fresh process whose first pythonfmu import is the copy inside a running FMU,
+    a build still packs pythonfmu's binaries (the master builds stale FMUs mid-session)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    tests = Path(__file__).resolve().parent
+    script = f"""
+import sys, zipfile, pathlib
+sys.path.insert(0, {str(tests)!r})
+from fmi_helpers import Slave
+slave = Slave(pathlib.Path({str(built_fmus['none'])!r}), pathlib.Path({str(tmp_path / 'x')!r}))
+slave.initialize()
+import pythonfmu
+assert {str(tmp_path)!r} in pythonfmu.__file__, pythonfmu.__file__
+from fmus.build import build_one
+fmu = build_one("pd", pathlib.Path({str(tmp_path / 'out')!r}))
+print(sorted(n for n in zipfile.ZipFile(fmu).namelist() if n.startswith("binaries/")))
+"""
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "binaries/linux64/pd_controller.so" in done.stdout
