@@ -30,7 +30,7 @@ _LOG_R_FLOOR = -700.0
 
 @dataclass(frozen=True)
 class AfftcGains:
-    """The gains of SPEC section 3 as (3,) arrays over d, e, f (scalars where shared)."""
+    """The gains of the AFFTC (eqs. (24)-(39)) as (3,) arrays over d, e, f (scalars where shared)."""
 
     k: np.ndarray
     z: np.ndarray
@@ -77,7 +77,7 @@ class AfftcGains:
 
 
 def r_of_t(t: float, r_decay: float) -> float:
-    """r(t) = e^{-r_decay t} (SPEC section 3), floored at e^{-700}."""
+    """r(t) = e^{-r_decay t} (the paper leaves r(t) open), floored at e^{-700}."""
     return math.exp(max(-r_decay * t, _LOG_R_FLOOR))
 
 

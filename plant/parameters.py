@@ -1,4 +1,4 @@
-"""Riser-vessel plant parameters (SPEC sections 1 and 4), paper values as defaults.
+"""Riser-vessel plant parameters (paper section IV), paper values as defaults.
 
 ``RiserParameters`` is one frozen object; ``validate()`` checks every field and raises
 ``ParameterError`` naming the first bad one. ``PARAMETER_TABLE`` lists every field with its

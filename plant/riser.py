@@ -1,6 +1,6 @@
 """The riser-vessel plant: a lumped-mass finite-difference model of paper eqs. (1)-(7).
 
-The conservative forces are the exact gradient of a discrete energy (SPEC section 1), so
+The conservative forces are the exact gradient of a discrete energy (paper eq. (42) plus the vessel), so
 the free system conserves that energy up to the integrator's bounded O(dt^2) error; the
 vessel disturbance Gamma, the model uncertainty Theta, the ocean-current load Phi and the
 control force act at the tip (Phi along the riser) as explicit non-conservative forces.
@@ -51,7 +51,7 @@ def _output_table() -> tuple[tuple[str, ...], tuple[str, ...]]:
 
 #: FMI names of the entries of ``RiserModel.outputs()``, in order (49 entries).
 #: OUTPUT_UNITS holds their units. tip_slope_f is the axial strain f_z (dimensionless),
-#: listed as rad like the transverse slopes (SPEC section 4).
+#: listed as rad like the transverse slopes.
 OUTPUT_NAMES, OUTPUT_UNITS = _output_table()
 N_OUTPUTS = len(OUTPUT_NAMES)
 

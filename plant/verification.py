@@ -2,8 +2,7 @@
 
 The free system (no Gamma, Theta, Phi, no force) at small amplitude is a string (or an
 axial bar) with a tip mass: x tan x = rho L / m gives the fundamental, period
-2 pi L / (c x) with c = sqrt(T / rho) transverse and sqrt(EA / rho) axial (SPEC
-section 1). A constant tip force F gives the static offsets F L / T and F L / EA.
+2 pi L / (c x) with c = sqrt(T / rho) transverse and sqrt(EA / rho) axial. A constant tip force F gives the static offsets F L / T and F L / EA.
 The tests in tests/test_plant_riser.py assert on the same quantities.
 """
 from __future__ import annotations

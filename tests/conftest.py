@@ -5,7 +5,7 @@ import pytest
 
 @pytest.fixture(autouse=True)
 def _loud_numerics():
-    """Every floating-point error raises inside a test (STYLE practice 7)."""
+    """Every floating-point error raises inside a test: a NaN never travels on."""
     old = np.seterr(all="raise")
     yield
     np.seterr(**old)

@@ -18,7 +18,7 @@ def test_passes_fmpy_validate(built_fmus):
 
 
 def test_paper_scenario_without_control_200_s_in_fmpy(built_fmus):
-    """SPEC section 5: no control, the tip keeps swinging at about 4 m, nothing NaN."""
+    """Paper Fig. 2: no control, the tip keeps swinging at about 4 m, nothing NaN."""
     result = simulate_fmu(built_fmus["riser_plant"], stop_time=200.0, step_size=STEP,
                           output_interval=STEP, output=["tip_d", "tip_e", "tip_f", "energy"])
     assert result["time"][-1] >= 200.0 - 1e-9

@@ -1,4 +1,4 @@
-"""Riser plant core: analytic reference figures first (SPEC section 1), then the scenario,
+"""Riser plant core: analytic reference figures first, then the scenario,
 the discrete energy, and the error paths. The physics tests run with both integrators
 (explicit velocity Verlet and IMEX)."""
 import math
@@ -69,7 +69,7 @@ def period_errors(run_result) -> tuple[float, float]:
 
 # --------------------------------------------------------------- analytic reference
 def test_analytic_reference_figures():
-    """The SPEC's figures: kL ~ 0.106, 37.19 s transverse, 31.15 s axial."""
+    """The reference figures: kL ~ 0.106, 37.19 s transverse, 31.15 s axial."""
     t_d, t_f = analytic_periods()
     assert tip_mass_root() == pytest.approx(0.106, abs=5e-4)
     assert t_d == pytest.approx(37.19, abs=0.01)

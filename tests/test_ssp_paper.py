@@ -1,4 +1,4 @@
-"""The paper's claims (SPEC section 5) on the full 200 s scenario, as far as they hold.
+"""The paper's claims (section IV, Figs. 2-3) on the full 200 s scenario, as far as they hold.
 
 Each run takes a few seconds; the module is marked slow. The numbers these tests pin
 down are in the README (the compare table and the chattering finding).
