@@ -12,6 +12,11 @@ import numbers
 from dataclasses import dataclass
 
 
+#: the finest grid accepted (dz = 0.1 m on the paper's riser); a finer one would take
+#: days to run and gigabytes to hold, and is most likely a typing error
+MAX_SEGMENTS = 10_000
+
+
 class ParameterError(ValueError):
     """A parameter value is not acceptable; ``name`` is its FMI name, ``value`` the value."""
 
@@ -63,8 +68,9 @@ class RiserParameters:
             if f.name == "n_segments":
                 if isinstance(value, bool) or not isinstance(value, numbers.Integral):
                     raise ParameterError(f.name, value, "must be an integer")
-                if value < 2:
-                    raise ParameterError(f.name, value, "must be an integer >= 2")
+                if not 2 <= value <= MAX_SEGMENTS:
+                    raise ParameterError(f.name, value,
+                                         f"must be an integer from 2 to {MAX_SEGMENTS}")
                 continue
             if f.name == "integrator":
                 if isinstance(value, bool) or not isinstance(value, numbers.Integral) \
