@@ -20,12 +20,12 @@ from .riser import RiserModel
 FREE = dict(vessel_disturbance=0.0, model_uncertainty=0.0, current_load=0.0)
 
 
-def tip_mass_root(p: RiserParameters) -> float:
+def tip_mass_root(p: RiserParameters = RiserParameters()) -> float:
     """Root x = kL of x tan x = rho L / m (string or bar with a tip mass)."""
     return brentq(lambda x: x * math.tan(x) - p.rho * p.L / p.m, 1e-9, 1.5)
 
 
-def analytic_periods(p: RiserParameters) -> tuple[float, float]:
+def analytic_periods(p: RiserParameters = RiserParameters()) -> tuple[float, float]:
     """Fundamental periods (transverse, axial) of the free riser with its vessel, s."""
     x = tip_mass_root(p)
     return (2 * math.pi * p.L / (math.sqrt(p.T / p.rho) * x),
@@ -78,10 +78,12 @@ def energy_drift(result, t_end: float = 120.0) -> float:
     return float(np.abs(energy[window] - energy[0]).max() / energy[0])
 
 
-def static_offsets(force, n_segments: int = 20, periods: int = 4, h: float = 0.06):
+def static_offsets(force, n_segments: int = 20, periods: int = 4, h: float = 0.06,
+                   **overrides):
     """Tip offsets under a constant tip force, averaged from rest over whole periods,
     and the linear theory F L / T (transverse) and F L / EA (axial)."""
-    params = RiserParameters(n_segments=n_segments, initial_tip_offset=0.0, **FREE)
+    params = RiserParameters(n_segments=n_segments, initial_tip_offset=0.0,
+                             **{**FREE, **overrides})
     t_d, t_f = analytic_periods(params)
     t, tips, _ = run(RiserModel(params), periods * max(t_d, t_f) + 1.0, h, force)
     mean = np.empty(3)
@@ -106,8 +108,7 @@ def report(grids=(10, 20, 40, 80), **overrides) -> list[str]:
         err_d, err_f = period_errors(p, result)
         lines.append(f"| {n} | {err_d:.2e} | {err_f:.2e} | {energy_drift(result):.2e} |")
     force = (2e5, -1e5, 3e5)
-    mean, theory = static_offsets(force, **{k: v for k, v in overrides.items()
-                                            if k == "n_segments"})
+    mean, theory = static_offsets(force, **overrides)
     lines.append(f"static tip offsets under F = {force} N: time average "
                  f"{np.array2string(mean, precision=4)} m, linear theory "
                  f"{np.array2string(theory, precision=4)} m")
@@ -119,9 +120,11 @@ def main(argv=None) -> int:
                                      description=__doc__.splitlines()[0])
     parser.add_argument("--grids", default="10,20,40,80",
                         help="comma-separated segment counts (default: %(default)s)")
+    parser.add_argument("--integrator", type=int, choices=(0, 1), default=0,
+                        help="0: explicit velocity Verlet (default), 1: IMEX")
     args = parser.parse_args(argv)
     grids = [int(g) for g in args.grids.split(",")]
-    print("\n".join(report(grids)))
+    print("\n".join(report(grids, integrator=args.integrator)))
     return 0
 
 

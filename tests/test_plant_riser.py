@@ -5,47 +5,13 @@ import math
 
 import numpy as np
 import pytest
-from scipy.optimize import brentq
 
 from plant import (EXPLICIT, IMEX, OUTPUT_NAMES, OUTPUT_UNITS, DivergenceError, ParameterError,
                    RiserModel, RiserParameters)
+from plant.verification import FREE, analytic_periods, crossing_period, run, tip_mass_root
 
-FREE = dict(vessel_disturbance=0.0, model_uncertainty=0.0, current_load=0.0)
 P0 = RiserParameters()
 INTEGRATORS = pytest.mark.parametrize("integrator", [EXPLICIT, IMEX], ids=["explicit", "imex"])
-
-
-def tip_mass_root(p: RiserParameters = P0) -> float:
-    """Root x = kL of x tan x = rho L / m (string or bar with a tip mass)."""
-    return brentq(lambda x: x * math.tan(x) - p.rho * p.L / p.m, 1e-9, 1.5)
-
-
-def analytic_periods(p: RiserParameters = P0) -> tuple[float, float]:
-    x = tip_mass_root(p)
-    return (2 * math.pi * p.L / (math.sqrt(p.T / p.rho) * x),
-            2 * math.pi * p.L / (math.sqrt(p.EA / p.rho) * x))
-
-
-def run(model: RiserModel, t_end: float, h: float, force=(0.0, 0.0, 0.0)):
-    """Times, tip deflections (K+1, 3) and energies, starting with the initial state."""
-    n = int(round(t_end / h))
-    force = np.asarray(force, dtype=float)
-    times = np.arange(n + 1) * h
-    tips = np.empty((n + 1, 3))
-    energy = np.empty(n + 1)
-    tips[0], energy[0] = model.tip(), model.energy()
-    for k in range(1, n + 1):
-        model.step(force, h)
-        tips[k], energy[k] = model.tip(), model.energy()
-    return times, tips, energy
-
-
-def crossing_period(t: np.ndarray, x: np.ndarray) -> float:
-    """Period from linearly interpolated zero crossings (both directions), by least squares."""
-    idx = np.flatnonzero(np.sign(x[:-1]) * np.sign(x[1:]) < 0)
-    tc = t[idx] - x[idx] * (t[idx + 1] - t[idx]) / (x[idx + 1] - x[idx])
-    assert len(tc) >= 6, "too few crossings to measure a period"
-    return 2.0 * np.polyfit(np.arange(len(tc)), tc, 1)[0]
 
 
 @pytest.fixture(scope="module", params=[EXPLICIT, IMEX], ids=["explicit", "imex"])
