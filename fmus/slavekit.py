@@ -4,9 +4,9 @@ A slave declares one table of :class:`Variable` rows and wraps a core; this modu
 registers the rows with pythonfmu, keeps inputs and outputs in flat numpy arrays,
 completes the model description (units, output dependencies, InitialUnknowns) and
 turns a core's error into one FMI log line with status error. The call then fails;
-pythonfmu's binary reports every error that leaves a slave as fmi2Fatal. Cores run with
-floating-point overflow, division by zero and invalid operations raising, so a numerical
-failure is such an error and never a warning on the host's console or a NaN output.
+pythonfmu's binary reports every error that leaves a slave as fmi2Fatal. A non-finite
+input or output fails the step, so a NaN never travels on; initialisation runs with
+floating-point errors raising (a step does not: that would cost 5 us a call).
 
 The module is packed flat into every FMU (``resources/slavekit.py``), next to the
 slave script, so it imports no other module of the project.
@@ -250,7 +250,8 @@ class TableSlave(Fmi2Slave):
         self.start_time = float(start_time)
 
     def exit_initialization_mode(self):
-        self._guard("exitInitializationMode", self.start_time, self._start)
+        with np.errstate(over="raise", divide="raise", invalid="raise", under="ignore"):
+            self._guard("exitInitializationMode", self.start_time, self._start)
 
     def do_step(self, current_time, step_size):
         return self._guard("doStep", current_time, self._step, current_time, step_size)
@@ -259,6 +260,7 @@ class TableSlave(Fmi2Slave):
         self.check_finite_parameters()
         self.start_core()
         self.parameters_changed = False
+        self._check_finite_outputs()
 
     def _step(self, current_time, step_size):
         if not step_size > 0.0:
@@ -272,16 +274,18 @@ class TableSlave(Fmi2Slave):
             self.retune_core()
             self.parameters_changed = False
         self.step_core(float(current_time), float(step_size))
+        self._check_finite_outputs()
+        return True
+
+    def _check_finite_outputs(self) -> None:
         if not _all_finite(self.outputs, self._zeros_out):
             bad = self.output_names[int(np.flatnonzero(~np.isfinite(self.outputs))[0])]
             raise SlaveError(f"output '{bad}' became non-finite")
-        return True
 
     def _guard(self, where: str, time: float, action, *args):
         """Run ``action``; turn any error into one log line with status error, then fail."""
         try:
-            with np.errstate(over="raise", divide="raise", invalid="raise", under="ignore"):
-                return action(*args)
+            return action(*args)
         except Exception as error:  # the importer gets the message, never a traceback
             message = getattr(error, "fmi_message", None) or str(error) or type(error).__name__
             self.log(f"{self.instance_name}: {where} at t = {time:.6g} s: {message}",

@@ -122,22 +122,47 @@ def test_vectorised_get_and_set_real_match_pythonfmu(monkeypatch):
         slave.get_real([99])
 
 
-def test_numerical_failure_in_a_core_is_an_fmi_error_not_a_warning(toy_fmu, tmp_path):
-    """Whatever the host's numpy error settings, an overflow in a core fails the step
-    with a log line, instead of a RuntimeWarning and an infinite output."""
-    import warnings
-
+def test_numerical_failure_in_a_step_is_an_fmi_error(toy_fmu, tmp_path):
+    """An overflow in a core fails the step naming the output, whatever the host's numpy
+    error settings: the infinite value never reaches the importer."""
     import numpy as np
 
     slave = Slave(toy_fmu, tmp_path)
     slave.initialize(gain=1e300)
     slave.set(u=1e300)
-    old = np.seterr(all="warn")  # a host that only warns
+    old = np.seterr(all="ignore")  # a host that does not even warn
+    try:
+        with pytest.raises(FMICallException):
+            slave.fmu.doStep(0.0, 1.0)
+    finally:
+        np.seterr(**old)
+    assert "output 'y'" in slave.errors()[0] and "t = 0 s" in slave.errors()[0]
+
+
+def test_numerical_failure_at_initialisation_is_an_fmi_error_not_a_warning(tmp_path):
+    """Initialisation runs with floating-point errors raising: no console warning."""
+    import warnings
+
+    import numpy as np
+
+    script = tmp_path / "toy_overflow.py"
+    script.write_text(
+        "import numpy as np\n"
+        "from slavekit import TableSlave, Variable\n\n\n"
+        "class toy_overflow(TableSlave):  # noqa: N801\n"
+        "    VARIABLES = (Variable('a', 'parameter', 1e300, '1', 'a'),\n"
+        "                 Variable('y', 'output', 0.0, '1', 'y'))\n\n"
+        "    def start_core(self):\n"
+        "        self.outputs[0] = np.float64(self.parameters['a']) ** 2\n\n"
+        "    def step_core(self, current_time, step_size):\n"
+        "        pass\n")
+    slave = Slave(build_slave(script, tmp_path / "toy_overflow.fmu"), tmp_path / "x")
+    old = np.seterr(all="warn")
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             with pytest.raises(FMICallException):
-                slave.fmu.doStep(0.0, 1.0)
+                slave.initialize()
     finally:
         np.seterr(**old)
     assert caught == []
