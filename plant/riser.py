@@ -145,14 +145,17 @@ class RiserModel:
         p, dz = self.params, self._dz
         omega2_axial = 4.0 * p.EA / (p.rho * dz**2)
         omega2_transverse = 4.0 * p.T / (p.rho * dz**2) + 16.0 * p.EI / (p.rho * dz**4)
-        limit = 2.0 / math.sqrt(max(omega2_axial, omega2_transverse))
+        return min(2.0 / math.sqrt(max(omega2_axial, omega2_transverse)), self._drag_limit())
+
+    def _drag_limit(self) -> float:
+        """2 / (damping rate) of the explicit relative-velocity drag, |w| taken as twice the
+        peak current; infinite without it."""
+        p = self.params
         u_peak = max(abs(p.current_speed_surface), abs(p.current_speed_seabed)) \
             + abs(p.current_oscillation)
         rate = abs(p.current_load * p.drag_relative_velocity) * p.water_density \
             * p.drag_coefficient * p.outer_diameter * 2.0 * u_peak / p.rho
-        if rate > 0.0:
-            limit = min(limit, 2.0 / rate)
-        return limit
+        return 2.0 / rate if rate > 0.0 else math.inf
 
     def _imex_static_limit(self) -> float:
         """Stability limit of the explicit tip and drag forces of the IMEX integrator:
@@ -165,13 +168,7 @@ class RiserModel:
         limit = math.inf
         if k_tip > 0.0:
             limit = 2.0 / math.sqrt(k_tip / self._mass[self._n])
-        u_peak = max(abs(p.current_speed_surface), abs(p.current_speed_seabed)) \
-            + abs(p.current_oscillation)
-        rate = abs(p.current_load * p.drag_relative_velocity) * p.water_density \
-            * p.drag_coefficient * p.outer_diameter * 2.0 * u_peak / p.rho
-        if rate > 0.0:
-            limit = min(limit, 2.0 / rate)
-        return limit
+        return min(limit, self._drag_limit())
 
     def _remainder_limit(self) -> float:
         """2 / omega_max of the explicit nonlinear remainder at the current state.
