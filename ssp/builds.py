@@ -11,6 +11,7 @@ import zipfile
 from pathlib import Path
 
 from .errors import UserError
+from .files import atomic_path
 from .model import System
 
 HERE = Path(__file__).resolve().parent
@@ -48,14 +49,25 @@ def recipe_for(file_name: str) -> str | None:
 
 
 def _is_stale(path: Path, name: str) -> bool:
-    build = _builder()
-    checker = getattr(build, "is_stale", None) or getattr(build, "sources_newer_than", None)
-    if checker is None:
-        return not path.is_file()
-    try:
-        return bool(checker(path, name))
-    except TypeError:
-        return bool(checker(path))
+    return bool(_builder().is_stale(path, name))
+
+
+def stale_in_archive(system_path: Path, system: System) -> list[str]:
+    """The FMUs of ours in an .ssp archive that is older than their sources (file
+    names, in .ssd order); empty for anything else or without the builder."""
+    system_path = Path(system_path)
+    if system_path.suffix.lower() != ".ssp" or not system_path.is_file():
+        return []
+    stale = []
+    for comp in system.components:
+        file = Path(comp.source).name
+        name = recipe_for(file)
+        try:
+            if name is not None and _is_stale(system_path, name) and file not in stale:
+                stale.append(file)
+        except (UserError, OSError):
+            return []
+    return stale
 
 
 def ensure_fmu(path: Path, say=print) -> Path:
@@ -111,23 +123,14 @@ def build(dest: Path | None = None, say=print) -> dict[str, Path]:
 
 def write_archive(target: Path, fmus: list[Path]) -> Path:
     """The .ssp: SystemStructure.ssd (riser.ssd), the parameter sets, resources/*.fmu."""
-    import os
-    import tempfile
-
     target = Path(target)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    os.close(fd)
-    try:
+    with atomic_path(target) as tmp:
         with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
             z.write(DEFAULT_SSD, "SystemStructure.ssd")
             for name in PARAMETER_SETS:
                 z.write(HERE / name, name)
             for fmu in fmus:
                 z.write(fmu, f"resources/{Path(fmu).name}")
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return target
 
 

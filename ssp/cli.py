@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -65,6 +66,11 @@ class Swap:
     component: str
     file: str
     params: list[tuple[str, str]] = field(default_factory=list)
+    text: str = ""  # the argument as given, for messages
+
+    def overrides(self) -> list[tuple[str, str, str, str]]:
+        """The @name=value parameters as overrides that name this --swap in errors."""
+        return [(self.component, n, v, f"--swap {self.text}") for n, v in self.params]
 
     @property
     def label(self) -> str:
@@ -88,7 +94,7 @@ def _swap(text):
                 raise argparse.ArgumentTypeError(
                     f"--swap {text!r}: {item!r} is not name=value")
             params.append((name.strip(), value.strip()))
-    return Swap(comp.strip(), file.strip(), params)
+    return Swap(comp.strip(), file.strip(), params, text)
 
 
 # -- parsers ------------------------------------------------------------------------
@@ -195,6 +201,10 @@ def _say(message: str) -> None:
     print(message, file=sys.stderr)
 
 
+def _warn(message: str) -> None:
+    _say(f"{PROG}: warning: {' '.join(message.split())}")
+
+
 def _load(args, build: bool, settings=None):
     """The system of ``args`` with --ssv and FMUs of ours resolved (and built); the
     times of ``settings`` are checked before anything is built."""
@@ -203,6 +213,10 @@ def _load(args, build: bool, settings=None):
 
     system_path = Path(args.system) if args.system else builds.DEFAULT_SSD
     system = load_system(system_path, fallbacks=(builds.fmus_folder(),))
+    stale = builds.stale_in_archive(system_path, system)
+    if stale:
+        _warn(f"{system_path} is older than the sources of {', '.join(stale)}; it runs "
+              f"the FMUs it holds ('riser-cosim build' updates it)")
     if args.ssv:
         pset = read_ssv(args.ssv)
         replaced = {c.name: tuple(pset if b.source else b for b in c.bindings)
@@ -246,6 +260,46 @@ def _apply_swap(system, swap: Swap, build: bool):
     return system
 
 
+def _apply_swaps(system, swaps, build: bool):
+    """The system with every --swap applied; parameters that the system's parameter
+    sets give a replaced component and its new FMU lacks are skipped (one warning per
+    component and set)."""
+    originals = {}
+    for swap in swaps:
+        originals.setdefault(swap.component, system.component(swap.component)
+                             if swap.component in system.component_names() else None)
+        system = _apply_swap(system, swap, build)
+    return _skip_missing_parameters(system, originals) if originals else system
+
+
+def _skip_missing_parameters(system, originals):
+    """Drop the names of bound parameter sets that no component has any more because
+    their component was swapped (names the original FMU had; all unmatched names of
+    the set when the original cannot be read). Any other unmatched name stays an error."""
+    from .interface import (read_interface, read_interfaces, unclaimed_parameters,
+                            without_parameters)
+
+    unclaimed = unclaimed_parameters(system, read_interfaces(system))
+    for name, original in originals.items():
+        try:
+            had = set(read_interface(original).variables)
+        except UserError:
+            had = None
+        comp = system.component(name)
+        for pset in comp.bindings:
+            names = [n for n in unclaimed.get(pset.origin, []) if had is None or n in had]
+            if not names:
+                continue
+            system = without_parameters(system, pset.origin, names)
+            unclaimed[pset.origin] = [n for n in unclaimed[pset.origin] if n not in names]
+            listed = ", ".join(names[:8]) + (", ..." if len(names) > 8 else "")
+            count = f" ({len(names)} names)" if len(names) > 1 else ""
+            origin = Path(pset.source).name if pset.source else pset.origin
+            _warn(f"{name} ({Path(comp.source).name}) has no parameter {listed}{count} "
+                  f"from {origin}; skipped")
+    return system
+
+
 def _settings(args, extra_params=()):
     from .master import Settings
 
@@ -265,23 +319,77 @@ def _scenario(args):
     return args._scenario_read
 
 
-def _run_one(system, settings, out: Path | None):
-    """Run; write the CSV (also the good rows of a failed run); return the recorder."""
-    from .master import Simulation
-
-    with Simulation(system, settings) as sim:
+def _run_one(sim, out: Path | None):
+    """Run ``sim`` (a Simulation, not yet started); write the CSV (also the good rows
+    of a failed run); return the recorder."""
+    with sim:
         try:
             recorder = sim.run()
+        except KeyboardInterrupt:
+            if out is not None and sim.result is not None and sim.result.rows > 0:
+                sim.result.write_csv(out)
+                raise UserError(f"interrupted; results up to t = {sim.result.time[-1]:.6g} s "
+                                f"written to {out}", code=130) from None
+            raise
         except SimulationError as error:
             if out is not None and sim.result is not None and sim.result.rows > 0:
                 sim.result.write_csv(out)
                 t_last = sim.result.time[-1]
                 raise SimulationError(f"{error}; results up to t = {t_last:.6g} s written "
-                                      f"to {out}", error.component, error.time, t_last) from None
+                                      f"to {out}", error.component, error.time, t_last,
+                                      code=error.code) from None
             raise
     if out is not None:
         recorder.write_csv(out)
     return recorder
+
+
+def _check_initialization(system, settings) -> None:
+    """Instantiate every FMU, apply the parameters and go through initialisation, so
+    a value an FMU rejects is reported before anything runs; then free them."""
+    from .master import Simulation
+
+    with Simulation(system, settings) as sim:
+        sim.initialize()
+
+
+def _variant_labels(variants) -> list[str]:
+    """One distinct label per variant: the file stem (with its @parameters); the same
+    stem from other folders gets its parent folder(s) as a prefix, the same file for
+    other components the component. A variant given twice is an error."""
+    keys, paths = [], []
+    for swap, system in variants:
+        path = Path(system.component(swap.component).source).resolve()
+        key = (swap.component, path, tuple(swap.params))
+        if key in keys:
+            raise UserError(f"compare: variant {swap.label!r} (--swap {swap.text}) is "
+                            f"given twice")
+        keys.append(key)
+        paths.append(path)
+    depth = [0] * len(variants)
+
+    def label(i):
+        swap = variants[i][0]
+        parts = paths[i].parent.parts[len(paths[i].parent.parts) - depth[i]:] if depth[i] else ()
+        return "/".join([*parts, swap.label])
+    while True:
+        labels = [label(i) for i in range(len(variants))]
+        clashing = [i for i, lab in enumerate(labels) if labels.count(lab) > 1]
+        if not clashing:
+            break
+        deeper = [i for i in clashing if depth[i] < len(paths[i].parent.parts) - 1]
+        if not deeper or all(paths[i].parent == paths[clashing[0]].parent for i in clashing):
+            labels = [f"{variants[i][0].component}:{lab}" if i in clashing else lab
+                      for i, lab in enumerate(labels)]
+            break
+        for i in deeper:
+            depth[i] += 1
+    files = [_safe(lab) for lab in labels]
+    for i, name in enumerate(files):
+        if name in files[:i]:
+            raise UserError(f"compare: variants {labels[files.index(name)]!r} and "
+                            f"{labels[i]!r} would both write {name}.csv")
+    return labels
 
 
 def _default_name(system_path: Path, ssv: str | None) -> str:
@@ -307,18 +415,17 @@ def cmd_build(args) -> int:
 
 
 def cmd_run(args) -> int:
+    from .master import Simulation
     from .report import summary_lines
 
     system_path, system = _load(args, build=not args.no_build, settings=_settings(args))
-    extra = []
-    for swap in args.swap:
-        system = _apply_swap(system, swap, build=not args.no_build)
-        extra += [(swap.component, n, v) for n, v in swap.params]
+    system = _apply_swaps(system, args.swap, build=not args.no_build)
+    extra = [o for swap in args.swap for o in swap.overrides()]
     name = _default_name(system_path, args.ssv)
     if args.scenario:
         name += f"-{Path(args.scenario).stem}"
     out = _check_out_file(Path(args.out) if args.out else Path("results") / f"{name}.csv")
-    recorder = _run_one(system, _settings(args, extra), out)
+    recorder = _run_one(Simulation(system, _settings(args, extra)), out)
     for line in summary_lines(recorder):
         print(line)
     print(f"results: {out} ({recorder.rows} rows, {len(recorder.names)} columns)")
@@ -326,6 +433,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_compare(args) -> int:
+    from .master import Simulation
     from .report import write_report
 
     if not args.swap:
@@ -334,24 +442,21 @@ def cmd_compare(args) -> int:
     out_dir = Path(args.out) if args.out else Path("results") / "compare"
     if out_dir.exists() and not out_dir.is_dir():
         raise UserError(f"--out {out_dir}: not a folder")
-    variants = []
-    for swap in args.swap:  # check every variant before running any
-        system = _apply_swap(base, swap, build=not args.no_build)
-        variants.append((swap, system))
-    labels = [s.label for s, _ in variants]
-    if len(set(labels)) != len(labels):
-        raise UserError(f"compare: variant {labels[0]!r} is given twice")
-    if args.scenario:
-        from .scenario import check_scenario
-        for swap, system in variants:
-            extra = [(swap.component, n, v) for n, v in swap.params]
-            check_scenario(_scenario(args), system, _settings(args, extra))
-    results = []
+    # every variant is checked (interfaces, connections, parameters, scenario, and the
+    # FMUs' own initialisation) before any runs
+    variants = [(swap, _apply_swaps(base, [swap], build=not args.no_build))
+                for swap in args.swap]
+    labels = _variant_labels(variants)
+    sims = []
     for swap, system in variants:
-        _say(f"riser-cosim: running {swap.label}")
-        extra = [(swap.component, n, v) for n, v in swap.params]
-        csv = out_dir / f"{_safe(swap.label)}.csv"
-        results.append((swap.label, _run_one(system, _settings(args, extra), csv)))
+        settings = _settings(args, swap.overrides())
+        sims.append(Simulation(system, settings))
+    for sim in sims:
+        _check_initialization(sim.system, sim.settings)
+    results = []
+    for label, sim in zip(labels, sims):
+        _say(f"riser-cosim: running {label}")
+        results.append((label, _run_one(sim, out_dir / f"{_safe(label)}.csv")))
     paths = write_report(results, out_dir, plots=not args.no_plots, command=_command_line())
     for line in Path(paths["markdown"]).read_text().splitlines():
         print(line)
@@ -379,10 +484,9 @@ def cmd_sweep(args) -> int:
         sweep.require_dask()
     settings = _settings(args)
     _, system = _load(args, build=not args.no_build, settings=settings)
+    system = _apply_swaps(system, args.swap, build=not args.no_build)
     for swap in args.swap:
-        if swap.params:
-            settings.params.extend((swap.component, n, v) for n, v in swap.params)
-        system = _apply_swap(system, swap, build=not args.no_build)
+        settings.params.extend(swap.overrides())
     out_dir = Path(args.out) if args.out else Path("results") / "sweep"
     if out_dir.exists() and not out_dir.is_dir():
         raise UserError(f"--out {out_dir}: not a folder")
@@ -397,8 +501,12 @@ def cmd_sweep(args) -> int:
     finally:
         if bar is not None:
             bar.close()
+    from .master import communication_points, experiment_times
+    from .metrics import final_window
+    t0, _, h, n = experiment_times(system, settings)
     paths = sweep.write_results(rows, cases, axes, out_dir, plots=not args.no_plots,
-                                command=_command_line())
+                                command=_command_line(),
+                                window=final_window(communication_points(t0, h, n)))
     for line in Path(paths["markdown"]).read_text().splitlines():
         print(line)
     print(f"{sweep.summary(rows)}; results: {out_dir} "
@@ -407,19 +515,22 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from .interface import check_connections, read_interfaces, resolve_parameters
+    from .master import Settings, Simulation
 
-    _, system = _load(args, build=False)
-    for swap in args.swap:
-        system = _apply_swap(system, swap, build=False)
-    interfaces = read_interfaces(system)
-    check_connections(system, interfaces)
-    extra = [(s.component, n, v) for s in args.swap for n, v in s.params]
-    plan = resolve_parameters(system, interfaces, list(args.param) + extra)
-    n_values = sum(len(v) for v in plan.values())
-    print(f"{system.origin}: valid: {len(system.components)} components, "
+    system_path, system = _load(args, build=False)
+    system = _apply_swaps(system, args.swap, build=False)
+    extra = [o for swap in args.swap for o in swap.overrides()]
+    # the times do not matter here (setupExperiment gets the start time only)
+    t0 = system.experiment.start_time
+    settings = Settings(start=t0, stop=t0 + 1.0, step=1.0, params=list(args.param) + extra)
+    # the interfaces, connections and parameter values, then the FMUs' initialisation
+    with Simulation(system, settings) as sim:
+        sim.initialize()
+    n_values = sum(len(v) for v in sim.plan.values())
+    shown = system_path if system_path.suffix.lower() == ".ssp" else system.origin
+    print(f"{shown}: valid: {len(system.components)} components, "
           f"{len(system.connections)} connections, {n_values} parameter values; "
-          f"schema and FMU interfaces check out")
+          f"schema, FMU interfaces and initialisation check out")
     return 0
 
 
@@ -452,7 +563,11 @@ def main(argv: list[str] | None = None) -> int:
         if argv and argv[0] == "host-env":
             return cmd_host_env(argv[1:])
         args = make_parser().parse_args(argv)
-        return COMMANDS[args.command](args)
+        with warnings.catch_warnings():
+            # numpy inside a failing FMU warns before the FMU reports its error: the
+            # error line says it all
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return COMMANDS[args.command](args)
     except SystemExit as done:  # --help
         return int(done.code or 0) if not isinstance(done.code, str) else 2
     except UserError as error:

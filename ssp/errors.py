@@ -15,10 +15,13 @@ class UserError(Exception):
 
 
 class SimulationError(UserError):
-    """An FMU failed during the run; results up to ``last_good_time`` were kept."""
+    """An FMU failed; results up to ``last_good_time`` were kept (None: before the first
+    row). ``code`` is 1 for a failure during the run, 2 for an FMU that refused its
+    parameters or could not be initialised (bad input)."""
 
-    def __init__(self, message: str, component: str, time: float, last_good_time: float | None):
-        super().__init__(message, code=1)
+    def __init__(self, message: str, component: str, time: float, last_good_time: float | None,
+                 code: int = 1):
+        super().__init__(message, code=code)
         self.component = component
         self.time = time
         self.last_good_time = last_good_time

@@ -160,7 +160,8 @@ def resolve_parameters(system: System, interfaces: dict[str, FmuInterface],
 
     A parameter set bound to several components gives each the names it has; a name
     that none of them has is an error (a typo never passes silently). ``overrides`` are
-    (component, name, text) from ``--param``. Returns {component: [(Variable, value)]}.
+    (component, name, text) from ``--param``, or (component, name, text, where) with
+    ``where`` naming the option in errors. Returns {component: [(Variable, value)]}.
     """
     plan: dict[str, list[tuple[Variable, object]]] = {c.name: [] for c in system.components}
     claimed: dict[tuple[str, str], bool] = {}
@@ -183,8 +184,9 @@ def resolve_parameters(system: System, interfaces: dict[str, FmuInterface],
                      if any(s.origin == origin for s in c.bindings)]
             raise UserError(f"{origin}: parameter '{name}' is not a variable of "
                             f"{' or '.join(repr(u) for u in users)}")
-    for comp, name, text in overrides:
-        where = f"--param {comp}.{name}={text}"
+    for item in overrides:
+        comp, name, text = item[:3]
+        where = item[3] if len(item) > 3 else f"--param {comp}.{name}={text}"
         if comp not in interfaces:
             raise UserError(f"{where}: unknown component '{comp}' "
                             f"(components: {', '.join(interfaces)})")
@@ -195,6 +197,35 @@ def resolve_parameters(system: System, interfaces: dict[str, FmuInterface],
         settable(var, where)
         plan[comp].append((var, coerce(text, var, where)))
     return plan
+
+
+def unclaimed_parameters(system: System, interfaces: dict[str, FmuInterface]
+                         ) -> dict[str, list[str]]:
+    """{parameter-set origin: [names no component bound to it has]}, in file order."""
+    found: dict[str, dict[str, bool]] = {}
+    for comp in system.components:
+        fmu = interfaces[comp.name]
+        for pset in comp.bindings:
+            names = found.setdefault(pset.origin, {})
+            for p in pset.parameters:
+                names[p.name] = names.get(p.name, False) or p.name in fmu.variables
+    return {origin: [n for n, ok in names.items() if not ok]
+            for origin, names in found.items() if not all(names.values())}
+
+
+def without_parameters(system: System, origin: str, names) -> System:
+    """The system with ``names`` removed from every parameter set from ``origin``."""
+    from dataclasses import replace
+
+    drop = set(names)
+
+    def trimmed(pset):
+        if pset.origin != origin:
+            return pset
+        return replace(pset, parameters=tuple(p for p in pset.parameters
+                                              if p.name not in drop))
+    return system.with_bindings({c.name: tuple(trimmed(b) for b in c.bindings)
+                                 for c in system.components})
 
 
 def _value(p: Parameter):

@@ -38,7 +38,13 @@ without them and the step [t_k, t_k + h] is the first to use them.
 Recording: row k holds every output at t_k (plus each connected input, equal to the
 output it is connected to at t_k). An FMU that fails ends the run: the rows up to the
 last completed step are kept and a :class:`SimulationError` names the component and
-the time.
+the time. Failing means any status above fmi2Warning from any FMI call, or a
+non-finite output (never recorded, never passed on); an fmi2Warning is reported once
+per component on stderr and the run goes on. A failure during initialisation is the
+FMU refusing its parameters or being unusable: bad input (exit status 2), no rows.
+
+Each FMU is unzipped into its own ``riser_cosim_*`` temporary folder, removed when the
+simulation closes, whatever happened.
 """
 from __future__ import annotations
 
@@ -47,6 +53,8 @@ import math
 import re
 import shutil
 import sys
+import tempfile
+import zipfile
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -59,6 +67,8 @@ from .interface import (FmuInterface, check_connections, read_interfaces,
 from .model import System
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
+STATUS_NAMES = {1: "fmi2Warning", 2: "fmi2Discard", 3: "fmi2Error", 4: "fmi2Fatal",
+                5: "fmi2Pending"}
 _ABANDONED: list = []  # loggers of instances left alive after a fatal error
 
 
@@ -164,15 +174,28 @@ class _Log:
 
     def last_error(self, instance: str) -> str | None:
         """The FMU's own last error message; pythonfmu's wrapper text as a fallback."""
-        errors = [" ".join(text.split()) for status, text in self.messages.get(instance, ())
-                  if status >= 3]
-        own = [e for e in errors if not e.startswith("Fatal py exception")]
+        return self._last(instance, 3)
+
+    def last_warning(self, instance: str) -> str | None:
+        """The FMU's last message of status warning, if any."""
+        return self._last(instance, 1, 1)
+
+    def _last(self, instance: str, lowest: int, highest: int = 4) -> str | None:
+        found = [" ".join(text.split()) for status, text in self.messages.get(instance, ())
+                 if lowest <= status <= highest]
+        own = [e for e in found if not e.startswith("Fatal py exception")]
         if own:
-            return own[-1]
-        if errors:
+            return _without_place(instance, own[-1])
+        if found:
             return re.sub(r"^Fatal py exception encountered: \[\w+\] PyObject_CallMethod ",
-                          "", errors[-1])
+                          "", found[-1])
         return None
+
+
+def _without_place(instance: str, message: str) -> str:
+    """``message`` without a leading "instance: function at t = 1.2 s: " (our slaves
+    say where; the master's message says it already)."""
+    return re.sub(rf"^{re.escape(instance)}: [\w ()]+ at t = [^:]* s: ", "", message) or message
 
 
 class _Unit:
@@ -193,7 +216,9 @@ class _Unit:
         self.out_vr = (fmi2ValueReference * n_out)(*[v.vr for v in self.outputs])
         self.columns = columns
         # outputs land straight in their columns of the shared signal vector
-        self.out_ptr = y[columns].ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        self.out_view = y[columns]
+        self.out_zeros = np.zeros(n_out)
+        self.out_ptr = self.out_view.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
         self.n_in = len(inputs_vr)
         self.in_vr = (fmi2ValueReference * self.n_in)(*inputs_vr)
         self.in_src = np.asarray(inputs_src, dtype=np.intp)
@@ -240,6 +265,7 @@ class Simulation:
             self.units[comp.name] = _Unit(comp.name, fmu, slices[comp.name], vrs, src, self.y)
         self._log = None
         self._initialized = False
+        self._warned_units: set[str] = set()
         self.result = None
         self.times = communication_points(self.t0, self.h, self.n_steps)
         # scenario changes by step index, applied before the step (checked here, before
@@ -266,18 +292,30 @@ class Simulation:
         self._log = _Log()
         for name, unit in self.units.items():
             fmu = unit.interface
-            unit.unzipdir = extract(str(fmu.path))
-            slave = FMU2Slave(guid=fmu.guid, unzipDirectory=unit.unzipdir,
-                              modelIdentifier=fmu.identifier, instanceName=name)
+            where = f"component '{name}' ({fmu.path})"
+            unit.unzipdir = tempfile.mkdtemp(prefix="riser_cosim_")
+            try:
+                extract(str(fmu.path), unzipdir=unit.unzipdir)
+            except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError) as error:
+                raise UserError(f"{where}: corrupt FMU archive: {_one_line(error)}") from None
+            try:
+                slave = FMU2Slave(guid=fmu.guid, unzipDirectory=unit.unzipdir,
+                                  modelIdentifier=fmu.identifier, instanceName=name)
+            except Exception as error:  # no binary for this platform, a broken library
+                raise UserError(f"{where}: cannot load the FMU's binary: "
+                                f"{_one_line(error)}") from None
             self._call(name, "instantiate", self.t0,
-                       lambda: slave.instantiate(callbacks=self._log.callbacks, loggingOn=True))
+                       lambda: slave.instantiate(callbacks=self._log.callbacks, loggingOn=True),
+                       code=2)
             unit.slave = slave
         _arm_exit_fix()
 
     def close(self) -> None:
         """Terminate and free every instance, as far as FMI 2.0 allows: after an error
         only fmi2FreeInstance, after a fatal error no call at all (the instances are
-        left to the process exit)."""
+        left to the process exit). The unzipped FMUs are removed in every case (a
+        loaded shared library stays mapped; a fatally failed instance is never called
+        again)."""
         fatal = any(u.status >= 4 for u in self.units.values())
         if fatal and self._log is not None:
             _ABANDONED.append(self._log)  # the instances may still call the logger
@@ -294,23 +332,25 @@ class Simulation:
                     except Exception:
                         pass
             unit.slave = None
-            if unit.unzipdir and not fatal:
+            if unit.unzipdir:
                 shutil.rmtree(unit.unzipdir, ignore_errors=True)
                 unit.unzipdir = None
 
-    def _call(self, name: str, what: str, t: float, action, last_good=None):
-        from fmpy.fmi1 import FMICallException
-
+    def _call(self, name: str, what: str, t: float, action, last_good=None, code=1,
+              message=None):
+        """Run one FMI call of ``name``; a failure is a SimulationError naming the
+        component, the call (``what``) and the time, or ``message`` if given."""
         try:
             return action()
-        except (FMICallException, Exception) as error:
-            if isinstance(error, UserError):
-                raise
+        except UserError:
+            raise
+        except Exception as error:  # fmpy's FMICallException, or its own Exception
             self.units[name].status = max(self.units[name].status, _status_of(error))
-            detail = (self._log.last_error(name) if self._log else None) or str(error)
+            detail = (self._log.last_error(name) if self._log else None) or _one_line(error)
+            head = message or f"failed in {what} at t = {t:.6g} s"
             raise SimulationError(
-                f"component '{name}' ({self.interfaces[name].path.name}) failed in {what} "
-                f"at t = {t:.6g} s: {detail}", name, t, last_good) from None
+                f"component '{name}' ({self.interfaces[name].path.name}) {head}: {detail}",
+                name, t, last_good, code=code) from None
 
     # -- initialisation -----------------------------------------------------------
 
@@ -338,7 +378,19 @@ class Simulation:
             setter = {"Real": slave.setReal, "Integer": slave.setInteger,
                       "Enumeration": slave.setInteger, "Boolean": slave.setBoolean}[var.kind]
             self._call(name, f"setting '{var.name}' = {value!r}", self.t0,
-                       lambda: setter([var.vr], [value]))
+                       lambda: setter([var.vr], [value]), code=2,
+                       message=f"rejected parameter '{var.name}' = {value!r}")
+
+    def _init_call(self, name: str, what: str, action) -> None:
+        """One call of the initialisation: a failure is bad input (exit status 2)."""
+        self._call(name, what, self.t0, action, code=2)
+
+    def _leave_initialization(self, name: str) -> None:
+        unit = self.units[name]
+        rejected = ("rejected its parameters in exitInitializationMode" if self.plan[name]
+                    else None)
+        self._call(name, "exitInitializationMode", self.t0,
+                   unit.slave.exitInitializationMode, code=2, message=rejected)
 
     def initialize(self) -> None:
         """FMI 2.0 initialisation; afterwards ``self.y`` holds the outputs at t0."""
@@ -349,33 +401,62 @@ class Simulation:
             self.instantiate()
         t0 = self.t0
         for name, unit in self.units.items():
-            self._call(name, "setupExperiment", t0,
-                       lambda: unit.slave.setupExperiment(startTime=t0))
-            self._call(name, "enterInitializationMode", t0,
-                       unit.slave.enterInitializationMode)
+            self._init_call(name, "setupExperiment",
+                            lambda: unit.slave.setupExperiment(startTime=t0))
+            self._init_call(name, "enterInitializationMode", unit.slave.enterInitializationMode)
             self._set_parameters(name)
         # the exchange in initialisation mode, with the values the FMUs report there
         for _ in range(len(self.units)):
             for name, unit in self.units.items():
-                self._call(name, "getReal (initialisation)", t0,
-                           lambda: self._read_outputs(unit))
+                self._init_call(name, "getReal (initialisation)",
+                                lambda: self._read_outputs(unit))
             for name, unit in self.units.items():
-                self._call(name, "setReal (initialisation)", t0,
-                           lambda: self._write_inputs(unit))
+                self._init_call(name, "setReal (initialisation)",
+                                lambda: self._write_inputs(unit))
         if self.settings.algorithm == "gauss-seidel":
             exit_order = exit_order_for(self.system)
             for name in exit_order:
                 unit = self.units[name]
-                self._call(name, "setReal (initialisation)", t0, lambda: self._write_inputs(unit))
-                self._call(name, "exitInitializationMode", t0,
-                           unit.slave.exitInitializationMode)
-                self._call(name, "getReal", t0, lambda: self._read_outputs(unit))
+                self._init_call(name, "setReal (initialisation)",
+                                lambda: self._write_inputs(unit))
+                self._leave_initialization(name)
+                self._init_call(name, "getReal", lambda: self._read_outputs(unit))
+                self._check_finite(unit, t0, None, code=2)
         else:
+            for name in self.units:
+                self._leave_initialization(name)
             for name, unit in self.units.items():
-                self._call(name, "exitInitializationMode", t0,
-                           unit.slave.exitInitializationMode)
-            for name, unit in self.units.items():
-                self._call(name, "getReal", t0, lambda: self._read_outputs(unit))
+                self._init_call(name, "getReal", lambda: self._read_outputs(unit))
+                self._check_finite(unit, t0, None, code=2)
+
+    def _check_finite(self, unit: _Unit, t: float, last_good, code: int = 1) -> None:
+        """Stop with an error naming the first non-finite output of ``unit`` at ``t``."""
+        if _all_finite(unit.out_view, unit.out_zeros):
+            return
+        bad = int(np.flatnonzero(~np.isfinite(unit.out_view))[0])
+        value = float(unit.out_view[bad])
+        raise SimulationError(
+            f"component '{unit.name}' ({unit.interface.path.name}) returned the non-finite "
+            f"output '{unit.outputs[bad].name}' = {value!r} at t = {t:.6g} s",
+            unit.name, t, last_good, code=code)
+
+    def _status(self, unit: _Unit, function: str, status: int, t: float) -> None:
+        """A status other than fmi2OK from ``function`` in the step from ``t``: a warning
+        is reported (once per component) and the run goes on; anything else stops it."""
+        if status != 1:
+            raise _Failed(function, status)
+        self._warned(unit, function, t)
+
+    def _warned(self, unit: _Unit, function: str, t: float) -> None:
+        """Report an fmi2Warning of ``unit`` once (on stderr) and go on."""
+        if unit.name in self._warned_units:
+            return
+        self._warned_units.add(unit.name)
+        detail = self._log.last_warning(unit.name) if self._log else None
+        print(f"riser-cosim: warning: component '{unit.name}' ({unit.interface.path.name}) "
+              f"returned fmi2Warning from {function} at t = {t:.6g} s"
+              f"{': ' + detail if detail else ''}; further warnings of it are not reported",
+              file=sys.stderr)
 
     def read(self, component: str, name: str):
         """Read one variable back through the FMU (any type)."""
@@ -405,21 +486,19 @@ class Simulation:
         times = self.times.tolist()
         steps = np.diff(self.times).tolist()
         bar = _progress(self.n_steps, self.settings.progress)
-        from fmpy.fmi1 import FMICallException
         chunk = max(1, self.n_steps // 100)
         k = 0
         unit = units[0]
         # The FMI functions straight through ctypes (fmpy's FMU2Slave methods add a
-        # Python wrapper per call, ~1-2 us, 5-9 % of a riser step); a status above
-        # warning raises as fmpy's wrapper would.
+        # Python wrapper per call, ~1-2 us, 5-9 % of a riser step). Any status but OK
+        # goes to _status: above fmi2Warning it stops the run, a warning is reported.
         y = self.y
         calls = [(u, u.slave.component, u.slave.dll.fmi2SetReal, u.slave.dll.fmi2DoStep,
                   u.slave.dll.fmi2GetReal) for u in units]
-
-        def failed(function, status):
-            return FMICallException(function=function, status=status)
-
+        check = self._check_finite
+        interrupts = _Interrupts()
         try:
+            interrupts.__enter__()
             events = self.events
             for k in range(self.n_steps):
                 t, h = times[k], steps[k]
@@ -430,43 +509,112 @@ class Simulation:
                         if unit.n_in:
                             y.take(unit.in_src, out=unit.u)
                             status = set_real(c, unit.in_vr, unit.n_in, unit.in_ptr)
-                            if status > 1:
-                                raise failed("fmi2SetReal", status)
+                            if status:
+                                self._status(unit, "fmi2SetReal", status, t)
                     for unit, c, set_real, do_step, get_real in calls:
                         status = do_step(c, t, h, 1)
-                        if status > 1:
-                            raise failed("fmi2DoStep", status)
+                        if status:
+                            self._status(unit, "fmi2DoStep", status, t)
                     for unit, c, set_real, do_step, get_real in calls:
                         status = get_real(c, unit.out_vr, unit.n_out, unit.out_ptr)
-                        if status > 1:
-                            raise failed("fmi2GetReal", status)
+                        if status:
+                            self._status(unit, "fmi2GetReal", status, t)
+                    for unit, c, set_real, do_step, get_real in calls:
+                        check(unit, times[k + 1], t)
                 else:
                     for unit, c, set_real, do_step, get_real in calls:
                         if unit.n_in:
                             y.take(unit.in_src, out=unit.u)
                             status = set_real(c, unit.in_vr, unit.n_in, unit.in_ptr)
-                            if status > 1:
-                                raise failed("fmi2SetReal", status)
+                            if status:
+                                self._status(unit, "fmi2SetReal", status, t)
                         status = do_step(c, t, h, 1)
-                        if status > 1:
-                            raise failed("fmi2DoStep", status)
+                        if status:
+                            self._status(unit, "fmi2DoStep", status, t)
                         status = get_real(c, unit.out_vr, unit.n_out, unit.out_ptr)
-                        if status > 1:
-                            raise failed("fmi2GetReal", status)
+                        if status:
+                            self._status(unit, "fmi2GetReal", status, t)
+                        check(unit, times[k + 1], t)
                 recorder.record(k + 1, y)
                 if bar is not None and (k + 1) % chunk == 0:
                     bar.update(chunk)
-        except FMICallException as error:
-            unit.status = max(unit.status, _status_of(error))
-            detail = self._log.last_error(unit.name) or str(error)
+        except (_Failed, SimulationError) as failure:
+            if isinstance(failure, _Failed):  # before anything else: close() needs it
+                unit.status = max(unit.status, failure.status)
+            if interrupts.seen:  # Ctrl-C inside an FMU's Python: it reports a failure
+                raise KeyboardInterrupt from None
+            if isinstance(failure, SimulationError):
+                raise
+            name = STATUS_NAMES.get(failure.status, f"status {failure.status}")
+            detail = self._log.last_error(unit.name) or f"{failure.function} returned {name}"
+            where = {"fmi2DoStep": "in the step",
+                     "fmi2SetReal": "in fmi2SetReal before the step",
+                     "fmi2GetReal": "in fmi2GetReal after the step"}[failure.function]
             raise SimulationError(
-                f"component '{unit.name}' ({unit.interface.path.name}) failed in the step "
+                f"component '{unit.name}' ({unit.interface.path.name}) failed {where} "
                 f"from t = {times[k]:.6g} s: {detail}", unit.name, times[k],
                 times[k]) from None
         finally:
+            interrupts.__exit__()
             if bar is not None:
                 bar.close()
         return recorder
+
+
+class _Interrupts:
+    """Notes a Ctrl-C (SIGINT) during the run. It raises KeyboardInterrupt wherever
+    Python code runs, also inside the Python of an FMU, which then merely reports a
+    failed call; ``seen`` tells the two apart. Only in the main thread, and only in
+    place of Python's default handler."""
+
+    def __init__(self):
+        self.seen = False
+        self._previous = None
+
+    def __enter__(self):
+        import signal
+        import threading
+
+        if (threading.current_thread() is threading.main_thread()
+                and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def _handle(self, signum, frame):
+        self.seen = True
+        raise KeyboardInterrupt
+
+    def __exit__(self, *exc) -> None:
+        if self._previous is not None:
+            import signal
+
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
+
+
+class _Failed(Exception):
+    """An FMI call of the step loop returned a status above fmi2Warning."""
+
+    def __init__(self, function: str, status: int):
+        super().__init__(f"{function} returned status {status}")
+        self.function = function
+        self.status = int(status)
+
+
+def _all_finite(x: np.ndarray, zeros: np.ndarray) -> bool:
+    """True when every entry of ``x`` is finite (``zeros``: np.zeros(len(x))): x . zeros
+    is 0 exactly then, and NaN otherwise (or raises under np.seterr(invalid="raise"));
+    one call, cheaper than isfinite().all() on short vectors."""
+    try:
+        if x.dot(zeros) == 0.0:
+            return True
+    except FloatingPointError:
+        pass
+    return bool(np.isfinite(x).all())
+
+
+def _one_line(error: BaseException) -> str:
+    return " ".join(str(error).split()) or type(error).__name__
 
 
 def _arm_exit_fix() -> None:

@@ -16,16 +16,23 @@ WINDOW = 20.0    # s, the final window of "max |tip| over the last 20 s"
 
 
 def max_abs_last(t: np.ndarray, x: np.ndarray, window: float = WINDOW) -> float:
-    """max |x| over the last ``window`` seconds of the run."""
+    """max |x| over the last ``window`` seconds of the run (all of a shorter run)."""
     t, x = np.asarray(t), np.asarray(x)
     return float(np.max(np.abs(x[t >= t[-1] - window - 1e-9])))
 
 
+def final_window(t: np.ndarray, window: float = WINDOW) -> float:
+    """The length of the final window :func:`max_abs_last` looks at: ``window``, or the
+    whole run if that is shorter."""
+    t = np.asarray(t)
+    return float(min(window, t[-1] - t[0]))
+
+
 def settling_time(t: np.ndarray, x: np.ndarray, band: float = BAND) -> float:
     """The first time after which |x| stays within ``band`` to the end; inf if it never
-    does (it is outside the band at the last sample)."""
+    does (it is outside the band at the last sample). A NaN sample is outside."""
     t, x = np.asarray(t), np.asarray(x)
-    outside = np.flatnonzero(np.abs(x) > band)
+    outside = np.flatnonzero(~(np.abs(x) <= band))
     if outside.size == 0:
         return float(t[0])
     last = outside[-1]

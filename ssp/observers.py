@@ -2,16 +2,17 @@
 
 A :class:`Recorder` keeps one row per communication point, stamped with the time its
 values belong to (row k is t0 + k h). Writing is atomic (a temporary file in the target
-folder, then ``os.replace``) and deterministic (floats as ``repr``, the shortest text
-that reads back to the same double), so identical runs give byte-identical files.
+folder, then a rename: ``ssp.files``) and deterministic (floats as ``repr``, the
+shortest text that reads back to the same double), so identical runs give
+byte-identical files.
 """
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from .files import atomic_path
 
 
 class Recorder:
@@ -64,20 +65,11 @@ def format_time(t: float) -> str:
 def write_csv(path: Path | str, names: list[str], time: np.ndarray, table: np.ndarray) -> Path:
     """Write ``time`` and ``table`` columns to ``path`` atomically."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".csv.tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", newline="\n", encoding="utf-8") as f:
+    with atomic_path(path, suffix=".csv.tmp") as tmp:
+        with open(tmp, "w", newline="\n", encoding="utf-8") as f:
             f.write(",".join(["time", *names]) + "\n")
             for t, row in zip(time.tolist(), table.tolist()):
                 f.write(format_time(t) + "," + ",".join(map(repr, row)) + "\n")
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
     return path
 
 

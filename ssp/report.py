@@ -12,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .metrics import DIRECTIONS, METRIC_COLUMNS, run_metrics
+from .files import write_text
+from .metrics import DIRECTIONS, METRIC_COLUMNS, WINDOW, final_window, run_metrics
 from .observers import write_csv
 
 HEADINGS = [
@@ -45,8 +46,28 @@ def metrics_of(recorder) -> dict[str, float] | None:
         return None
 
 
-def markdown_table(rows: list[tuple[str, dict[str, float]]]) -> str:
-    head = ["variant"] + [f"{title}, d / e / f" for _, title, _ in HEADINGS] + ["final energy (J)"]
+def titles(windows=()) -> list[str]:
+    """The column headings of HEADINGS; ``windows`` are the lengths (s) of the final
+    windows of the runs in the table, so a run shorter than 20 s says how long its
+    window really was."""
+    found = sorted({round(float(w), 6) for w in windows})
+    if not found or found == [WINDOW]:
+        span = f"{WINDOW:g}"
+    elif len(found) == 1:
+        span = f"{found[0]:g}"
+    else:
+        span = f"{found[0]:g} to {found[-1]:g}"
+    return [title.replace("last 20 s", f"last {span} s") for _, title, _ in HEADINGS]
+
+
+def window_of(recorder) -> float:
+    """The length of the final window of one run's metrics."""
+    return final_window(recorder.time)
+
+
+def markdown_table(rows: list[tuple[str, dict[str, float]]], windows=()) -> str:
+    head = ["variant"] + [f"{title}, d / e / f" for title in titles(windows)] + [
+        "final energy (J)"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for label, m in rows:
         cells = [label]
@@ -62,7 +83,7 @@ def summary_lines(recorder) -> list[str]:
     m = metrics_of(recorder)
     if m is None:
         return []
-    return markdown_table([("this run", m)]).splitlines()
+    return markdown_table([("this run", m)], [window_of(recorder)]).splitlines()
 
 
 def write_report(results, out_dir: Path, plots: bool = True, command: str = "") -> dict:
@@ -72,7 +93,7 @@ def write_report(results, out_dir: Path, plots: bool = True, command: str = "") 
     rows = [(label, metrics_of(rec)) for label, rec in results]
     rows = [(label, m) for label, m in rows if m is not None]
     paths = {}
-    text = markdown_table(rows)
+    text = markdown_table(rows, [window_of(rec) for _, rec in results if rec.rows])
     if command:
         text += f"\nProduced by: `{command}`\n"
     md = out_dir / "metrics.md"
@@ -94,13 +115,7 @@ def write_report(results, out_dir: Path, plots: bool = True, command: str = "") 
 
 
 def _atomic_text(path: Path, text: str) -> None:
-    import os
-    import tempfile
-
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    with os.fdopen(fd, "w", encoding="utf-8") as f:
-        f.write(text)
-    os.replace(tmp, path)
+    write_text(path, text)
 
 
 def _write_metrics_csv(path: Path, labels: list[str], table: np.ndarray) -> None:

@@ -345,8 +345,10 @@ def _case_values(case: Case) -> dict[str, str]:
 
 
 def write_results(rows: list[dict], cases: list[Case], axes, out_dir: Path,
-                  plots: bool = True, command: str = "") -> dict[str, Path]:
-    """sweep.csv (every column), sweep.md (the report's headings) and, with matplotlib,
+                  plots: bool = True, command: str = "", window: float | None = None
+                  ) -> dict[str, Path]:
+    """sweep.csv (every column), sweep.md (the report's headings; ``window``: the
+    length of the final window of the runs, s) and, with matplotlib,
     sweep_settling.png. Every file is written atomically."""
     from .report import _atomic_text
 
@@ -362,7 +364,7 @@ def write_results(rows: list[dict], cases: list[Case], axes, out_dir: Path,
         writer.writerow([_csv_cell(values.get(c, "")) for c in columns])
     paths = {"csv": out_dir / "sweep.csv", "markdown": out_dir / "sweep.md"}
     _atomic_text(paths["csv"], buffer.getvalue())
-    _atomic_text(paths["markdown"], markdown_table(rows, cases, axes, command))
+    _atomic_text(paths["markdown"], markdown_table(rows, cases, axes, command, window))
     if plots:
         try:
             import matplotlib
@@ -381,12 +383,14 @@ def _csv_cell(value):
     return value
 
 
-def markdown_table(rows: list[dict], cases: list[Case], axes, command: str = "") -> str:
-    from .report import HEADINGS, _fmt
+def markdown_table(rows: list[dict], cases: list[Case], axes, command: str = "",
+                   window: float | None = None) -> str:
+    from .report import HEADINGS, _fmt, titles
 
     by_case = {c.number: c for c in cases}
     head = (["case", *[a.key for a in axes]]
-            + [f"{title}, d / e / f" for _, title, _ in HEADINGS] + ["final energy (J)", "error"])
+            + [f"{title}, d / e / f" for title in titles([window] if window else ())]
+            + ["final energy (J)", "error"])
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for row in rows:
         values = _case_values(by_case[row["case"]])

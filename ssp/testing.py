@@ -5,7 +5,12 @@
 - ``gain.fmu``: y = k u (parameters k: Real, tunable; n: Integer; on: Boolean);
 - ``integrator.fmu``: y' = u from y(t0) = x0;
 - ``failing.fmu``: an integrator whose doStep raises once t >= fail_at (default 1 s);
-- ``gain_renamed.fmu``: a gain whose output is called ``z`` (a variant missing ``y``).
+- ``gain_renamed.fmu``: a gain whose output is called ``z`` (a variant missing ``y``);
+- ``flaky.fmu``: an integrator that misbehaves from t >= ``at`` (default 1 s) as its
+  Integer parameter ``mode`` says: 0 never, 1 doStep returns False (pythonfmu reports
+  fmi2Discard), 2 the output becomes NaN, 3 a RuntimeWarning and then an exception,
+  4 a SIGINT to its own process (Ctrl-C) while its Python runs;
+  a negative ``x0`` is rejected in exitInitializationMode.
 
 ``write_loop_ssd(folder, ...)`` writes a two-component feedback loop (integrator ->
 gain -> integrator) that uses them. Every output after doStep(t, h) is the value at
@@ -77,11 +82,58 @@ class {cls}(Fmi2Slave):
         return True
 '''
 
+_FLAKY = _HEADER + '''
+import os
+import signal
+import time
+import warnings
+
+
+class flaky(Fmi2Slave):
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+{keep}        self.x0 = 1.0
+        self.at = 1.0
+        self.mode = 0
+        self.u = 0.0
+        self.y = 0.0
+        self.register_variable(Real("x0", causality=Fmi2Causality.parameter,
+                                    variability=Fmi2Variability.fixed))
+        self.register_variable(Real("at", causality=Fmi2Causality.parameter,
+                                    variability=Fmi2Variability.fixed))
+        self.register_variable(Integer("mode", causality=Fmi2Causality.parameter,
+                                       variability=Fmi2Variability.fixed))
+        self.register_variable(Real("u", causality=Fmi2Causality.input))
+        self.register_variable(Real("y", causality=Fmi2Causality.output))
+
+    def exit_initialization_mode(self):
+        if self.x0 < 0:
+            raise ValueError("parameter 'x0' = %r: must be >= 0" % self.x0)
+        self.y = self.x0
+
+    def do_step(self, current_time, step_size):
+        if current_time >= self.at - 1e-12:
+            if self.mode == 1:
+                return False
+            if self.mode == 2:
+                self.y = float("nan")
+                return True
+            if self.mode == 3:
+                warnings.warn("overflow encountered in multiply", RuntimeWarning)
+                raise RuntimeError("state overflowed at t = %g" % current_time)
+            if self.mode == 4:  # Ctrl-C while the FMU's Python runs
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(1.0)
+        self.y = self.y + step_size * self.u
+        return True
+'''
+
 SOURCES = {
     "gain": _GAIN.format(cls="gain", out="y", keep=_KEEP),
     "gain_renamed": _GAIN.format(cls="gain_renamed", out="z", keep=_KEEP),
     "integrator": _INTEGRATOR.format(cls="integrator", fail_at="float('inf')", keep=_KEEP),
     "failing": _INTEGRATOR.format(cls="failing", fail_at="1.0", keep=_KEEP),
+    "flaky": _FLAKY.replace("{keep}", _KEEP),
 }
 
 

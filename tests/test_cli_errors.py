@@ -168,3 +168,217 @@ def test_host_env_hands_its_arguments_over(monkeypatch):
     monkeypatch.setattr(fmus, "hostenv", fake, raising=False)
     assert main(["host-env", "--json"]) == 0
     assert seen == [["--json"]]
+
+
+# -- checks before any run, FMUs that refuse or misbehave, what a run leaves behind ------
+
+def _variant_csvs(folder):
+    return sorted(p.name for p in folder.glob("*.csv")) if folder.exists() else []
+
+
+def test_compare_checks_every_variant_before_running(capsys, loop, test_fmus):
+    out = loop.parent / "cmp"
+    line = fails(capsys, ["compare", str(loop), "--out", str(out),
+                          "--swap", f"gain={test_fmus['gain']}",
+                          "--swap", f"gain={test_fmus['gain']}@kk=1"],
+                 f"--swap gain={test_fmus['gain']}@kk=1", "no variable 'kk'")
+    assert "--param" not in line
+    assert _variant_csvs(out) == []
+
+
+def test_compare_checks_every_variant_initialisation_before_running(capsys, loop, test_fmus):
+    out = loop.parent / "cmp"
+    fails(capsys, ["compare", str(loop), "--out", str(out),
+                   "--swap", f"integrator={test_fmus['integrator']}",
+                   "--swap", f"integrator={test_fmus['flaky']}@x0=-1"],
+          "component 'integrator' (flaky.fmu) rejected its parameters", "x0")
+    assert _variant_csvs(out) == []
+
+
+def test_compare_names_the_duplicated_variant(capsys, loop, test_fmus):
+    line = fails(capsys, ["compare", str(loop), "--out", str(loop.parent / "cmp"),
+                          "--swap", f"integrator={test_fmus['integrator']}",
+                          "--swap", f"gain={test_fmus['gain']}",
+                          "--swap", f"gain={test_fmus['gain']}"],
+                 "variant 'gain'", "given twice")
+    assert "'integrator'" not in line
+
+
+def test_compare_same_stem_from_two_folders(capsys, loop, test_fmus, tmp_path):
+    import shutil
+
+    other = tmp_path / "other"
+    other.mkdir()
+    shutil.copy2(test_fmus["gain"], other / "gain.fmu")
+    out = tmp_path / "cmp"
+    assert main(["compare", str(loop), "--out", str(out), "--no-plots",
+                 "--swap", f"gain={test_fmus['gain']}",
+                 "--swap", f"gain={other / 'gain.fmu'}"]) == 0, capsys.readouterr().err
+    err = capsys.readouterr().err
+    first = f"{test_fmus['gain'].parent.name}/gain"
+    assert f"running {first}" in err and "running other/gain" in err
+    assert _variant_csvs(out) == sorted(["metrics.csv", "other_gain.csv",
+                                         f"{first.replace('/', '_')}.csv"])
+
+
+def test_parameter_rejected_at_initialisation_is_bad_input(capsys, loop, test_fmus):
+    out = loop.parent / "r.csv"
+    line = fails(capsys, ["run", str(loop), "--swap", f"integrator={test_fmus['flaky']}",
+                          "--param", "integrator.x0=-1", "--out", str(out)],
+                 "component 'integrator' (flaky.fmu) rejected its parameters",
+                 "parameter 'x0' = -1.0: must be >= 0", code=2, out=out)
+    assert line.count("exitInitializationMode") <= 1
+
+
+def test_corrupt_fmu_names_component_and_file(capsys, loop):
+    fmu = loop.parent / "resources" / "gain.fmu"
+    with zipfile.ZipFile(fmu) as z:
+        info = z.getinfo("binaries/linux64/gain.so")
+    data = bytearray(fmu.read_bytes())
+    start = info.header_offset + 30 + len(info.filename) + len(info.extra) + 1000
+    data[start:start + 64] = bytes(64)  # damage the binary: its CRC no longer matches
+    fmu.write_bytes(bytes(data))
+    out = loop.parent / "r.csv"
+    line = fails(capsys, ["run", str(loop), "--no-build", "--out", str(out)],
+                 "component 'gain'", "gain.fmu", code=2, out=out)
+    assert "unexpected" not in line
+
+
+def test_validate_goes_through_initialisation(capsys, loop, test_fmus):
+    fails(capsys, ["validate", str(loop), "--swap", f"integrator={test_fmus['flaky']}",
+                   "--param", "integrator.x0=-1"],
+          "component 'integrator' (flaky.fmu) rejected its parameters", "x0")
+    assert main(["validate", str(loop), "--param", "gain.k=3"]) == 0
+    assert "initialisation" in capsys.readouterr().out
+
+
+def test_validate_names_the_archive(capsys, loop):
+    archive = loop.parent / "loop.ssp"
+    with zipfile.ZipFile(archive, "w") as z:
+        z.write(loop, "SystemStructure.ssd")
+        for fmu in (loop.parent / "resources").iterdir():
+            z.write(fmu, f"resources/{fmu.name}")
+    assert main(["validate", str(archive)]) == 0
+    assert capsys.readouterr().out.startswith(f"{archive}: valid: 2 components")
+
+
+def test_numpy_warnings_of_a_failing_fmu_stay_quiet(capsys, loop, test_fmus):
+    import warnings
+
+    out = loop.parent / "r.csv"
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        fails(capsys, ["run", str(loop), "--swap", f"integrator={test_fmus['flaky']}",
+                       "--param", "integrator.mode=3", "--out", str(out)],
+              "component 'integrator'", "state overflowed", code=1)
+    assert not [w for w in seen if issubclass(w.category, RuntimeWarning)]
+
+
+@pytest.fixture
+def private_tmp(tmp_path, monkeypatch):
+    import tempfile
+
+    folder = tmp_path / "private_tmp"
+    folder.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(folder))
+    return folder
+
+
+def test_a_failed_run_leaves_no_unzipped_fmus(capsys, loop, test_fmus, private_tmp):
+    for mode in ("1", "3"):  # discard; a python error, which pythonfmu reports as fatal
+        fails(capsys, ["run", str(loop), "--swap", f"integrator={test_fmus['flaky']}",
+                       "--param", f"integrator.mode={mode}", "--out", str(loop.parent / "r.csv")],
+              "component 'integrator'", code=1)
+        assert list(private_tmp.iterdir()) == []
+    fails(capsys, ["run", str(loop), "--swap", f"integrator={test_fmus['flaky']}",
+                   "--param", "integrator.x0=-1"], "rejected its parameters", code=2)
+    assert list(private_tmp.iterdir()) == []
+
+
+def test_an_interrupted_run_leaves_no_unzipped_fmus(capsys, loop, monkeypatch, private_tmp):
+    from ssp.observers import Recorder
+
+    record = Recorder.record
+
+    def interrupted(self, k, y):
+        if k == 3:
+            raise KeyboardInterrupt
+        record(self, k, y)
+    monkeypatch.setattr(Recorder, "record", interrupted)
+    fails(capsys, ["run", str(loop), "--out", str(loop.parent / "r.csv")], "interrupted",
+          code=130)
+    assert list(private_tmp.iterdir()) == []
+
+
+def test_ctrl_c_inside_an_fmu_is_an_interruption(capsys, loop, test_fmus, private_tmp):
+    out = loop.parent / "r.csv"
+    fails(capsys, ["run", str(loop), "--swap", f"integrator={test_fmus['flaky']}",
+                   "--param", "integrator.mode=4", "--out", str(out)],
+          "interrupted; results up to t = 1 s", code=130)
+    assert len(out.read_text().splitlines()) == 12
+    assert list(private_tmp.iterdir()) == []
+
+
+def test_result_files_have_the_ordinary_mode(capsys, loop, test_fmus, tmp_path):
+    import os
+
+    from ssp import builds
+    from ssp.files import default_mode
+
+    old = os.umask(0o022)
+    try:
+        out = tmp_path / "r.csv"
+        assert main(["run", str(loop), "--out", str(out)]) == 0
+        report = tmp_path / "cmp"
+        assert main(["compare", str(loop), "--out", str(report), "--no-plots",
+                     "--swap", f"gain={test_fmus['gain']}"]) == 0
+        archive = builds.write_archive(tmp_path / "riser.ssp", [test_fmus["gain"]])
+        for path in (out, report / "metrics.md", report / "metrics.csv", report / "gain.csv",
+                     archive):
+            assert path.stat().st_mode & 0o777 == 0o644 == default_mode(), path
+    finally:
+        os.umask(old)
+
+
+def test_a_non_finite_output_stops_the_run(capsys, loop, test_fmus):
+    out = loop.parent / "r.csv"
+    line = fails(capsys, ["run", str(loop), "--swap", f"integrator={test_fmus['flaky']}",
+                          "--param", "integrator.mode=2", "--out", str(out)],
+                 "component 'integrator' (flaky.fmu)", "non-finite output 'y' = nan",
+                 "t = 1.1 s", code=1)
+    assert str(out) in line
+    rows = out.read_text().splitlines()
+    assert len(rows) == 12 and rows[-1].startswith("1.0,")
+    assert "nan" not in out.read_text()
+
+
+def test_do_step_returning_false_stops_the_run(capsys, loop, test_fmus):
+    out = loop.parent / "r.csv"
+    for algorithm in ("gauss-seidel", "jacobi"):
+        line = fails(capsys, ["run", str(loop), "--swap", f"integrator={test_fmus['flaky']}",
+                              "--param", "integrator.mode=1", "--algorithm", algorithm,
+                              "--out", str(out)],
+                     "component 'integrator' (flaky.fmu)", "step from t = 1 s",
+                     "fmi2DoStep returned fmi2Discard", code=1)
+        assert len(out.read_text().splitlines()) == 12
+
+
+def test_swap_skips_parameters_the_new_fmu_lacks(capsys, loop, test_fmus):
+    # the system gives gain k = -0.5; an integrator in its place has no k
+    out = loop.parent / "r.csv"
+    assert main(["run", str(loop), "--swap", f"gain={test_fmus['integrator']}",
+                 "--out", str(out)]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert err[0].startswith("riser-cosim: warning: gain (integrator.fmu) has no parameter k ")
+    assert err[0].endswith("; skipped")
+    # a --param name stays strict
+    assert main(["run", str(loop), "--swap", f"gain={test_fmus['integrator']}",
+                 "--param", "gain.k=1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert [line for line in err if "error" in line] == [err[-1]]
+    assert err[-1].startswith("riser-cosim: error: --param gain.k=1: ")
+    assert "no variable 'k'" in err[-1]
+    # and without a swap a name no component has is still an error
+    loop.write_text(loop.read_text().replace('name="k"', 'name="kk"'))
+    fails(capsys, ["run", str(loop)], "parameter 'kk' is not a variable of 'gain'")

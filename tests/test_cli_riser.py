@@ -135,3 +135,37 @@ def test_run_without_system_builds_what_is_missing(capsys, tmp_path, monkeypatch
     assert "max abs tip" in captured.out
     assert main(["run", "--stop", "0.6"]) == 0
     assert "building" not in capsys.readouterr().err  # up to date now
+
+
+@pytest.mark.parametrize("param, detail", [
+    ("plant.rho=-1", "parameter 'rho' = -1.0: must be positive"),
+    ("plant.n_segments=1", "parameter 'n_segments' = 1: must be an integer"),
+])
+def test_a_parameter_the_plant_rejects_reads_once(capsys, tmp_path, riser, param, detail):
+    out = tmp_path / "r.csv"
+    assert main(["run", str(riser), "--stop", "0.6", "--param", param,
+                 "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(
+        f"riser-cosim: error: component 'plant' (riser_plant.fmu) rejected its parameters "
+        f"in exitInitializationMode: {detail}")
+    assert err[0].count("exitInitializationMode") == 1 and err[0].count(" at t = ") == 0
+    assert not out.exists()
+    assert main(["validate", str(riser), "--param", param]) == 2
+    assert detail in capsys.readouterr().err
+
+
+def test_a_stale_archive_is_pointed_out(capsys, tmp_path, fmus):
+    import os
+
+    archive = builds.write_archive(tmp_path / "riser.ssp", list(fmus.values()))
+    assert main(["validate", str(archive)]) == 0
+    captured = capsys.readouterr()
+    assert "warning" not in captured.err
+    assert captured.out.startswith(f"{archive}: valid")
+    os.utime(archive, (1e9, 1e9))  # 2001: older than every source
+    assert main(["validate", str(archive)]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert err[0].startswith(f"riser-cosim: warning: {archive} is older than the sources of "
+                             f"riser_plant.fmu, actuator.fmu, afftc.fmu")

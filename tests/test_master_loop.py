@@ -1,4 +1,6 @@
 """The master on tiny FMUs (a gain, an integrator): algorithms, time, parameters, failure."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -136,3 +138,93 @@ def test_recorded_columns(loop):
     rec = simulate(loop, Settings(stop=0.3))
     assert rec.names == ["integrator.u", "integrator.y", "gain.u", "gain.y"]
     assert rec.table().shape == (4, 4)
+
+
+class _Statuses:
+    """A stand-in for a unit's library: ``function`` returns ``status`` from step
+    ``after`` on (every other call goes to the FMU)."""
+
+    def __init__(self, dll, function, status, after=0):
+        self._dll, self._function, self._status, self._after = dll, function, status, after
+        self.calls = 0
+
+    def __getattr__(self, name):
+        real = getattr(self._dll, name)
+        if name != self._function:
+            return real
+
+        def call(*args):
+            result = real(*args)
+            self.calls += 1
+            return self._status if self.calls > self._after else result
+        return call
+
+
+def _run_with_status(loop, component, function, status, algorithm="gauss-seidel", after=0):
+    sim = Simulation(loop, Settings(stop=1.0, algorithm=algorithm))
+    with sim:
+        sim.instantiate()
+        slave = sim.units[component].slave
+        slave.dll = _Statuses(slave.dll, function, status, after)
+        try:
+            return sim.run(), None, sim
+        except SimulationError as error:
+            return None, error, sim
+
+
+@pytest.mark.parametrize("function", ["fmi2DoStep", "fmi2GetReal", "fmi2SetReal"])
+@pytest.mark.parametrize("status, name", [(2, "fmi2Discard"), (3, "fmi2Error"),
+                                          (4, "fmi2Fatal")])
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_any_failed_call_in_the_step_loop_stops_the_run(loop, function, status, name,
+                                                        algorithm):
+    rec, error, sim = _run_with_status(loop, "gain", function, status, algorithm, after=3)
+    assert rec is None
+    message = str(error)
+    assert "component 'gain' (gain.fmu)" in message and f"{function} returned {name}" in message
+    assert "t = 0.3 s" in message and error.time == pytest.approx(0.3)
+    assert sim.result.rows == 4  # t = 0 .. 0.3
+
+
+def test_a_warning_is_reported_once_and_the_run_goes_on(loop, capsys):
+    rec, error, _ = _run_with_status(loop, "integrator", "fmi2DoStep", 1)
+    assert error is None and rec.rows == 11
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert err[0].startswith("riser-cosim: warning: component 'integrator' (integrator.fmu) "
+                             "returned fmi2Warning from fmi2DoStep at t = 0 s")
+
+
+def test_a_non_finite_output_is_never_recorded(loop, test_fmus):
+    system = loop.with_source("integrator", test_fmus["flaky"])
+    for algorithm in ("gauss-seidel", "jacobi"):
+        with Simulation(system, Settings(stop=2.0, algorithm=algorithm,
+                                         params=[("integrator", "mode", "2")])) as sim:
+            with pytest.raises(SimulationError) as info:
+                sim.run()
+            assert sim.result.rows == 11
+            assert np.isfinite(sim.result.table()).all()
+        assert "output 'y' = nan at t = 1.1 s" in str(info.value)
+        assert info.value.code == 1 and info.value.last_good_time == 1.0
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")
+def test_unzipped_fmus_go_to_private_folders_and_are_removed(loop, test_fmus):
+    system = loop.with_source("integrator", test_fmus["flaky"])
+    with Simulation(system, Settings(params=[("integrator", "mode", "3")])) as sim:
+        sim.instantiate()
+        folders = [Path(u.unzipdir) for u in sim.units.values()]
+        assert all(f.name.startswith("riser_cosim_") and f.is_dir() for f in folders)
+        with pytest.raises(SimulationError):
+            sim.run()
+        assert sim.units["integrator"].status == 4  # fatal: the instance is left alone
+    assert not any(f.exists() for f in folders)
+
+
+def test_a_rejected_parameter_is_bad_input(loop, test_fmus):
+    system = loop.with_source("integrator", test_fmus["flaky"])
+    with pytest.raises(SimulationError) as info:
+        simulate(system, Settings(params=[("integrator", "x0", "-1")]))
+    assert info.value.code == 2 and info.value.last_good_time is None
+    assert str(info.value).startswith("component 'integrator' (flaky.fmu) rejected its "
+                                      "parameters in exitInitializationMode: ")

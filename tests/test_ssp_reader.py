@@ -152,3 +152,32 @@ def test_metrics_on_known_signals():
     assert metrics.chattering_index(t, u) == pytest.approx(5 * 12.0 / 100.0, rel=1e-3)
     assert metrics.rms(u) == pytest.approx(3.0 / np.sqrt(2), rel=1e-3)
     assert metrics.peak(-u) == pytest.approx(3.0, rel=1e-3)
+
+
+def test_a_nan_sample_is_not_settled():
+    import numpy as np
+
+    from ssp import metrics
+    t = np.linspace(0.0, 10.0, 11)
+    x = np.zeros_like(t)
+    x[-1] = np.nan
+    assert metrics.settling_time(t, x) == np.inf
+    x[-1], x[5] = 0.0, np.nan
+    assert metrics.settling_time(t, x) == 6.0
+
+
+def test_metrics_heading_says_the_real_window():
+    import numpy as np
+
+    from ssp import metrics, report
+    names = ["plant.tip_d", "plant.tip_e", "plant.tip_f", "actuator.force_d",
+             "actuator.force_e", "actuator.force_f", "plant.energy"]
+
+    t = np.linspace(0.0, 1.2, 21)
+    m = metrics.run_metrics(t, {n: np.ones_like(t) for n in names})
+    assert metrics.final_window(t) == 1.2
+    short = report.markdown_table([("short", m)], [metrics.final_window(t)]).splitlines()[0]
+    assert "last 1.2 s" in short and "last 20 s" not in short
+    assert "last 20 s" in report.markdown_table([("long", m)], [20.0]).splitlines()[0]
+    mixed = report.markdown_table([("a", m), ("b", m)], [1.2, 20.0]).splitlines()[0]
+    assert "last 1.2 to 20 s" in mixed

@@ -1,0 +1,57 @@
+"""Atomic result files: written under a temporary name in the target folder, then renamed.
+
+A reader never sees a half-written file, and a failed write leaves nothing behind. The
+file gets the mode an ordinary ``open(path, "w")`` would give it (0o666 less the umask),
+not the private 0o600 of :func:`tempfile.mkstemp`.
+"""
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from pathlib import Path
+
+
+def _umask() -> int:
+    """The process umask, read without changing it where the system allows."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def default_mode() -> int:
+    """The permission bits of a newly created ordinary file."""
+    return 0o666 & ~_umask()
+
+
+@contextlib.contextmanager
+def atomic_path(target: Path | str, suffix: str = ".tmp"):
+    """Yield a temporary path next to ``target``; on success give it the ordinary file
+    mode and rename it to ``target``; on any error remove it."""
+    target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix, dir=target.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.chmod(tmp, default_mode())
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def write_text(target: Path | str, text: str) -> Path:
+    """Write ``text`` (UTF-8, ``\\n`` line ends) to ``target`` atomically."""
+    with atomic_path(target) as tmp:
+        with open(tmp, "w", encoding="utf-8", newline="\n") as f:
+            f.write(text)
+    return Path(target)
