@@ -19,8 +19,10 @@ from pathlib import Path
 import numpy as np
 
 
-def run_libcosim(ssd: Path, n_steps: int, names: list[tuple[str, str]]) -> dict:
-    """Sample ``names`` ((component, variable)) at steps 0..n_steps in libcosim."""
+def run_libcosim(ssd: Path, n_steps: int, names: list[tuple[str, str]],
+                 scenario: Path | None = None) -> dict:
+    """Sample ``names`` ((component, variable)) at steps 0..n_steps in libcosim, with the
+    scenario file ``scenario`` (libcosim's JSON format) loaded in its scenario manager."""
     from libcosimpy.CosimEnums import CosimVariableType
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
@@ -28,6 +30,12 @@ def run_libcosim(ssd: Path, n_steps: int, names: list[tuple[str, str]]) -> dict:
 
     log_output_level(CosimLogLevel.ERROR)
     execution = CosimExecution.from_ssp_file(str(ssd))
+    if scenario is not None:
+        from libcosimpy.CosimManipulator import CosimManipulator
+
+        manager = CosimManipulator.create_scenario_manager()
+        if not execution.add_manipulator(manipulator=manager):
+            raise RuntimeError("libcosim refused its scenario manager")
     observer = CosimObserver.create_time_series(buffer_size=n_steps + 10)
     execution.add_observer(observer)
     index = {}
@@ -36,6 +44,8 @@ def run_libcosim(ssd: Path, n_steps: int, names: list[tuple[str, str]]) -> dict:
             index[(slave.name.decode(), var.name.decode())] = (slave.index, var.reference)
     for key in names:
         observer.start_time_series(*index[key], CosimVariableType.REAL)
+    if scenario is not None and not execution.load_scenario(manager, str(scenario)):
+        raise RuntimeError(f"libcosim could not load the scenario {scenario}")
     execution.step(n_steps)
     samples = {}
     for key in names:

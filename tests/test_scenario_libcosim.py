@@ -3,6 +3,7 @@ the same signals as our master in Jacobi mode (libcosim's algorithm)."""
 import numpy as np
 import pytest
 
+from ssp.crosscheck import run_libcosim
 from ssp.master import Settings, Simulation
 from ssp.scenario import read_scenario, shipped_scenarios
 from ssp.ssd import load_system
@@ -12,39 +13,6 @@ pytest.importorskip("libcosimpy")
 pytestmark = pytest.mark.integration
 
 STOP = 54.0  # past the fault at 50 s (applied at 50.04 s) of fault_d_50s.json
-
-
-def _libcosim(ssd, scenario_file, n_steps, names):
-    """Outputs ``names`` ((component, variable)) at steps 0..n_steps, with the scenario."""
-    from libcosimpy.CosimEnums import CosimVariableType
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-    from libcosimpy.CosimManipulator import CosimManipulator
-    from libcosimpy.CosimObserver import CosimObserver
-
-    log_output_level(CosimLogLevel.ERROR)
-    execution = CosimExecution.from_ssp_file(str(ssd))
-    manager = CosimManipulator.create_scenario_manager()
-    assert execution.add_manipulator(manipulator=manager)
-    observer = CosimObserver.create_time_series(buffer_size=n_steps + 10)
-    execution.add_observer(observer)
-    index = {}
-    for slave in execution.slave_infos():
-        for var in execution.slave_variables(slave.index):
-            index[(slave.name.decode(), var.name.decode())] = (slave.index, var.reference)
-    for key in names:
-        observer.start_time_series(*index[key], CosimVariableType.REAL)
-    assert execution.load_scenario(manager, str(scenario_file))
-    execution.step(n_steps)
-    samples = {}
-    for key in names:  # from_step=0 returns one sample short (FIELD-NOTES)
-        _, _, first = observer.time_series_real_samples(*index[key], from_step=0,
-                                                        sample_count=3)
-        _, steps, rest = observer.time_series_real_samples(*index[key], from_step=1,
-                                                           sample_count=n_steps + 5)
-        assert steps[0] == 1 and steps[-1] == n_steps
-        samples[key] = np.array([first[0], *rest])
-    return samples
 
 
 def test_fault_scenario_agrees_with_libcosim(request, tmp_path_factory):
@@ -58,7 +26,7 @@ def test_fault_scenario_agrees_with_libcosim(request, tmp_path_factory):
     with Simulation(system, Settings(algorithm="jacobi", stop=STOP)) as sim:
         plain = sim.run()
     outputs = sorted({(c.start_element, c.start_connector) for c in system.connections})
-    theirs = _libcosim(ssd, path, sim.n_steps, outputs)
+    theirs = run_libcosim(ssd, sim.n_steps, outputs, scenario=path)
     for comp, var in outputs:
         mine, ref = ours.column(f"{comp}.{var}"), theirs[(comp, var)]
         scale = float(np.max(np.abs(ref))) or 1.0
