@@ -112,6 +112,20 @@ def check_swap_offers(system: System, name: str, interface: FmuInterface) -> Non
                             f"'{connector}' that the system connects ({have})")
 
 
+def lookup(interfaces: dict[str, FmuInterface], component: str, name: str, where: str
+           ) -> tuple[FmuInterface, Variable]:
+    """The FMU of ``component`` and its variable ``name``; else a UserError at ``where``."""
+    if component not in interfaces:
+        raise UserError(f"{where}: unknown component '{component}' "
+                        f"(components: {', '.join(interfaces)})")
+    fmu = interfaces[component]
+    var = fmu.variables.get(name)
+    if var is None:
+        raise UserError(f"{where}: component '{component}' ({fmu.path.name}) has no "
+                        f"variable '{name}'")
+    return fmu, var
+
+
 def coerce(value: object, var: Variable, where: str):
     """``value`` as the FMU variable ``var`` needs it, or a UserError naming ``where``."""
     if var.kind == "Real":
@@ -187,13 +201,7 @@ def resolve_parameters(system: System, interfaces: dict[str, FmuInterface],
     for item in overrides:
         comp, name, text = item[:3]
         where = item[3] if len(item) > 3 else f"--param {comp}.{name}={text}"
-        if comp not in interfaces:
-            raise UserError(f"{where}: unknown component '{comp}' "
-                            f"(components: {', '.join(interfaces)})")
-        var = interfaces[comp].variables.get(name)
-        if var is None:
-            raise UserError(f"{where}: component '{comp}' ({interfaces[comp].path.name}) has "
-                            f"no variable '{name}'")
+        _, var = lookup(interfaces, comp, name, where)
         settable(var, where)
         plan[comp].append((var, coerce(text, var, where)))
     return plan

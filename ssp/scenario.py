@@ -213,7 +213,7 @@ def schedule(scenario: Scenario, interfaces: dict, plan: dict, t0: float, h: flo
     ``interfaces`` and ``plan`` are the master's (``ssp.interface.read_interfaces`` and
     ``resolve_parameters``): the plan gives the value a variable returns to at ``end``.
     """
-    from .interface import coerce
+    from .interface import coerce, lookup
 
     events: dict[int, list] = {}
     seen: dict[tuple[int, str, str], int] = {}
@@ -221,14 +221,7 @@ def schedule(scenario: Scenario, interfaces: dict, plan: dict, t0: float, h: flo
     for c in scenario.changes:
         where = (f"{scenario.origin}: event {c.number} (t = {c.time:g} s, "
                  f"{c.component}.{c.variable})")
-        if c.component not in interfaces:
-            raise UserError(f"{where}: unknown component '{c.component}' (components: "
-                            f"{', '.join(interfaces)})")
-        fmu = interfaces[c.component]
-        var = fmu.variables.get(c.variable)
-        if var is None:
-            raise UserError(f"{where}: component '{c.component}' ({fmu.path.name}) has no "
-                            f"variable '{c.variable}'")
+        fmu, var = lookup(interfaces, c.component, c.variable, where)
         if var.causality != "parameter" or var.variability != "tunable":
             kind = (f"a {var.variability} parameter" if var.causality == "parameter"
                     else f"an {var.causality}")

@@ -171,7 +171,7 @@ def sample_cases(grids: list[GridAxis], ranges: list[RangeAxis], samples: int,
 def check_cases(system, settings, axes, cases: list[Case]) -> None:
     """Every axis names a settable variable and every value fits it; the scenario and
     --param check out too. Reads model descriptions only: nothing runs."""
-    from .interface import coerce, read_interfaces, resolve_parameters, settable
+    from .interface import coerce, lookup, read_interfaces, resolve_parameters, settable
     from .master import experiment_times
 
     experiment_times(system, settings)
@@ -180,14 +180,7 @@ def check_cases(system, settings, axes, cases: list[Case]) -> None:
     for axis in axes:
         option = "--grid" if isinstance(axis, GridAxis) else "--range"
         where = f"{option} {axis.text}"
-        if axis.component not in interfaces:
-            raise UserError(f"{where}: unknown component '{axis.component}' "
-                            f"(components: {', '.join(interfaces)})")
-        fmu = interfaces[axis.component]
-        var = fmu.variables.get(axis.name)
-        if var is None:
-            raise UserError(f"{where}: component '{axis.component}' ({fmu.path.name}) has "
-                            f"no variable '{axis.name}'")
+        _, var = lookup(interfaces, axis.component, axis.name, where)
         settable(var, where)
         if isinstance(axis, RangeAxis) and var.kind != "Real":
             raise UserError(f"{where}: '{axis.name}' is {var.kind}; ranges are for Real "
