@@ -17,3 +17,14 @@ def built_fmus(tmp_path_factory):
     from fmus.build import build_all
 
     return build_all(tmp_path_factory.mktemp("fmus"))
+
+
+@pytest.fixture(scope="session")
+def host(tmp_path_factory):
+    """The C FMI host of fmus/host, compiled once per test session."""
+    from fmus.host import compile_host
+
+    try:
+        return compile_host(tmp_path_factory.mktemp("host"))
+    except FileNotFoundError as error:
+        pytest.skip(f"cannot build the C host: {error}")

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from packaging.requirements import Requirement
 
-from fmus.host import compile_host, run_host, unpack_fmu, write_input_table
+from fmus.host import run_host, unpack_fmu, write_input_table
 
 pytestmark = pytest.mark.integration
 
@@ -111,14 +111,6 @@ def _fmpy_run(fmu: Path, inputs, outputs, parameter_sets: list[dict[str, float]]
 
 def _disagreement(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(a - b) / np.maximum(1.0, np.abs(b))))
-
-
-@pytest.fixture(scope="module")
-def host(tmp_path_factory):
-    try:
-        return compile_host(tmp_path_factory.mktemp("host"))
-    except FileNotFoundError as error:
-        pytest.skip(f"cannot build the C host: {error}")
 
 
 @pytest.fixture(scope="module")

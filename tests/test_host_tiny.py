@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fmus.host import compile_host, run_host, unpack_fmu, write_input_table
+from fmus.host import run_host, unpack_fmu, write_input_table
 from fmus.hostenv import host_environment
 
 pytestmark = pytest.mark.integration
@@ -81,14 +81,6 @@ def _build(folder: Path, name: str, fixed: bool, numpy: bool = True) -> Path:
         sys.path.remove(str(src))
         sys.modules.pop(script.stem, None)
     return Path(fmu)
-
-
-@pytest.fixture(scope="module")
-def host(tmp_path_factory):
-    try:
-        return compile_host(tmp_path_factory.mktemp("host"))
-    except FileNotFoundError as error:
-        pytest.skip(f"cannot build the C host: {error}")
 
 
 @pytest.fixture(scope="module")
