@@ -87,13 +87,10 @@ def test_projection_box_with_min_not_below_max_is_an_fmi_error(built_fmus, tmp_p
 def test_staleness_follows_the_sources(tmp_path):
     fmu = build_one("none", tmp_path)
     assert not is_stale(fmu, "none")
-    source = sources(RECIPES["none"])[0]
-    later = fmu.stat().st_mtime + 10
-    os.utime(fmu, (time.time(), fmu.stat().st_mtime - 3600 * 24 * 365 * 30))
+    oldest_source = min(f.stat().st_mtime for f in sources(RECIPES["none"]))
+    os.utime(fmu, (time.time(), oldest_source - 1.0))  # built before any source changed
     assert is_stale(fmu, "none")
     assert is_stale(tmp_path / "missing.fmu", "none")
-    assert later  # the build time stamp moves only with a rebuild
-    assert source.exists()
 
 
 @pytest.mark.parametrize("name", ["none", "afftc", "riser_plant"])
