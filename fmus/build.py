@@ -1,6 +1,7 @@
 """Build every FMU of the project with pythonfmu.
 
-Each FMU is self-contained: the slave script, ``slavekit.py``, the core package it
+Each FMU is self-contained: the slave script, ``slavekit.py`` and
+``pythonfmu_compat.py`` (packed flat beside it), the core package it
 wraps (``plant``, ``actuator`` or ``controller``), the component's readme as
 documentation, and ``resources/requirements.txt`` for ``pythonfmu deploy``.
 Controller variants share one slave module; each variant gets a two-line script whose
@@ -21,6 +22,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 REQUIREMENTS = "numpy>=1.24\nscipy>=1.10\n"
+#: packed flat into every FMU, beside the slave script
+KIT = (HERE / "slavekit.py", HERE / "pythonfmu_compat.py")
 
 
 @dataclass(frozen=True)
@@ -52,8 +55,7 @@ RECIPES = {
 
 def sources(recipe: Recipe) -> list[Path]:
     """Every file whose change makes the FMU stale."""
-    files = [HERE / f"{recipe.module}.py", HERE / "slavekit.py", HERE / "hostfix.py",
-             Path(__file__).resolve()]
+    files = [HERE / f"{recipe.module}.py", *KIT, Path(__file__).resolve()]
     files += sorted((ROOT / recipe.package).rglob("*.py"))
     return files
 
@@ -108,12 +110,12 @@ def build_one(name: str, dest: Path | None = None) -> Path:
 def build_slave(script: Path, target: Path, project_files=(), documentation=None) -> Path:
     """Build one slave script into the FMU file ``target``, atomically.
 
-    ``slavekit.py`` and ``hostfix.py`` are always packed; the folder of this module is importable while
-    pythonfmu loads the script, so slave modules can import slavekit and each other.
+    The files of :data:`KIT` are always packed; the folder of this module is importable
+    while pythonfmu loads the script, so slave modules can import them and each other.
     """
     FmuBuilder = _pythonfmu_builder()
     target = Path(target)
-    project_files = {Path(p) for p in project_files} | {HERE / "slavekit.py", HERE / "hostfix.py"}
+    project_files = {Path(p) for p in project_files} | set(KIT)
     if str(HERE) not in sys.path:
         sys.path.insert(0, str(HERE))
     with tempfile.TemporaryDirectory(prefix="riser_fmu_") as tmp:

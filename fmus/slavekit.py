@@ -9,12 +9,12 @@ input or output fails the step, so a NaN never travels on; initialisation runs w
 floating-point errors raising (a step does not: that would cost 5 us a call).
 
 The module is packed flat into every FMU (``resources/slavekit.py``), next to the
-slave script, so it imports no other module of the project.
+slave script, with ``pythonfmu_compat.py``, the only other module of the project it
+imports (the workarounds for pythonfmu 0.7.0's binary).
 """
 from __future__ import annotations
 
 import math
-import sys
 import uuid
 from dataclasses import dataclass
 from typing import ClassVar, Sequence
@@ -25,9 +25,9 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
 
 try:  # packed flat beside this module inside an FMU
-    from hostfix import arm_exit_fix
+    from pythonfmu_compat import arm_exit_fix, keep_class_namespace, keep_on_error
 except ImportError:  # imported as fmus.slavekit from the source tree
-    from fmus.hostfix import arm_exit_fix
+    from fmus.pythonfmu_compat import arm_exit_fix, keep_class_namespace, keep_on_error
 
 
 @dataclass(frozen=True)
@@ -46,30 +46,6 @@ class Variable:
     description: str = ""
     integer: bool = False
     tunable: bool = False
-
-
-# pythonfmu 0.7.0's native findClass() releases a *borrowed* reference to the slave
-# module's __dict__ once per fmi2Instantiate (a Py_DECREF of PyModule_GetDict's result).
-# A generated variant script defines no function, so nothing else holds that dict:
-# the first instantiation frees it, the next one fails and the heap is corrupt
-# (segfaults in the garbage collector). findClass() executes the script once per
-# instantiation, which defines the slave class again: one reference kept each time a
-# class is defined gives back what is taken, plus one from the import itself.
-_NAMESPACE_REFERENCES: list[dict] = []
-
-
-def _balance_pythonfmu_module_reference(cls) -> None:
-    module = sys.modules.get(cls.__module__)
-    if module is not None:
-        _NAMESPACE_REFERENCES.append(vars(module))
-
-
-# When a Python exception leaves a slave method, pythonfmu 0.7.0's handle_py_exception()
-# releases the instance, its class and its log queue (cleanPyObject) without clearing
-# the pointers, and the instance's destructor releases them again at fmi2FreeInstance:
-# a double free per error. Before an error leaves a slave, one more reference to each
-# is kept here, so every release the binary makes has a reference to take.
-_RELEASED_ON_ERROR: list[object] = []
 
 
 def _all_finite(x: np.ndarray, zeros: np.ndarray) -> bool:
@@ -105,11 +81,11 @@ class TableSlave(Fmi2Slave):
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
-        _balance_pythonfmu_module_reference(cls)
+        keep_class_namespace(cls)  # pythonfmu 0.7.0: see fmus/pythonfmu_compat.py
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        arm_exit_fix()  # a clean exit in non-Python hosts: see fmus/hostfix.py
+        arm_exit_fix()  # a clean exit in non-Python hosts: see fmus/pythonfmu_compat.py
         self.description = self.MODEL_DESCRIPTION or None
         rows = list(self.VARIABLES)
         # the GUID names the interface: the same table gives the same GUID on every build
@@ -290,7 +266,7 @@ class TableSlave(Fmi2Slave):
             message = getattr(error, "fmi_message", None) or str(error) or type(error).__name__
             self.log(f"{self.instance_name}: {where} at t = {time:.6g} s: {message}",
                      Fmi2Status.error)
-            _RELEASED_ON_ERROR.extend((self, type(self), self.log_queue))
+            keep_on_error(self)  # pythonfmu 0.7.0: see fmus/pythonfmu_compat.py
             raise SlaveError(message) from None
 
     def check_finite_parameters(self) -> None:

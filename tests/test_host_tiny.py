@@ -1,9 +1,9 @@
 """The C host and the exit fix, on two tiny numpy FMUs built here.
 
 ``Lag`` is a first-order lag ``x' = (k u - x) / tau`` stepped exactly with numpy;
-``LagFixed`` is the same slave with ``fmus/hostfix.py`` packed and armed.  Without
-the fix, two instances of a numpy FMU in a non-Python host abort at process exit
-(``free(): corrupted unsorted chunks``); see fmus/host/README.md.
+``LagFixed`` is the same slave with ``fmus/pythonfmu_compat.py`` packed and its exit fix
+armed.  Without the fix, two instances of a numpy FMU in a non-Python host abort at
+process exit (``free(): corrupted unsorted chunks``); see fmus/host/README.md.
 """
 import os
 import shutil
@@ -20,7 +20,7 @@ from fmus.hostenv import host_environment
 
 pytestmark = pytest.mark.integration
 
-HOSTFIX = Path(__file__).resolve().parents[1] / "fmus" / "hostfix.py"
+COMPAT = Path(__file__).resolve().parents[1] / "fmus" / "pythonfmu_compat.py"
 
 SLAVE = '''
 import math
@@ -68,12 +68,12 @@ def _build(folder: Path, name: str, fixed: bool, numpy: bool = True) -> Path:
         name=name,
         numpy_import="import numpy as np" if numpy else "",
         exp="np.exp(-np.array([step_size]) / self.tau)[0]" if numpy else "math.exp(-step_size / self.tau)",
-        fix_import="from hostfix import arm_exit_fix" if fixed else "",
+        fix_import="from pythonfmu_compat import arm_exit_fix" if fixed else "",
         fix_call="arm_exit_fix()" if fixed else "pass"))
     project = []
     if fixed:
-        shutil.copy2(HOSTFIX, src / "hostfix.py")
-        project.append(src / "hostfix.py")
+        shutil.copy2(COMPAT, src / COMPAT.name)
+        project.append(src / COMPAT.name)
     sys.path.insert(0, str(src))
     try:
         fmu = FmuBuilder.build_FMU(script, dest=folder / f"{name}.fmu", project_files=project)
@@ -273,7 +273,7 @@ def test_fix_is_armed_and_harmless_in_a_python_host(tiny):
             s.instantiate(); s.setupExperiment(startTime=0)
             s.enterInitializationMode(); s.exitInitializationMode()
             s.doStep(0.0, 0.1)
-        armed = sys.modules["hostfix"].armed()
+        armed = sys.modules["pythonfmu_compat"].armed()
         assert any(p.endswith("/binaries/linux64/LagFixed.so") for p in armed), armed
         for s in slaves:
             s.terminate(); s.freeInstance()
@@ -285,6 +285,7 @@ def test_fix_is_armed_and_harmless_in_a_python_host(tiny):
 
 
 def test_arming_outside_an_fmu_does_nothing():
-    code = "from fmus import hostfix; print(hostfix.arm_exit_fix(), sorted(hostfix.armed()))"
+    code = ("from fmus import pythonfmu_compat as compat; "
+            "print(compat.arm_exit_fix(), sorted(compat.armed()))")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert proc.stdout.strip() == "[] []"

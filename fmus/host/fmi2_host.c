@@ -28,7 +28,7 @@
  *   -F             after freeing the instances, call the FMU's exported
  *                  finalizePythonInterpreter() if it has one (pythonfmu):
  *                  a workaround for pythonfmu FMUs that do not arm the
- *                  exit fix of fmus/hostfix.py themselves
+ *                  exit fix of fmus/pythonfmu_compat.py themselves
  *
  * The CSV has a row for the start time (after initialisation) and one
  * after each step; step k starts at START + k*STEP (never accumulated).
