@@ -1,0 +1,100 @@
+"""The pythonfmu 0.7.0 workarounds act only when the version check says they are needed.
+
+Their effect inside FMUs is checked where it shows: reference counts in
+tests/test_fmus_slavekit.py and test_fmus_build.py, the exit abort in test_host_tiny.py.
+"""
+import sys
+from importlib import metadata
+
+import pytest
+
+from fmus import pythonfmu_compat as compat
+from fmus.slavekit import TableSlave, Variable
+
+
+@pytest.fixture
+def fresh(monkeypatch):
+    """The compat module with empty reference lists and nothing armed."""
+    monkeypatch.setattr(compat, "_NAMESPACE_REFERENCES", [])
+    monkeypatch.setattr(compat, "_RELEASED_ON_ERROR", [])
+    monkeypatch.setattr(compat, "_armed", set())
+    return compat
+
+
+class _FakeSlave:
+    log_queue = object()
+
+
+def test_needed_for_the_measured_version_and_an_unknown_one():
+    assert compat.needed_for("0.7.0")
+    assert compat.needed_for(None)
+    assert not compat.needed_for("0.8.0")
+    assert compat.NEEDED == compat.needed_for(metadata.version("pythonfmu"))
+
+
+def test_version_falls_back_to_the_imported_module(monkeypatch):
+    def missing(name):
+        raise metadata.PackageNotFoundError(name)
+
+    monkeypatch.setattr(metadata, "version", missing)
+    monkeypatch.setitem(sys.modules, "pythonfmu", type(sys)("pythonfmu"))
+    assert compat.pythonfmu_version() is None
+    sys.modules["pythonfmu"].__version__ = "9.9"
+    assert compat.pythonfmu_version() == "9.9"
+
+
+def test_not_needed_does_nothing(fresh, monkeypatch):
+    monkeypatch.setattr(compat, "NEEDED", False)
+
+    def unexpected(*args):
+        raise AssertionError("the exit fix looked for libraries")
+
+    monkeypatch.setattr(compat, "_candidate_libraries", unexpected)
+    namespace = {}
+    compat.keep_namespace(namespace)
+    compat.keep_class_namespace(_FakeSlave)
+    compat.keep_on_error(_FakeSlave())
+    assert compat.arm_exit_fix() == []
+    assert compat._NAMESPACE_REFERENCES == [] and compat._RELEASED_ON_ERROR == []
+    assert compat.armed() == frozenset()
+
+
+def test_needed_keeps_the_references(fresh, monkeypatch):
+    monkeypatch.setattr(compat, "NEEDED", True)
+    namespace = {}
+    before = sys.getrefcount(namespace)
+    compat.keep_namespace(namespace)
+    assert sys.getrefcount(namespace) == before + 1
+    compat.keep_class_namespace(_FakeSlave)
+    assert compat._NAMESPACE_REFERENCES[-1] is vars(sys.modules[__name__])
+    slave = _FakeSlave()
+    compat.keep_on_error(slave)
+    assert compat._RELEASED_ON_ERROR == [slave, _FakeSlave, _FakeSlave.log_queue]
+
+
+def test_needed_arms_every_pythonfmu_library_once(fresh, monkeypatch):
+    monkeypatch.setattr(compat, "NEEDED", True)
+    monkeypatch.setattr(sys, "platform", "linux")
+    libraries = ["/a/binaries/linux64/one.so", "/b/binaries/linux64/two.so"]
+    registered = []
+    monkeypatch.setattr(compat, "_candidate_libraries", lambda: libraries)
+    monkeypatch.setattr(compat, "_exports_finalize", lambda path: path.endswith("one.so"))
+    monkeypatch.setattr(compat, "_register_at_exit", lambda path: registered.append(path) or True)
+    assert compat.arm_exit_fix() == [libraries[0]]
+    assert compat.arm_exit_fix() == []  # idempotent
+    assert registered == [libraries[0]] and compat.armed() == {libraries[0]}
+
+
+@pytest.mark.parametrize("needed", [False, True])
+def test_slavekit_goes_through_the_version_check(fresh, monkeypatch, needed):
+    monkeypatch.setattr(compat, "NEEDED", needed)
+
+    class toy(TableSlave):  # noqa: N801
+        VARIABLES = (Variable("y", "output"),)
+
+    assert len(compat._NAMESPACE_REFERENCES) == int(needed)
+    slave = toy(instance_name="toy")
+    slave.start_core = lambda: 1 / 0
+    with pytest.raises(Exception):
+        slave.exit_initialization_mode()
+    assert len(compat._RELEASED_ON_ERROR) == 3 * int(needed)
