@@ -10,6 +10,8 @@ class name is its model identifier.
 from __future__ import annotations
 
 import contextlib
+import functools
+import importlib.util
 import io
 import logging
 import shutil
@@ -133,21 +135,40 @@ def build_slave(script: Path, target: Path, project_files=(), documentation=None
 def _pythonfmu_builder():
     """pythonfmu's FmuBuilder, packing the files of the installed distribution.
 
-    Once an FMU has run in this process, ``pythonfmu`` may be the copy packed inside that
-    FMU (its resources folder comes first on sys.path), which has no binaries: FMUs built
-    from it would have none either. The builder then takes its files from the installed
-    distribution.
+    The builder packs the pythonfmu files and binaries that lie beside its own module
+    (``pythonfmu.builder.HERE``). Once an FMU has run in this process, ``pythonfmu`` may be
+    the copy packed inside that FMU (its resources folder comes first on sys.path), which
+    has no binaries: FMUs built from it would have none either. The builder module of the
+    installed distribution is then loaded from its file, under a name of its own inside
+    the imported package, so that it packs the installed files; nothing of the imported
+    pythonfmu is changed.
     """
     from importlib import metadata
 
     from pythonfmu import builder
 
-    if not (builder.HERE / "resources" / "binaries").is_dir():
-        installed = Path(metadata.distribution("pythonfmu").locate_file("pythonfmu"))
-        if not (installed / "resources" / "binaries").is_dir():
-            raise RuntimeError(f"pythonfmu at {installed} has no binaries to pack")
-        builder.HERE = installed
-    return builder.FmuBuilder
+    if _has_binaries(Path(builder.__file__).parent):
+        return builder.FmuBuilder
+    installed = Path(metadata.distribution("pythonfmu").locate_file("pythonfmu"))
+    if not _has_binaries(installed):
+        raise RuntimeError(f"pythonfmu at {installed} has no binaries to pack")
+    return _builder_at(installed).FmuBuilder
+
+
+def _has_binaries(folder: Path) -> bool:
+    return (folder / "resources" / "binaries").is_dir()
+
+
+@functools.lru_cache(maxsize=None)
+def _builder_at(folder: Path):
+    """The module ``folder/builder.py``, loaded once; its relative imports (the slave
+    base class among them) resolve in the imported ``pythonfmu`` package, as the slave
+    scripts' imports do."""
+    spec = importlib.util.spec_from_file_location("pythonfmu._installed_builder",
+                                                  folder / "builder.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 def _strip_caches(fmu: Path) -> None:
