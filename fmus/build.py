@@ -4,8 +4,10 @@ Each FMU is self-contained: the slave script, ``slavekit.py`` and
 ``pythonfmu_compat.py`` (packed flat beside it), the core package it
 wraps (``plant``, ``actuator`` or ``controller``), the component's readme as
 documentation, and ``resources/requirements.txt`` for ``pythonfmu deploy``.
-Controller variants share one slave module; each variant gets a two-line script whose
-class name is its model identifier.
+Slave modules are named ``<component>_slave.py``. pythonfmu takes the model identifier
+(and the binary's name) from the slave class, not from the module, which it packs under
+its own name (``resources/slavemodule.txt``). Controller variants share one slave
+module; each variant gets a two-line script whose class name is its model identifier.
 """
 from __future__ import annotations
 
@@ -34,14 +36,14 @@ class Recipe:
 
     file: str              # FMU file name in the destination folder
     identifier: str        # FMI model identifier (the slave class name)
-    module: str            # slave module in fmus/
+    module: str            # slave module in fmus/, <component>_slave
     package: str           # core package packed into resources/
     variant: str | None = None  # controller variant, given to the generated script
 
 
 RECIPES = {
-    "riser_plant": Recipe("riser_plant.fmu", "riser_plant", "riser_plant", "plant"),
-    "actuator": Recipe("actuator.fmu", "hydraulic_actuator", "hydraulic_actuator", "actuator"),
+    "riser_plant": Recipe("riser_plant.fmu", "riser_plant", "plant_slave", "plant"),
+    "actuator": Recipe("actuator.fmu", "hydraulic_actuator", "actuator_slave", "actuator"),
     **{
         name: Recipe(f"{name}.fmu", identifier, "controller_slave", "controller", name)
         for name, identifier in [
