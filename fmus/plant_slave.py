@@ -1,8 +1,7 @@
 """The riser-vessel plant as an FMI 2.0 co-simulation slave (a thin wrapper of ``plant``)."""
-from plant import OUTPUT_NAMES, OUTPUT_UNITS, PARAMETER_TABLE, RiserModel, RiserParameters
+from plant import (DIRECTIONS, OUTPUT_NAMES, OUTPUT_UNITS, PARAMETER_TABLE, RiserModel,
+                   RiserParameters)
 from slavekit import TableSlave, Variable
-
-DIRECTIONS = ("d", "e", "f")
 
 VARIABLES = (
     # the core derives its grid and load gains from these once: all are fixed
