@@ -17,6 +17,8 @@ VARIABLES = (
 
 class hydraulic_actuator(TableSlave):  # noqa: N801 (the class name is the FMI model identifier)
     VARIABLES = VARIABLES
+    # backlash eq. (8), faults eq. (16); the text below is part of the GUID, so it keeps
+    # its older citation form
     MODEL_DESCRIPTION = "hydraulic actuator: backlash (eq. 8), faults (eq. 16), lag, saturation"
 
     def start_core(self):

@@ -15,6 +15,7 @@ VARIABLES = (
 
 class riser_plant(TableSlave):  # noqa: N801 (the class name is the FMI model identifier)
     VARIABLES = VARIABLES
+    # eqs. (1)-(7); the text below is part of the GUID, so it keeps its older citation form
     MODEL_DESCRIPTION = "3-D flexible riser with a vessel at the top (paper eqs. 1-7)"
 
     def start_core(self):
