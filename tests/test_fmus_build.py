@@ -36,10 +36,25 @@ def test_is_self_contained(built_fmus, name):
         requirements = fmu.read("resources/requirements.txt").decode()
     assert f"resources/{recipe.package}/__init__.py" in members
     assert "resources/slavekit.py" in members
+    assert "resources/pythonfmu_compat.py" in members
+    assert "resources/hostfix.py" not in members
     assert "binaries/linux64/" + recipe.identifier + ".so" in members
     assert "documentation/README.md" in members
     assert not any("__pycache__" in m for m in members)
     assert "numpy" in requirements
+
+
+@pytest.mark.parametrize("name", list(RECIPES))
+def test_model_identifier_is_the_class_not_the_module(built_fmus, name):
+    """Slave modules are named <component>_slave; the identifier is the class name."""
+    recipe = RECIPES[name]
+    script = recipe.module if recipe.variant is None else recipe.identifier
+    with zipfile.ZipFile(built_fmus[name]) as fmu:
+        assert fmu.read("resources/slavemodule.txt").decode() == script
+        assert f"resources/{script}.py" in fmu.namelist()
+    assert recipe.module.endswith("_slave")
+    md = read_model_description(built_fmus[name])
+    assert md.coSimulation.modelIdentifier == md.modelName == recipe.identifier
 
 
 @pytest.mark.parametrize("name", list(RECIPES))
@@ -96,7 +111,8 @@ def test_staleness_follows_the_sources(tmp_path):
 @pytest.mark.parametrize("name", ["none", "afftc", "riser_plant"])
 def test_many_instances_in_one_process(built_fmus, tmp_path, name):
     """pythonfmu's loader drops a reference to the slave module per instantiation;
-    slavekit gives it back, so the tenth instance loads as well as the first."""
+    slavekit gives it back (fmus/pythonfmu_compat.py), so the tenth instance loads as
+    well as the first."""
     import gc
 
     for k in range(10):

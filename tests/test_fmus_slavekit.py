@@ -63,8 +63,8 @@ def test_non_finite_input_fails_the_step_naming_it(toy_fmu, tmp_path):
 
 def test_errors_leave_reference_counts_balanced(toy_fmu, tmp_path):
     """pythonfmu releases the instance, class and log queue once more per error than it
-    owns; slavekit makes up for it, so failing instances can be freed safely and the
-    class keeps its reference count however often a slave fails."""
+    owns; slavekit makes up for it (fmus/pythonfmu_compat.py), so failing instances can
+    be freed safely and the class keeps its reference count however often a slave fails."""
     import gc
     import sys
 
