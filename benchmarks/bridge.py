@@ -1,6 +1,6 @@
 """The fixed cost of one FMI call into a pythonfmu FMU (its C++/Python bridge).
 
-A trivial FMU (``integrator`` of ssp.testing: y <- y + h u) and the plant FMU are loaded
+A trivial FMU (``integrator`` of tests/fmus: y <- y + h u) and the plant FMU are loaded
 with fmpy. Per call, median over ``--repeat`` rounds of ``--calls`` calls:
 
 - ``fmpy``: through fmpy's FMU2Slave method (its Python wrapper checks the status);
@@ -14,25 +14,25 @@ fmpy's wrapper, which our master does not pay (it calls through ctypes). The mas
 nine such calls per communication step for the riser system (set inputs, doStep, get
 outputs for three FMUs).
 
-    python benchmarks/bridge.py [--calls 20000] [--repeat 5]
+    python -m benchmarks.bridge [--calls 20000] [--repeat 5]
 """
 from __future__ import annotations
 
 import argparse
 import ctypes
-import os
+import importlib
 import statistics
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-# benchmarks/plant.py must not hide the plant package
-_HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _HERE]
 
-from fmpy import extract, read_model_description  # noqa: E402
-from fmpy.fmi2 import FMU2Slave, fmi2ValueReference  # noqa: E402
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave, fmi2ValueReference
+
+from ssp.riser import builds
+from tests.systems import build_test_fmus
 
 
 def per_call(fn, calls: int, repeat: int) -> float:
@@ -64,9 +64,6 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     n, r = args.calls, args.repeat
 
-    from ssp import builds
-    from ssp.testing import SOURCES, build_test_fmus
-
     tmp = Path(tempfile.mkdtemp(prefix="bench_bridge_"))
     trivial = build_test_fmus(tmp / "fmus")["integrator"]
     plant_fmu = builds.ensure_fmu(builds.fmus_folder() / "riser_plant.fmu")
@@ -78,10 +75,9 @@ def main(argv=None) -> int:
     one = (fmi2ValueReference * 1)(vr["y"])
     value = (ctypes.c_double * 1)()
     raw_step, raw_get = fmu.dll.fmi2DoStep, fmu.dll.fmi2GetReal
-    # the same slave class, in this process
-    namespace: dict = {}
-    exec(compile(SOURCES["integrator"], "integrator.py", "exec"), namespace)
-    local = namespace["integrator"](instance_name="local")
+    # the same slave class, in this process (build_test_fmus put its folder on sys.path,
+    # as the FMU has it beside the workaround module)
+    local = importlib.import_module("integrator").integrator(instance_name="local")
     local.exit_initialization_mode()
     rows.append(("trivial doStep",
                  per_call(lambda: fmu.fmi2DoStep(c, 0.0, 1e-9, 1), n, r),
@@ -99,7 +95,7 @@ def main(argv=None) -> int:
     values = (ctypes.c_double * len(outs))()
     raw_get = plant.dll.fmi2GetReal
     sys.path[:0] = [str(Path(builds.__file__).resolve().parent.parent / "fmus")]
-    from riser_plant import riser_plant
+    from plant_slave import riser_plant
 
     local = riser_plant(instance_name="local")
     local.exit_initialization_mode()

@@ -1,11 +1,11 @@
 """Co-simulation against in-process, and our master against libcosim (issue 6).
 
-The paper scenario (ssp/riser.ssd with paper.ssv: 200 s, step 0.06 s, 20 segments, AFFTC,
+The paper scenario (ssp/riser/riser.ssd with paper.ssv: 200 s, step 0.06 s, 20 segments, AFFTC,
 all three FMUs) is run, in each repeat and in this order, as:
 
 1. ``in-process``: the three cores (plant, actuator, controller) called in one Python loop,
    in the master's Gauss-Seidel order, every output recorded each step: the floor;
-2. ``co-simulation``: our master (ssp.master.Simulation, Gauss-Seidel) over the FMUs;
+2. ``co-simulation``: our master (ssp.cosim.Simulation, Gauss-Seidel) over the FMUs;
 3. ``master, jacobi``: our master with libcosim's algorithm (Jacobi);
 4. ``bare FMU calls``: the FMI calls the master makes each step (set inputs, doStep, get
    outputs), on freshly initialised instances, with nothing else: the FMU work;
@@ -21,35 +21,30 @@ the issue asks for:
   overhead = libcosim - (bare FMU calls), each the median of the differences within a
   repeat; libcosim reads only the connected outputs, so its bare FMU work is at most ours
   and its overhead estimate errs on the small side (goal: ours <= 0.5 x libcosim's);
-- the same comparison on a trivial system (ssp.testing's integrator -> gain loop, two
+- the same comparison on a trivial system (the integrator -> gain loop of tests/systems.py, two
   pythonfmu FMUs doing almost nothing), where the whole step is master plus bridge.
 
 The in-process loop and the co-simulation must agree (same cores, same order): the
 largest difference of the recorded plant tip is printed.
 
-    python benchmarks/cosim.py [--repeat 5] [--stop 200] [--param plant.integrator=1 ...]
+    python -m benchmarks.cosim [--repeat 5] [--stop 200] [--param plant.integrator=1 ...]
 """
 from __future__ import annotations
 
 import argparse
-import os
 import shutil
 import statistics
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-# benchmarks/plant.py must not hide the plant package
-_HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _HERE]
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from ssp import builds  # noqa: E402
-from ssp.master import Settings, Simulation  # noqa: E402
-from ssp.ssd import load_system  # noqa: E402
-from ssp.testing import riser_folder  # noqa: E402
+from ssp.cosim import Settings, Simulation
+from ssp.description import Override, load_system
+from ssp.riser import builds
+from tests.systems import build_test_fmus, write_loop_ssd
 
 
 def clocks():
@@ -161,13 +156,13 @@ def run_bare(system, settings: Settings):
 def libcosim_folder(folder: Path, system, params) -> Path:
     """A loose copy of the system for libcosim, --param values appended to paper.ssv
     (libcosim applies component bindings only)."""
-    fmus = {c.name: Path(c.source) for c in system.components}
-    ssd = riser_folder(folder, fmus)
+    ssd = builds.write_folder(folder, [Path(c.source) for c in system.components])
     if params:
         ssv = folder / "paper.ssv"
         text = ssv.read_text()
         extra = ""
-        for _, name, value in params:
+        for p in params:
+            name, value = p.name, p.text
             kind = "Integer" if name in ("n_segments", "integrator") else "Real"
             extra += (f'    <ssv:Parameter name="{name}"><ssv:{kind} value="{value}"/>'
                       f"</ssv:Parameter>\n")
@@ -191,8 +186,6 @@ def run_libcosim(ssd: Path, n_steps: int):
 
 def trivial_comparison(folder: Path, n_steps: int, repeat: int) -> dict:
     """µs per step of our master (Jacobi) and libcosim on the trivial loop, medians."""
-    from ssp.testing import build_test_fmus, write_loop_ssd
-
     fmus = build_test_fmus(folder / "fmus")
     stop = n_steps * 0.06
     ssd = write_loop_ssd(folder / "loop", {k: fmus[k] for k in ("integrator", "gain")},
@@ -226,11 +219,7 @@ def main(argv=None) -> int:
                         help="component.name=value, as for riser-cosim run")
     parser.add_argument("--no-libcosim", action="store_true")
     args = parser.parse_args(argv)
-    params = []
-    for text in args.param:
-        name, _, value = text.partition("=")
-        comp, _, var = name.partition(".")
-        params.append((comp, var, value))
+    params = [Override.parse(text) for text in args.param]
 
     system = builds.ensure_built(load_system(builds.DEFAULT_SSD,
                                              fallbacks=(builds.fmus_folder(),)))
@@ -283,7 +272,7 @@ def main(argv=None) -> int:
                 for i in (0, 1)]
 
     print(f"paper scenario: {sim_time:g} s, {n_steps} steps of {probe.h:g} s, "
-          f"params {[f'{c}.{n}={v}' for c, n, v in params]}; medians of {args.repeat}")
+          f"params {[f'{p.component}.{p.name}={p.text}' for p in params]}; medians of {args.repeat}")
     print(f"{'run':<16} {'wall s':>8} {'cpu s':>8} {'RTF':>8} {'us/step':>9}")
     for name, (wall, cpu) in med.items():
         print(f"{name:<16} {wall:8.3f} {cpu:8.3f} {sim_time / wall:8.1f} "

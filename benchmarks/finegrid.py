@@ -8,24 +8,19 @@ consecutive grids (p = 1 is linear). The explicit integrator's step falls like d
 speed); the IMEX one's is set by accuracy (``implicit_step``) until the explicit
 nonlinear remainder's limit, about 9 times the wave-speed limit here, takes over.
 
-    python benchmarks/finegrid.py [--segments 50 100 200 400 800] [--stop 200]
+    python -m benchmarks.finegrid [--segments 50 100 200 400 800] [--stop 200]
                                   [--integrators imex explicit] [--repeat 3]
 """
 from __future__ import annotations
 
 import argparse
 import math
-import os
 import statistics
-import sys
 import time
 
 import numpy as np
 
-_HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _HERE]
-
-from plant import EXPLICIT, IMEX, RiserModel, RiserParameters  # noqa: E402
+from plant import EXPLICIT, IMEX, RiserModel, RiserParameters
 
 INTEGRATORS = {"imex": IMEX, "explicit": EXPLICIT}
 

@@ -7,7 +7,7 @@ runs ``--repeats`` times and the best time counts (timings on a shared machine o
 slower, never faster, than the work needs). Prints the times and the ratio; checks that
 both clusters give the same metrics.
 
-    python benchmarks/sweep.py [--stop 30] [--workers 2] [--repeats 3]
+    python -m benchmarks.sweep [--stop 30] [--workers 2] [--repeats 3]
 """
 from __future__ import annotations
 
@@ -15,11 +15,11 @@ import argparse
 import os
 import time
 
-from ssp import builds
-from ssp.master import Settings
-from ssp.metrics import METRIC_COLUMNS
-from ssp.ssd import load_system
-from ssp.sweep import absolute_sources, grid_cases, local_cluster, parse_grid, run_on_client
+from ssp.riser import builds
+from ssp.cosim import Settings
+from ssp.riser.metrics import METRIC_COLUMNS
+from ssp.description.ssd import load_system
+from ssp.riser.sweep import absolute_sources, grid_cases, local_cluster, parse_grid, run_on_client
 
 GRID = ["actuator.effectiveness_d=0.25,0.5,0.75,1", "actuator.gap_right_d=2e5,3e5"]
 

@@ -10,10 +10,20 @@ import argparse
 import math
 import sys
 import warnings
-from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import SimulationError, UserError
+from fmus import hostenv
+from fmus.pythonfmu_compat import arm_exit_fix
+
+from .cosim import (Settings, Simulation, check_initialization, communication_points,
+                    experiment_times, read_scenario, run_to_csv)
+from .description import Override
+from .errors import UserError
+from .riser import builds, sweep
+from .riser.metrics import final_window
+from .riser.report import summary_lines, write_report
+from .riser.systems import default_name, load
+from .riser.variants import apply_swaps, parse_swap, safe_name, variant_labels
 
 PROG = "riser-cosim"
 
@@ -53,59 +63,28 @@ def _count(label, minimum=1):
 
 
 def _param(text):
-    name, eq, value = text.partition("=")
-    comp, dot, var = name.partition(".")
-    if not (eq and dot and comp and var):
-        raise argparse.ArgumentTypeError(
-            f"--param {text!r}: expected component.name=value")
-    return comp.strip(), var.strip(), value.strip()
-
-
-@dataclass
-class Swap:
-    component: str
-    file: str
-    params: list[tuple[str, str]] = field(default_factory=list)
-    text: str = ""  # the argument as given, for messages
-
-    def overrides(self) -> list[tuple[str, str, str, str]]:
-        """The @name=value parameters as overrides that name this --swap in errors."""
-        return [(self.component, n, v, f"--swap {self.text}") for n, v in self.params]
-
-    @property
-    def label(self) -> str:
-        stem = Path(self.file).stem
-        if not self.params:
-            return stem
-        return f"{stem}({','.join(f'{n}={v}' for n, v in self.params)})"
+    try:
+        return Override.parse(text)
+    except UserError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
 
 
 def _swap(text):
-    comp, eq, rest = text.partition("=")
-    if not (eq and comp and rest):
-        raise argparse.ArgumentTypeError(
-            f"--swap {text!r}: expected component=FILE.fmu[@name=value,...]")
-    file, at, extra = rest.partition("@")
-    params = []
-    if at:
-        for item in extra.split(","):
-            name, eq2, value = item.partition("=")
-            if not (eq2 and name):
-                raise argparse.ArgumentTypeError(
-                    f"--swap {text!r}: {item!r} is not name=value")
-            params.append((name.strip(), value.strip()))
-    return Swap(comp.strip(), file.strip(), params, text)
+    try:
+        return parse_swap(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
 
 
-# -- parsers ------------------------------------------------------------------------
+# -- parsers: one per subcommand ---------------------------------------------------
 
 def _system_arguments(p, swap_help):
     p.add_argument("system", nargs="?", metavar="SYSTEM",
                    help="an .ssd file, an .ssp archive or a folder with SystemStructure.ssd "
-                        "(default: the paper scenario, ssp/riser.ssd with paper.ssv)")
+                        "(default: the paper scenario, ssp/riser/riser.ssd with paper.ssv)")
     p.add_argument("--ssv", metavar="FILE.ssv",
                    help="use this parameter set wherever the system binds an .ssv file "
-                        "(e.g. ssp/faults_midrun.ssv)")
+                        "(e.g. ssp/riser/faults_midrun.ssv)")
     p.add_argument("--param", action="append", type=_param, default=[],
                    metavar="component.name=value",
                    help="set an FMU parameter after the .ssd/.ssv bindings (repeatable)")
@@ -126,20 +105,17 @@ def _run_arguments(p):
                    help="show a progress bar (default: on a terminal, for long runs)")
     p.add_argument("--scenario", metavar="FILE.json",
                    help="apply the time-stamped changes of this scenario (libcosim's JSON "
-                        "scenario format; examples in ssp/scenarios/) during the run")
+                        "scenario format; examples in ssp/riser/scenarios/) during the run")
 
 
-def make_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog=PROG, description="Co-simulate the riser-vessel system (FMI 2.0, "
-                                            "SSP 1.0).")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    sub.required = True
-
+def _build_parser(sub):
     p = sub.add_parser("build", help="build every FMU and the .ssp archive",
                        description="Build every FMU (plant, actuator, each controller "
                                    "variant) and riser.ssp into DIR (default: fmus/).")
     p.add_argument("dir", nargs="?", metavar="DIR", help="destination folder (default fmus/)")
 
+
+def _run_parser(sub):
     p = sub.add_parser("run", help="run one system, write a CSV",
                        description="Run a system description and write its results as CSV "
                                    "(time, then one column per component.variable).")
@@ -148,6 +124,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="FILE.csv",
                    help="result file (default: results/<system>.csv)")
 
+
+def _compare_parser(sub):
     p = sub.add_parser("compare", help="run variants, write the metrics table and plots",
                        description="Run the system once per --swap variant and write "
                                    "metrics.md, metrics.csv, one CSV per variant and plots.")
@@ -158,6 +136,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", help="report folder (default: results/compare)")
     p.add_argument("--no-plots", action="store_true", help="skip the plots")
 
+
+def _sweep_parser(sub):
     p = sub.add_parser("sweep", help="run many parameter cases on Dask, write one table",
                        description="Run one co-simulation per case: every combination of "
                                    "the --grid values, or --samples cases drawn from "
@@ -185,17 +165,31 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", help="results folder (default: results/sweep)")
     p.add_argument("--no-plots", action="store_true", help="skip the plot")
 
+
+def _validate_parser(sub):
     p = sub.add_parser("validate", help="check a system against the schema and the FMUs",
                        description="Check the description against the SSP 1.0 schemas and "
                                    "every connection and parameter against the FMUs.")
     _system_arguments(p, "check with this component FMU instead (repeatable)")
 
+
+def _host_env_parser(sub):
     sub.add_parser("host-env", help="print the environment for running our FMUs in "
                                     "non-Python hosts (fmus.hostenv)", add_help=False)
+
+
+def make_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog=PROG, description="Co-simulate the riser-vessel system (FMI 2.0, "
+                                            "SSP 1.0).")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+    for add in (_build_parser, _run_parser, _compare_parser, _sweep_parser,
+                _validate_parser, _host_env_parser):
+        add(sub)
     return parser
 
 
-# -- shared steps -------------------------------------------------------------------
+# -- what every command shares ------------------------------------------------------
 
 def _say(message: str) -> None:
     print(message, file=sys.stderr)
@@ -205,108 +199,23 @@ def _warn(message: str) -> None:
     _say(f"{PROG}: warning: {' '.join(message.split())}")
 
 
-def _load(args, build: bool, settings=None):
-    """The system of ``args`` with --ssv and FMUs of ours resolved (and built); the
-    times of ``settings`` are checked before anything is built."""
-    from . import builds
-    from .ssd import load_system, read_ssv
-
-    system_path = Path(args.system) if args.system else builds.DEFAULT_SSD
-    system = load_system(system_path, fallbacks=(builds.fmus_folder(),))
-    stale = builds.stale_in_archive(system_path, system)
-    if stale:
-        _warn(f"{system_path} is older than the sources of {', '.join(stale)}; it runs "
-              f"the FMUs it holds ('riser-cosim build' updates it)")
-    if args.ssv:
-        pset = read_ssv(args.ssv)
-        replaced = {c.name: tuple(pset if b.source else b for b in c.bindings)
-                    for c in system.components}
-        if not any(b.source for c in system.components for b in c.bindings):
-            raise UserError(f"--ssv {args.ssv}: {system.origin} binds no .ssv file to replace")
-        system = system.with_bindings(replaced)
+def _load(args, build: bool, settings: Settings | None = None):
+    """(path, system) of ``args``; the times of ``settings`` are checked before anything
+    is built."""
+    system_path, system = load(args.system, args.ssv, warn=_warn)
     if settings is not None:
-        from .master import experiment_times
         experiment_times(system, settings)
-    if build:
-        system = builds.ensure_built(system, _say)
-    return system_path, system
+    return system_path, (builds.ensure_built(system, _say) if build else system)
 
 
-def _swap_path(swap: Swap, build: bool) -> Path:
-    from . import builds
-
-    path = Path(swap.file)
-    if path.suffix.lower() != ".fmu":
-        raise UserError(f"--swap {swap.component}={swap.file}: not an .fmu file")
-    if not path.is_file():
-        fallback = builds.fmus_folder() / path.name
-        if builds.recipe_for(path.name) is not None and (fallback.is_file() or build):
-            path = fallback
-        else:
-            raise UserError(f"--swap {swap.component}={swap.file}: FMU not found")
-    if build:
-        path = builds.ensure_fmu(path, _say)
-    return path
+def _swapped(system, swaps, build: bool):
+    return apply_swaps(system, swaps, build, say=_say, warn=_warn)
 
 
-def _apply_swap(system, swap: Swap, build: bool):
-    from .interface import check_swap_offers, read_interface
-
-    if swap.component not in system.component_names():
-        raise UserError(f"--swap {swap.component}={swap.file}: unknown component "
-                        f"'{swap.component}' (components: {', '.join(system.component_names())})")
-    system = system.with_source(swap.component, _swap_path(swap, build))
-    check_swap_offers(system, swap.component, read_interface(system.component(swap.component)))
-    return system
-
-
-def _apply_swaps(system, swaps, build: bool):
-    """The system with every --swap applied; parameters that the system's parameter
-    sets give a replaced component and its new FMU lacks are skipped (one warning per
-    component and set)."""
-    originals = {}
-    for swap in swaps:
-        originals.setdefault(swap.component, system.component(swap.component)
-                             if swap.component in system.component_names() else None)
-        system = _apply_swap(system, swap, build)
-    return _skip_missing_parameters(system, originals) if originals else system
-
-
-def _skip_missing_parameters(system, originals):
-    """Drop the names of bound parameter sets that no component has any more because
-    their component was swapped (names the original FMU had; all unmatched names of
-    the set when the original cannot be read). Any other unmatched name stays an error."""
-    from .interface import (read_interface, read_interfaces, unclaimed_parameters,
-                            without_parameters)
-
-    unclaimed = unclaimed_parameters(system, read_interfaces(system))
-    for name, original in originals.items():
-        try:
-            had = set(read_interface(original).variables)
-        except UserError:
-            had = None
-        comp = system.component(name)
-        for pset in comp.bindings:
-            names = [n for n in unclaimed.get(pset.origin, []) if had is None or n in had]
-            if not names:
-                continue
-            system = without_parameters(system, pset.origin, names)
-            unclaimed[pset.origin] = [n for n in unclaimed[pset.origin] if n not in names]
-            listed = ", ".join(names[:8]) + (", ..." if len(names) > 8 else "")
-            count = f" ({len(names)} names)" if len(names) > 1 else ""
-            origin = Path(pset.source).name if pset.source else pset.origin
-            _warn(f"{name} ({Path(comp.source).name}) has no parameter {listed}{count} "
-                  f"from {origin}; skipped")
-    return system
-
-
-def _settings(args, extra_params=()):
-    from .master import Settings
-
-    params = list(args.param) + list(extra_params)
+def _settings(args, extra_params=()) -> Settings:
     return Settings(start=args.start, stop=args.stop, step=args.step,
-                    algorithm=args.algorithm, params=params, progress=args.progress,
-                    scenario=_scenario(args))
+                    algorithm=args.algorithm, params=[*args.param, *extra_params],
+                    progress=args.progress, scenario=_scenario(args))
 
 
 def _scenario(args):
@@ -314,100 +223,24 @@ def _scenario(args):
     if not getattr(args, "scenario", None):
         return None
     if getattr(args, "_scenario_read", None) is None:
-        from .scenario import read_scenario
         args._scenario_read = read_scenario(args.scenario)
     return args._scenario_read
 
 
-def _run_one(sim, out: Path | None):
-    """Run ``sim`` (a Simulation, not yet started); write the CSV (also the good rows
-    of a failed run); return the recorder."""
-    with sim:
-        try:
-            recorder = sim.run()
-        except KeyboardInterrupt:
-            if out is not None and sim.result is not None and sim.result.rows > 0:
-                sim.result.write_csv(out)
-                raise UserError(f"interrupted; results up to t = {sim.result.time[-1]:.6g} s "
-                                f"written to {out}", code=130) from None
-            raise
-        except SimulationError as error:
-            if out is not None and sim.result is not None and sim.result.rows > 0:
-                sim.result.write_csv(out)
-                t_last = sim.result.time[-1]
-                raise SimulationError(f"{error}; results up to t = {t_last:.6g} s written "
-                                      f"to {out}", error.component, error.time, t_last,
-                                      code=error.code) from None
-            raise
-    if out is not None:
-        recorder.write_csv(out)
-    return recorder
+def _out_folder(args, default: str) -> Path:
+    out_dir = Path(args.out) if args.out else Path("results") / default
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UserError(f"--out {out_dir}: not a folder")
+    return out_dir
 
 
-def _check_initialization(system, settings) -> None:
-    """Instantiate every FMU, apply the parameters and go through initialisation, so
-    a value an FMU rejects is reported before anything runs; then free them."""
-    from .master import Simulation
-
-    with Simulation(system, settings) as sim:
-        sim.initialize()
-
-
-def _variant_labels(variants) -> list[str]:
-    """One distinct label per variant: the file stem (with its @parameters); the same
-    stem from other folders gets its parent folder(s) as a prefix, the same file for
-    other components the component. A variant given twice is an error."""
-    keys, paths = [], []
-    for swap, system in variants:
-        path = Path(system.component(swap.component).source).resolve()
-        key = (swap.component, path, tuple(swap.params))
-        if key in keys:
-            raise UserError(f"compare: variant {swap.label!r} (--swap {swap.text}) is "
-                            f"given twice")
-        keys.append(key)
-        paths.append(path)
-    depth = [0] * len(variants)
-
-    def label(i):
-        swap = variants[i][0]
-        parts = paths[i].parent.parts[len(paths[i].parent.parts) - depth[i]:] if depth[i] else ()
-        return "/".join([*parts, swap.label])
-    while True:
-        labels = [label(i) for i in range(len(variants))]
-        clashing = [i for i, lab in enumerate(labels) if labels.count(lab) > 1]
-        if not clashing:
-            break
-        deeper = [i for i in clashing if depth[i] < len(paths[i].parent.parts) - 1]
-        if not deeper or all(paths[i].parent == paths[clashing[0]].parent for i in clashing):
-            labels = [f"{variants[i][0].component}:{lab}" if i in clashing else lab
-                      for i, lab in enumerate(labels)]
-            break
-        for i in deeper:
-            depth[i] += 1
-    files = [_safe(lab) for lab in labels]
-    for i, name in enumerate(files):
-        if name in files[:i]:
-            raise UserError(f"compare: variants {labels[files.index(name)]!r} and "
-                            f"{labels[i]!r} would both write {name}.csv")
-    return labels
-
-
-def _default_name(system_path: Path, ssv: str | None) -> str:
-    stem = system_path.stem if system_path.suffix else system_path.name
-    return f"{stem}-{Path(ssv).stem}" if ssv else stem
-
-
-def _check_out_file(out: Path) -> Path:
-    if out.is_dir():
-        raise UserError(f"--out {out}: is a folder; give a file name")
-    return out
+def _command_line() -> str:
+    return " ".join([PROG, *sys.argv[1:]]) if sys.argv and sys.argv[0] else PROG
 
 
 # -- commands -----------------------------------------------------------------------
 
 def cmd_build(args) -> int:
-    from . import builds
-
     built = builds.build(Path(args.dir) if args.dir else None, _say)
     print(f"built {len(built)} FMUs and {builds.ARCHIVE_NAME} in "
           f"{Path(next(iter(built.values()))).parent}")
@@ -415,17 +248,14 @@ def cmd_build(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from .master import Simulation
-    from .report import summary_lines
-
     system_path, system = _load(args, build=not args.no_build, settings=_settings(args))
-    system = _apply_swaps(system, args.swap, build=not args.no_build)
+    system = _swapped(system, args.swap, build=not args.no_build)
     extra = [o for swap in args.swap for o in swap.overrides()]
-    name = _default_name(system_path, args.ssv)
-    if args.scenario:
-        name += f"-{Path(args.scenario).stem}"
-    out = _check_out_file(Path(args.out) if args.out else Path("results") / f"{name}.csv")
-    recorder = _run_one(Simulation(system, _settings(args, extra)), out)
+    name = default_name(system_path, args.ssv, args.scenario)
+    out = Path(args.out) if args.out else Path("results") / f"{name}.csv"
+    if out.is_dir():
+        raise UserError(f"--out {out}: is a folder; give a file name")
+    recorder = run_to_csv(Simulation(system, _settings(args, extra)), out)
     for line in summary_lines(recorder):
         print(line)
     print(f"results: {out} ({recorder.rows} rows, {len(recorder.names)} columns)")
@@ -433,30 +263,21 @@ def cmd_run(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from .master import Simulation
-    from .report import write_report
-
     if not args.swap:
         raise UserError("compare: give each variant with --swap component=FILE.fmu")
-    system_path, base = _load(args, build=not args.no_build, settings=_settings(args))
-    out_dir = Path(args.out) if args.out else Path("results") / "compare"
-    if out_dir.exists() and not out_dir.is_dir():
-        raise UserError(f"--out {out_dir}: not a folder")
+    _, base = _load(args, build=not args.no_build, settings=_settings(args))
+    out_dir = _out_folder(args, "compare")
     # every variant is checked (interfaces, connections, parameters, scenario, and the
     # FMUs' own initialisation) before any runs
-    variants = [(swap, _apply_swaps(base, [swap], build=not args.no_build))
-                for swap in args.swap]
-    labels = _variant_labels(variants)
-    sims = []
-    for swap, system in variants:
-        settings = _settings(args, swap.overrides())
-        sims.append(Simulation(system, settings))
+    variants = [(swap, _swapped(base, [swap], build=not args.no_build)) for swap in args.swap]
+    labels = variant_labels(variants)
+    sims = [Simulation(system, _settings(args, swap.overrides())) for swap, system in variants]
     for sim in sims:
-        _check_initialization(sim.system, sim.settings)
+        check_initialization(sim.system, sim.settings)
     results = []
     for label, sim in zip(labels, sims):
         _say(f"riser-cosim: running {label}")
-        results.append((label, _run_one(sim, out_dir / f"{_safe(label)}.csv")))
+        results.append((label, run_to_csv(sim, out_dir / f"{safe_name(label)}.csv")))
     paths = write_report(results, out_dir, plots=not args.no_plots, command=_command_line())
     for line in Path(paths["markdown"]).read_text().splitlines():
         print(line)
@@ -465,8 +286,6 @@ def cmd_compare(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from . import sweep
-
     grids = [sweep.parse_grid(text) for text in args.grid]
     ranges = [sweep.parse_range(text) for text in args.range]
     if args.samples is None:
@@ -484,12 +303,10 @@ def cmd_sweep(args) -> int:
         sweep.require_dask()
     settings = _settings(args)
     _, system = _load(args, build=not args.no_build, settings=settings)
-    system = _apply_swaps(system, args.swap, build=not args.no_build)
+    system = _swapped(system, args.swap, build=not args.no_build)
     for swap in args.swap:
         settings.params.extend(swap.overrides())
-    out_dir = Path(args.out) if args.out else Path("results") / "sweep"
-    if out_dir.exists() and not out_dir.is_dir():
-        raise UserError(f"--out {out_dir}: not a folder")
+    out_dir = _out_folder(args, "sweep")
     sweep.check_cases(system, settings, axes, cases)  # every name and value, before any run
     where = (f"the cluster at {args.scheduler}" if args.scheduler else
              "this process" if args.workers == 0 else "a local Dask cluster")
@@ -501,8 +318,6 @@ def cmd_sweep(args) -> int:
     finally:
         if bar is not None:
             bar.close()
-    from .master import communication_points, experiment_times
-    from .metrics import final_window
     t0, _, h, n = experiment_times(system, settings)
     paths = sweep.write_results(rows, cases, axes, out_dir, plots=not args.no_plots,
                                 command=_command_line(),
@@ -515,14 +330,12 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from .master import Settings, Simulation
-
     system_path, system = _load(args, build=False)
-    system = _apply_swaps(system, args.swap, build=False)
+    system = _swapped(system, args.swap, build=False)
     extra = [o for swap in args.swap for o in swap.overrides()]
     # the times do not matter here (setupExperiment gets the start time only)
     t0 = system.experiment.start_time
-    settings = Settings(start=t0, stop=t0 + 1.0, step=1.0, params=list(args.param) + extra)
+    settings = Settings(start=t0, stop=t0 + 1.0, step=1.0, params=[*args.param, *extra])
     # the interfaces, connections and parameter values, then the FMUs' initialisation
     with Simulation(system, settings) as sim:
         sim.initialize()
@@ -535,21 +348,7 @@ def cmd_validate(args) -> int:
 
 
 def cmd_host_env(argv) -> int:
-    try:
-        from fmus import hostenv
-    except ImportError:
-        raise UserError("host-env: this installation has no fmus.hostenv module "
-                        "(the host environment helper is not installed)") from None
-    result = hostenv.main(list(argv))
-    return int(result or 0)
-
-
-def _safe(label: str) -> str:
-    return "".join(ch if ch.isalnum() or ch in "._-=," else "_" for ch in label)
-
-
-def _command_line() -> str:
-    return " ".join([PROG, *sys.argv[1:]]) if sys.argv and sys.argv[0] else PROG
+    return int(hostenv.main(list(argv)) or 0)
 
 
 COMMANDS = {"build": cmd_build, "run": cmd_run, "compare": cmd_compare,
@@ -580,6 +379,10 @@ def main(argv: list[str] | None = None) -> int:
         message = " ".join(str(error).split()) or "no message"
         print(f"{PROG}: error: unexpected {type(error).__name__}: {message}", file=sys.stderr)
         return 1
+    finally:
+        # pythonfmu 0.7.0 FMUs loaded by this process (ours arm it themselves) would
+        # otherwise abort at exit: put their clean-up in order while they are loaded
+        arm_exit_fix()
 
 
 if __name__ == "__main__":

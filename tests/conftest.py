@@ -1,6 +1,12 @@
-"""Shared test setup: loud numerics and the built FMUs."""
+"""Shared test setup: loud numerics, the built FMUs, the riser system and the test FMUs."""
 import numpy as np
 import pytest
+
+from fmus.build import build_all
+from fmus.host import compile_host
+from fmus.pythonfmu_compat import arm_exit_fix
+from ssp.riser import builds
+from systems import build_test_fmus
 
 
 @pytest.fixture(autouse=True)
@@ -14,17 +20,34 @@ def _loud_numerics():
 @pytest.fixture(scope="session")
 def built_fmus(tmp_path_factory):
     """Every FMU of the project, built once per test session: name -> path."""
-    from fmus.build import build_all
-
     return build_all(tmp_path_factory.mktemp("fmus"))
+
+
+@pytest.fixture(scope="session")
+def riser_folder(built_fmus, tmp_path_factory):
+    """A factory: ``riser_folder(name)`` lays out the riser system with the built FMUs
+    in a new folder, as in the .ssp, and returns its SystemStructure.ssd."""
+    def make(name: str = "riser"):
+        return builds.write_folder(tmp_path_factory.mktemp(name), built_fmus.values())
+    return make
+
+
+@pytest.fixture(scope="session")
+def test_fmus(tmp_path_factory):
+    """The tiny test FMUs of tests/fmus, built once per test session: name -> path."""
+    return build_test_fmus(tmp_path_factory.mktemp("test_fmus"))
 
 
 @pytest.fixture(scope="session")
 def host(tmp_path_factory):
     """The C FMI host of fmus/host, compiled once per test session."""
-    from fmus.host import compile_host
-
     try:
         return compile_host(tmp_path_factory.mktemp("host"))
     except FileNotFoundError as error:
         pytest.skip(f"cannot build the C host: {error}")
+
+
+def pytest_unconfigure(config):
+    """The test FMUs are plain pythonfmu 0.7.0 FMUs: put their exit clean-up in order
+    (ours do it themselves) before the process ends."""
+    arm_exit_fix()

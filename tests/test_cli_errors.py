@@ -4,12 +4,7 @@ import zipfile
 import pytest
 
 from ssp.cli import main
-from ssp.testing import build_test_fmus, loop_ssd_text, write_loop_ssd
-
-
-@pytest.fixture(scope="module")
-def test_fmus(tmp_path_factory):
-    return build_test_fmus(tmp_path_factory.mktemp("test_fmus"))
+from systems import loop_ssd_text, write_loop_ssd
 
 
 @pytest.fixture
@@ -148,24 +143,11 @@ def test_unknown_command(capsys):
     fails(capsys, ["simulate"], "invalid choice: 'simulate'")
 
 
-def test_host_env_without_helper(capsys, monkeypatch):
-    import sys
-
-    import fmus
-    monkeypatch.setitem(sys.modules, "fmus.hostenv", None)  # as if the module were absent
-    monkeypatch.delattr(fmus, "hostenv", raising=False)
-    fails(capsys, ["host-env"], "host-env", "fmus.hostenv")
-
-
 def test_host_env_hands_its_arguments_over(monkeypatch):
-    import sys
-    import types
+    from ssp import cli
 
-    import fmus
     seen = []
-    fake = types.SimpleNamespace(main=lambda argv: seen.append(argv) or 0)
-    monkeypatch.setitem(sys.modules, "fmus.hostenv", fake)
-    monkeypatch.setattr(fmus, "hostenv", fake, raising=False)
+    monkeypatch.setattr(cli.hostenv, "main", lambda argv: seen.append(argv) or 0)
     assert main(["host-env", "--json"]) == 0
     assert seen == [["--json"]]
 
@@ -296,7 +278,7 @@ def test_a_failed_run_leaves_no_unzipped_fmus(capsys, loop, test_fmus, private_t
 
 
 def test_an_interrupted_run_leaves_no_unzipped_fmus(capsys, loop, monkeypatch, private_tmp):
-    from ssp.observers import Recorder
+    from ssp.cosim.observers import Recorder
 
     record = Recorder.record
 
@@ -322,8 +304,8 @@ def test_ctrl_c_inside_an_fmu_is_an_interruption(capsys, loop, test_fmus, privat
 def test_result_files_have_the_ordinary_mode(capsys, loop, test_fmus, tmp_path):
     import os
 
-    from ssp import builds
-    from ssp.files import default_mode
+    from ssp.riser import builds
+    from ssp.cosim.files import default_mode
 
     old = os.umask(0o022)
     try:

@@ -4,12 +4,12 @@ import zipfile
 import numpy as np
 import pytest
 
-from ssp import builds
+from ssp.riser import builds
 from ssp.cli import main
-from ssp.master import Settings, Simulation
-from ssp.observers import read_csv
-from ssp.ssd import load_system
-from ssp.testing import riser_fmus, riser_folder
+from ssp.cosim import Settings, Simulation
+from ssp.cosim.observers import read_csv
+from ssp.description.ssd import load_system
+from ssp.description import Override
 
 pytestmark = pytest.mark.integration
 
@@ -17,13 +17,13 @@ VARIANTS = ["afftc", "afftc_nonsmooth", "afftc_no_inverse", "pd", "none"]
 
 
 @pytest.fixture(scope="module")
-def fmus(request, tmp_path_factory):
-    return riser_fmus(request, tmp_path_factory)
+def fmus(built_fmus):
+    return built_fmus
 
 
 @pytest.fixture(scope="module")
-def riser(fmus, tmp_path_factory):
-    return riser_folder(tmp_path_factory.mktemp("riser"), fmus)
+def riser(riser_folder):
+    return riser_folder("riser")
 
 
 def test_validate(capsys, riser):
@@ -52,11 +52,11 @@ def test_swap_each_variant(capsys, tmp_path, riser, fmus, variant):
 def test_parameters_from_ssv_and_command_line_reach_the_fmus(riser):
     system = load_system(riser)
     faults = builds.DEFAULT_SSD.parent / "faults_midrun.ssv"
-    from ssp.ssd import read_ssv
+    from ssp.description.ssd import read_ssv
     pset = read_ssv(faults)
     system = system.with_bindings({c.name: (pset,) for c in system.components})
-    params = [("plant", "current_load", "0.25"), ("controller", "P_e", "1e-4"),
-              ("plant", "n_segments", "16")]
+    params = [Override("plant", "current_load", "0.25"), Override("controller", "P_e", "1e-4"),
+              Override("plant", "n_segments", "16")]
     with Simulation(system, Settings(params=params)) as sim:
         sim.initialize()
         assert sim.read("actuator", "fault_start_d") == 60.0

@@ -2,7 +2,7 @@
 
 A :class:`Recorder` keeps one row per communication point, stamped with the time its
 values belong to (row k is t0 + k h). Writing is atomic (a temporary file in the target
-folder, then a rename: ``ssp.files``) and deterministic (floats as ``repr``, the
+folder, then a rename: :mod:`ssp.cosim.files`) and deterministic (floats as ``repr``, the
 shortest text that reads back to the same double), so identical runs give
 byte-identical files.
 """
@@ -16,7 +16,7 @@ from .files import atomic_path
 
 
 class Recorder:
-    """Rows of every output of a :class:`ssp.master.Simulation`, plus connected inputs.
+    """Rows of every output of a :class:`ssp.cosim.master.Simulation`, plus connected inputs.
 
     Columns, per component in .ssd order: its connected inputs, then its outputs, each
     named ``component.variable``. An input column repeats the output it is connected to.

@@ -5,8 +5,8 @@ import math
 import pytest
 
 from ssp.errors import UserError
-from ssp.metrics import METRIC_COLUMNS
-from ssp.sweep import (grid_cases, markdown_table, parse_grid, parse_range, sample_cases,
+from ssp.riser.metrics import METRIC_COLUMNS
+from ssp.riser.sweep import (grid_cases, markdown_table, parse_grid, parse_range, sample_cases,
                        write_results)
 
 

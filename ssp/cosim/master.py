@@ -1,14 +1,13 @@
 """The fixed-step co-simulation master: a System in, recorded signals out.
 
-Layers (after libcosim): ``ssp.ssd`` reads the description into ``ssp.model``; this module
-runs it with one of two algorithms; ``ssp.observers`` records and writes the results.
+Layers (after libcosim): :mod:`ssp.description` reads the description into a plain data
+model; this module runs it with one of two algorithms; :mod:`ssp.cosim.observers` records
+and writes the results.
 
-Stepping counts integer steps: t_k = t0 + k h, never an accumulated float, evaluated in
-exact rational arithmetic on the decimal values of t0 and h and then rounded once
-(so t_9 = 0.54, not 9 * 0.06 = 0.5399999999999999; libcosim's integer nanoseconds give
-the same doubles). Each doStep gets the step t_{k+1} - t_k of those doubles, as libcosim
-does, so an FMU that adds up its steps lands on the communication points. The run ends
-at the last communication point not after the stop time.
+Stepping counts integer steps: t_k = t0 + k h, never an accumulated float
+(:mod:`ssp.cosim.timeline`). Each doStep gets the step t_{k+1} - t_k of those doubles, as
+libcosim does, so an FMU that adds up its steps lands on the communication points. The
+run ends at the last communication point not after the stop time.
 
 Algorithms
     ``jacobi`` (libcosim's fixed-step algorithm): every FMU steps from t_k with inputs
@@ -16,22 +15,22 @@ Algorithms
     ``gauss-seidel`` (default): FMUs step one after the other in dependency order, each
     with the newest outputs of those before it. The order is a topological order of the
     connection graph; a feedback loop is opened at the component that reads the most
-    signals from the loop (ties: the order of the .ssd). For the riser loop that is the
-    controller, which reads all twelve tip signals: it sees one consistent snapshot of
-    the plant at t_k, like a sampled-data controller, and the actuator and plant then
-    follow with the fresh command and force: controller -> actuator -> plant.
+    signals from the loop (ties: the order of the .ssd). In a plant-actuator-controller
+    loop that is the controller, which reads every measurement: it sees one consistent
+    snapshot of the plant at t_k, like a sampled-data controller, and the actuator and
+    plant then follow with the fresh command and force.
 
 Initialisation (FMI 2.0): instantiate, setupExperiment, enterInitializationMode, set
 parameters (FMU defaults stand; then the .ssd/.ssv bindings in order; then --param),
 exchange the connected values read in initialisation mode (as libcosim does), leave
 initialisation mode, and exchange the outputs at t0 before the first step. In
 Gauss-Seidel mode the FMUs leave initialisation mode in a topological order that opens a
-loop at the component reading the fewest loop signals (ties: .ssd order; for the riser:
-plant -> controller -> actuator), each with inputs set from the outputs at t0 of those
+loop at the component reading the fewest loop signals (ties: .ssd order; a plant, whose
+outputs at t0 are its state alone, comes first), each with inputs set from the outputs at t0 of those
 before it, so the recorded row at t0 is consistent. Jacobi mode leaves
 initialisation mode like libcosim, with the values read in initialisation mode.
 
-Scenario changes (``ssp.scenario``, ``Settings.scenario``): set before the step that
+Scenario changes (:mod:`ssp.cosim.scenario`, ``Settings.scenario``): set before the step that
 starts at their communication point t_k, so row k still holds the outputs computed
 without them and the step [t_k, t_k + h] is the first to use them.
 
@@ -49,72 +48,35 @@ simulation closes, whatever happened.
 from __future__ import annotations
 
 import ctypes
-import math
 import re
 import shutil
+import signal
 import sys
 import tempfile
+import threading
 import zipfile
-from collections import deque
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from fmpy import extract
+from fmpy.fmi2 import FMU2Slave, fmi2ValueReference
+from tqdm import tqdm
 
-from .errors import SimulationError, UserError
-from .interface import (FmuInterface, check_connections, read_interfaces,
-                        resolve_parameters)
-from .model import System
+from ..description.interface import FmuInterface, check_connections, read_interfaces
+from ..description.model import System
+from ..description.plans import resolve_parameters
+from ..errors import SimulationError, UserError
+from .fmilog import FmiLog
+from .observers import Recorder
+from .scenario import Scenario, schedule
+from .settings import ALGORITHMS, Settings, experiment_times
+from .timeline import communication_points
 
-ALGORITHMS = ("gauss-seidel", "jacobi")
 STATUS_NAMES = {1: "fmi2Warning", 2: "fmi2Discard", 3: "fmi2Error", 4: "fmi2Fatal",
                 5: "fmi2Pending"}
 _ABANDONED: list = []  # loggers of instances left alive after a fatal error
-
-
-@dataclass
-class Settings:
-    """How to run a system; None takes the value from the system's DefaultExperiment."""
-
-    start: float | None = None
-    stop: float | None = None
-    step: float | None = None
-    algorithm: str = "gauss-seidel"
-    params: list[tuple[str, str, str]] = field(default_factory=list)  # (comp, name, text)
-    progress: bool | None = None  # None: a bar on a terminal for runs over 1000 steps
-    scenario: object | None = None  # an ssp.scenario.Scenario: changes during the run
-
-
-def experiment_times(system: System, settings: Settings) -> tuple[float, float, float, int]:
-    """(t0, stop, h, number of steps), checked."""
-    exp = system.experiment
-    t0 = settings.start if settings.start is not None else exp.start_time
-    stop = settings.stop if settings.stop is not None else exp.stop_time
-    h = settings.step if settings.step is not None else exp.step_size
-    if h is None:
-        raise UserError(f"{system.origin}: no step size (no OSP FixedStepAlgorithm "
-                        f"annotation); give --step")
-    if stop is None:
-        raise UserError(f"{system.origin}: no stop time in DefaultExperiment; give --stop")
-    for label, value in (("start", t0), ("stop", stop), ("step", h)):
-        if not math.isfinite(value):
-            raise UserError(f"{label} time {value!r} is not a finite number")
-    if not h > 0:
-        raise UserError(f"step {h!r} must be > 0")
-    if not stop > t0:
-        raise UserError(f"stop {stop!r} must be > start {t0!r}")
-    n = int(math.floor((stop - t0) / h + 1e-9))
-    if n < 1:
-        raise UserError(f"step {h!r} is longer than the run from {t0!r} to {stop!r}")
-    return t0, stop, h, n
-
-
-def communication_points(t0: float, h: float, n: int) -> np.ndarray:
-    """t_k = t0 + k h for k = 0..n, each rounded once from the exact decimal value."""
-    from fractions import Fraction
-
-    f0, fh = Fraction(repr(float(t0))), Fraction(repr(float(h)))
-    return np.array([float(f0 + k * fh) for k in range(n + 1)])
+_WHERE = {"fmi2DoStep": "in the step", "fmi2SetReal": "in fmi2SetReal before the step",
+          "fmi2GetReal": "in fmi2GetReal after the step"}
 
 
 def _loop_order(system: System, opener) -> list[str]:
@@ -142,69 +104,37 @@ def gauss_seidel_order(system: System) -> list[str]:
 
 def exit_order_for(system: System) -> list[str]:
     """Order of leaving initialisation mode: a loop opens at the component reading the
-    fewest loop signals (ties: .ssd order), so list a component whose outputs at t0 are
-    its state alone (the plant) first."""
+    fewest loop signals (ties: .ssd order), so a component whose outputs at t0 are its
+    state alone (a plant) comes first."""
     return _loop_order(system, min)
 
 
-class _Log:
-    """Collects the FMUs' log messages per instance, for error reports."""
-
-    def __init__(self):
-        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-        from fmpy import calloc, free
-
-        self.messages: dict[str, deque] = {}
-        self.callbacks = fmi2CallbackFunctions()
-        self._logger = fmi2CallbackLoggerTYPE(self._log)
-        self.callbacks.logger = self._logger
-        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        try:
-            from fmpy.logging import addLoggerProxy
-            addLoggerProxy(ctypes.byref(self.callbacks))
-        except Exception:  # without the proxy messages arrive unformatted; still usable
-            pass
-
-    def _log(self, env, instance, status, category, message):
-        name = instance.decode("utf-8", "replace") if instance else "?"
-        text = message.decode("utf-8", "replace") if message else ""
-        self.messages.setdefault(name, deque(maxlen=20)).append((int(status), text))
-
-    def last_error(self, instance: str) -> str | None:
-        """The FMU's own last error message; pythonfmu's wrapper text as a fallback."""
-        return self._last(instance, 3)
-
-    def last_warning(self, instance: str) -> str | None:
-        """The FMU's last message of status warning, if any."""
-        return self._last(instance, 1, 1)
-
-    def _last(self, instance: str, lowest: int, highest: int = 4) -> str | None:
-        found = [" ".join(text.split()) for status, text in self.messages.get(instance, ())
-                 if lowest <= status <= highest]
-        own = [e for e in found if not e.startswith("Fatal py exception")]
-        if own:
-            return _without_place(instance, own[-1])
-        if found:
-            return re.sub(r"^Fatal py exception encountered: \[\w+\] PyObject_CallMethod ",
-                          "", found[-1])
-        return None
+def check_scenario(scenario: Scenario, system: System, settings: Settings) -> dict[int, tuple]:
+    """Check ``scenario`` against ``system`` run with ``settings`` (no FMU is loaded);
+    return its schedule."""
+    t0, _, h, n = experiment_times(system, settings)
+    interfaces = read_interfaces(system)
+    plan = resolve_parameters(system, interfaces, settings.params)
+    return schedule(scenario, interfaces, plan, t0, h, n)
 
 
-def _without_place(instance: str, message: str) -> str:
-    """``message`` without a leading "instance: function at t = 1.2 s: " (our slaves
-    say where; the master's message says it already)."""
-    return re.sub(rf"^{re.escape(instance)}: [\w ()]+ at t = [^:]* s: ", "", message) or message
+class _Failed(Exception):
+    """An FMI call of the step loop returned a status above fmi2Warning."""
+
+    def __init__(self, unit: "_Unit", function: str, status: int):
+        super().__init__(f"{function} returned status {status}")
+        self.unit = unit
+        self.function = function
+        self.status = int(status)
 
 
 class _Unit:
-    """One FMU instance with its precomputed value-reference and value buffers."""
+    """One FMU instance with its precomputed value-reference and value buffers, and the
+    three calls of a step straight through ctypes (fmpy's FMU2Slave methods add a
+    Python wrapper per call, about 1-2 us)."""
 
     def __init__(self, name: str, fmu: FmuInterface, columns: slice, inputs_vr, inputs_src,
                  y: np.ndarray):
-        from fmpy.fmi2 import fmi2ValueReference
-
         self.name = name
         self.interface = fmu
         self.slave = None
@@ -216,6 +146,7 @@ class _Unit:
         self.out_vr = (fmi2ValueReference * n_out)(*[v.vr for v in self.outputs])
         self.columns = columns
         # outputs land straight in their columns of the shared signal vector
+        self.y = y
         self.out_view = y[columns]
         self.out_zeros = np.zeros(n_out)
         self.out_ptr = self.out_view.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
@@ -225,12 +156,41 @@ class _Unit:
         self.u = np.zeros(self.n_in)
         self.in_ptr = self.u.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
 
+    def bind_calls(self, on_status) -> None:
+        """Take the step's three functions from the instantiated slave's library (at
+        the start of a run); ``on_status`` handles a status other than OK."""
+        slave = self.slave
+        self.component = slave.component
+        self._set_real = slave.dll.fmi2SetReal
+        self._do_step = slave.dll.fmi2DoStep
+        self._get_real = slave.dll.fmi2GetReal
+        self.on_status = on_status
+
+    def set_inputs(self, t: float) -> None:
+        """fmi2SetReal of the connected inputs from the signal vector."""
+        if self.n_in:
+            self.y.take(self.in_src, out=self.u)
+            status = self._set_real(self.component, self.in_vr, self.n_in, self.in_ptr)
+            if status:
+                self.on_status(self, "fmi2SetReal", status, t)
+
+    def do_step(self, t: float, h: float) -> None:
+        status = self._do_step(self.component, t, h, 1)
+        if status:
+            self.on_status(self, "fmi2DoStep", status, t)
+
+    def get_outputs(self, t: float) -> None:
+        """fmi2GetReal of every output into its columns of the signal vector."""
+        status = self._get_real(self.component, self.out_vr, self.n_out, self.out_ptr)
+        if status:
+            self.on_status(self, "fmi2GetReal", status, t)
+
 
 class Simulation:
     """A system instantiated and ready to initialise and step.
 
     ``with Simulation(system, settings) as sim: sim.run()``; ``sim.result`` is the
-    recorder (``ssp.observers.Recorder``) after the run.
+    recorder (:class:`ssp.cosim.observers.Recorder`) after the run.
     """
 
     def __init__(self, system: System, settings: Settings | None = None):
@@ -245,7 +205,23 @@ class Simulation:
         self.plan = resolve_parameters(system, self.interfaces, self.settings.params)
         self.order = (gauss_seidel_order(system) if self.settings.algorithm == "gauss-seidel"
                       else system.component_names())
-        # one signal vector: every output of every FMU, in .ssd then description order
+        self._lay_out_signals()
+        self._log = None
+        self._initialized = False
+        self._warned_units: set[str] = set()
+        self.result = None
+        self.times = communication_points(self.t0, self.h, self.n_steps)
+        # scenario changes by step index, applied before the step (checked here, before
+        # any FMU is loaded); empty without a scenario: one dict lookup per step
+        self.events: dict[int, tuple] = {}
+        if self.settings.scenario is not None:
+            self.events = schedule(self.settings.scenario, self.interfaces, self.plan,
+                                   self.t0, self.h, self.n_steps)
+
+    def _lay_out_signals(self) -> None:
+        """One signal vector ``y``: every output of every FMU, in .ssd then description
+        order; each unit reads its connected inputs from it by index."""
+        system = self.system
         self.columns: list[tuple[str, str]] = []
         slices = {}
         for comp in system.components:
@@ -263,18 +239,6 @@ class Simulation:
             src = [index[(c.start_element, c.start_connector)] for c in conns]
             self.connected_inputs += [(comp.name, c.end_connector, s) for c, s in zip(conns, src)]
             self.units[comp.name] = _Unit(comp.name, fmu, slices[comp.name], vrs, src, self.y)
-        self._log = None
-        self._initialized = False
-        self._warned_units: set[str] = set()
-        self.result = None
-        self.times = communication_points(self.t0, self.h, self.n_steps)
-        # scenario changes by step index, applied before the step (checked here, before
-        # any FMU is loaded); empty without a scenario: one dict lookup per step
-        self.events: dict[int, tuple] = {}
-        if self.settings.scenario is not None:
-            from .scenario import schedule
-            self.events = schedule(self.settings.scenario, self.interfaces, self.plan,
-                                   self.t0, self.h, self.n_steps)
 
     # -- life cycle ---------------------------------------------------------------
 
@@ -286,10 +250,7 @@ class Simulation:
         return False
 
     def instantiate(self) -> None:
-        from fmpy import extract
-        from fmpy.fmi2 import FMU2Slave
-
-        self._log = _Log()
+        self._log = FmiLog()
         for name, unit in self.units.items():
             fmu = unit.interface
             where = f"component '{name}' ({fmu.path})"
@@ -308,7 +269,6 @@ class Simulation:
                        lambda: slave.instantiate(callbacks=self._log.callbacks, loggingOn=True),
                        code=2)
             unit.slave = slave
-        _arm_exit_fix()
 
     def close(self) -> None:
         """Terminate and free every instance, as far as FMI 2.0 allows: after an error
@@ -444,7 +404,7 @@ class Simulation:
         """A status other than fmi2OK from ``function`` in the step from ``t``: a warning
         is reported (once per component) and the run goes on; anything else stops it."""
         if status != 1:
-            raise _Failed(function, status)
+            raise _Failed(unit, function, status)
         self._warned(unit, function, t)
 
     def _warned(self, unit: _Unit, function: str, t: float) -> None:
@@ -472,93 +432,73 @@ class Simulation:
 
     # -- stepping -----------------------------------------------------------------
 
-    def run(self, recorder=None):
+    def run(self, recorder: Recorder | None = None) -> Recorder:
         """Initialise and run to the stop time; returns the recorder with every row."""
-        from .observers import Recorder
-
         recorder = recorder or Recorder(self)
         self.result = recorder
         if not self._initialized:
             self.initialize()
         recorder.record(0, self.y)
         units = [self.units[n] for n in self.order]
-        jacobi = self.settings.algorithm == "jacobi"
+        for unit in units:
+            unit.bind_calls(self._status)
+        step = self._jacobi_step if self.settings.algorithm == "jacobi" else self._gauss_seidel_step
         times = self.times.tolist()
         steps = np.diff(self.times).tolist()
+        events = self.events
         bar = _progress(self.n_steps, self.settings.progress)
         chunk = max(1, self.n_steps // 100)
-        k = 0
-        unit = units[0]
-        # The FMI functions straight through ctypes (fmpy's FMU2Slave methods add a
-        # Python wrapper per call, ~1-2 us, 5-9 % of a riser step). Any status but OK
-        # goes to _status: above fmi2Warning it stops the run, a warning is reported.
-        y = self.y
-        calls = [(u, u.slave.component, u.slave.dll.fmi2SetReal, u.slave.dll.fmi2DoStep,
-                  u.slave.dll.fmi2GetReal) for u in units]
-        check = self._check_finite
         interrupts = _Interrupts()
+        k = 0
         try:
-            interrupts.__enter__()
-            events = self.events
-            for k in range(self.n_steps):
-                t, h = times[k], steps[k]
-                if k in events:
-                    self._apply_events(k)
-                if jacobi:
-                    for unit, c, set_real, do_step, get_real in calls:
-                        if unit.n_in:
-                            y.take(unit.in_src, out=unit.u)
-                            status = set_real(c, unit.in_vr, unit.n_in, unit.in_ptr)
-                            if status:
-                                self._status(unit, "fmi2SetReal", status, t)
-                    for unit, c, set_real, do_step, get_real in calls:
-                        status = do_step(c, t, h, 1)
-                        if status:
-                            self._status(unit, "fmi2DoStep", status, t)
-                    for unit, c, set_real, do_step, get_real in calls:
-                        status = get_real(c, unit.out_vr, unit.n_out, unit.out_ptr)
-                        if status:
-                            self._status(unit, "fmi2GetReal", status, t)
-                    for unit, c, set_real, do_step, get_real in calls:
-                        check(unit, times[k + 1], t)
-                else:
-                    for unit, c, set_real, do_step, get_real in calls:
-                        if unit.n_in:
-                            y.take(unit.in_src, out=unit.u)
-                            status = set_real(c, unit.in_vr, unit.n_in, unit.in_ptr)
-                            if status:
-                                self._status(unit, "fmi2SetReal", status, t)
-                        status = do_step(c, t, h, 1)
-                        if status:
-                            self._status(unit, "fmi2DoStep", status, t)
-                        status = get_real(c, unit.out_vr, unit.n_out, unit.out_ptr)
-                        if status:
-                            self._status(unit, "fmi2GetReal", status, t)
-                        check(unit, times[k + 1], t)
-                recorder.record(k + 1, y)
-                if bar is not None and (k + 1) % chunk == 0:
-                    bar.update(chunk)
+            with interrupts:
+                for k in range(self.n_steps):
+                    if k in events:
+                        self._apply_events(k)
+                    step(units, times[k], steps[k], times[k + 1])
+                    recorder.record(k + 1, self.y)
+                    if bar is not None and (k + 1) % chunk == 0:
+                        bar.update(chunk)
         except (_Failed, SimulationError) as failure:
             if isinstance(failure, _Failed):  # before anything else: close() needs it
-                unit.status = max(unit.status, failure.status)
+                failure.unit.status = max(failure.unit.status, failure.status)
             if interrupts.seen:  # Ctrl-C inside an FMU's Python: it reports a failure
                 raise KeyboardInterrupt from None
             if isinstance(failure, SimulationError):
                 raise
-            name = STATUS_NAMES.get(failure.status, f"status {failure.status}")
-            detail = self._log.last_error(unit.name) or f"{failure.function} returned {name}"
-            where = {"fmi2DoStep": "in the step",
-                     "fmi2SetReal": "in fmi2SetReal before the step",
-                     "fmi2GetReal": "in fmi2GetReal after the step"}[failure.function]
-            raise SimulationError(
-                f"component '{unit.name}' ({unit.interface.path.name}) failed {where} "
-                f"from t = {times[k]:.6g} s: {detail}", unit.name, times[k],
-                times[k]) from None
+            raise self._step_failure(failure, times[k]) from None
         finally:
-            interrupts.__exit__()
             if bar is not None:
                 bar.close()
         return recorder
+
+    def _gauss_seidel_step(self, units: list[_Unit], t: float, h: float, t_next: float) -> None:
+        """Each unit in turn: inputs from the newest outputs, step, outputs."""
+        for unit in units:
+            unit.set_inputs(t)
+            unit.do_step(t, h)
+            unit.get_outputs(t)
+            self._check_finite(unit, t_next, t)
+
+    def _jacobi_step(self, units: list[_Unit], t: float, h: float, t_next: float) -> None:
+        """Every unit's inputs from the outputs at t, then every step, then the outputs."""
+        for unit in units:
+            unit.set_inputs(t)
+        for unit in units:
+            unit.do_step(t, h)
+        for unit in units:
+            unit.get_outputs(t)
+        for unit in units:
+            self._check_finite(unit, t_next, t)
+
+    def _step_failure(self, failure: _Failed, t: float) -> SimulationError:
+        """The error of a failed FMI call in the step from ``t``, with the FMU's message."""
+        unit = failure.unit
+        name = STATUS_NAMES.get(failure.status, f"status {failure.status}")
+        detail = self._log.last_error(unit.name) or f"{failure.function} returned {name}"
+        return SimulationError(
+            f"component '{unit.name}' ({unit.interface.path.name}) failed "
+            f"{_WHERE[failure.function]} from t = {t:.6g} s: {detail}", unit.name, t, t)
 
 
 class _Interrupts:
@@ -572,9 +512,6 @@ class _Interrupts:
         self._previous = None
 
     def __enter__(self):
-        import signal
-        import threading
-
         if (threading.current_thread() is threading.main_thread()
                 and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
             self._previous = signal.signal(signal.SIGINT, self._handle)
@@ -586,19 +523,8 @@ class _Interrupts:
 
     def __exit__(self, *exc) -> None:
         if self._previous is not None:
-            import signal
-
             signal.signal(signal.SIGINT, self._previous)
             self._previous = None
-
-
-class _Failed(Exception):
-    """An FMI call of the step loop returned a status above fmi2Warning."""
-
-    def __init__(self, function: str, status: int):
-        super().__init__(f"{function} returned status {status}")
-        self.function = function
-        self.status = int(status)
 
 
 def _all_finite(x: np.ndarray, zeros: np.ndarray) -> bool:
@@ -617,20 +543,6 @@ def _one_line(error: BaseException) -> str:
     return " ".join(str(error).split()) or type(error).__name__
 
 
-def _arm_exit_fix() -> None:
-    """pythonfmu 0.7.0 binaries clear their interpreter state twice at process exit
-    (an abort after all work is done); ``fmus.hostfix`` puts the clean-up in order
-    for every such library loaded. Without that module nothing is done."""
-    try:
-        from fmus.hostfix import arm_exit_fix
-    except ImportError:
-        return
-    try:
-        arm_exit_fix()
-    except Exception:
-        pass
-
-
 def _status_of(error: Exception) -> int:
     """The FMI status of a failed call (fmpy puts it in the message only)."""
     found = re.search(r"with status (\d)", str(error))
@@ -642,14 +554,43 @@ def _progress(n_steps: int, wanted: bool | None):
         wanted = n_steps > 1000 and sys.stderr.isatty()
     if not wanted:
         return None
-    try:
-        from tqdm import tqdm
-    except ImportError:
-        return None
     return tqdm(total=n_steps, unit="step", desc="co-simulation", leave=False, file=sys.stderr)
 
 
-def simulate(system: System, settings: Settings | None = None):
+def simulate(system: System, settings: Settings | None = None) -> Recorder:
     """Run ``system``; return the recorder (rows up to the stop time)."""
     with Simulation(system, settings) as sim:
         return sim.run()
+
+
+def check_initialization(system: System, settings: Settings) -> None:
+    """Instantiate every FMU, apply the parameters and go through initialisation, so
+    a value an FMU rejects is reported before anything runs; then free them."""
+    with Simulation(system, settings) as sim:
+        sim.initialize()
+
+
+def run_to_csv(sim: Simulation, out: Path | None) -> Recorder:
+    """Run ``sim`` (a Simulation, not yet started) and write its CSV to ``out``; a run
+    that fails or is interrupted writes the rows up to the last good step and says so
+    in its error. Returns the recorder."""
+    with sim:
+        try:
+            recorder = sim.run()
+        except KeyboardInterrupt:
+            if out is not None and sim.result is not None and sim.result.rows > 0:
+                sim.result.write_csv(out)
+                raise UserError(f"interrupted; results up to t = {sim.result.time[-1]:.6g} s "
+                                f"written to {out}", code=130) from None
+            raise
+        except SimulationError as error:
+            if out is not None and sim.result is not None and sim.result.rows > 0:
+                sim.result.write_csv(out)
+                t_last = sim.result.time[-1]
+                raise SimulationError(f"{error}; results up to t = {t_last:.6g} s written "
+                                      f"to {out}", error.component, error.time, t_last,
+                                      code=error.code) from None
+            raise
+    if out is not None:
+        recorder.write_csv(out)
+    return recorder

@@ -7,14 +7,13 @@ row of surfaces per variant. Fig. 3 analogue: command and force over time per di
 from __future__ import annotations
 
 import math
-import re
 from pathlib import Path
 
 import numpy as np
 
-from .files import write_text
-from .metrics import DIRECTIONS, METRIC_COLUMNS, WINDOW, final_window, run_metrics
-from .observers import write_csv
+from ..cosim.files import write_text
+from .metrics import METRIC_COLUMNS, WINDOW, final_window, run_metrics
+from .signals import DIRECTIONS, RISER, RiserSignals
 
 HEADINGS = [
     ("max_tip_last20", "max abs tip, last 20 s (m)", "{:.3g}"),
@@ -26,7 +25,8 @@ HEADINGS = [
 ]
 
 
-def _fmt(value: float, pattern: str) -> str:
+def format_cell(value: float, pattern: str) -> str:
+    """A metric as a table cell: 'never' for inf, '-' for NaN."""
     if math.isinf(value):
         return "never"
     if math.isnan(value):
@@ -38,10 +38,10 @@ def _columns(recorder) -> dict[str, np.ndarray]:
     return {name: recorder.column(name) for name in recorder.names}
 
 
-def metrics_of(recorder) -> dict[str, float] | None:
+def metrics_of(recorder, names: RiserSignals = RISER) -> dict[str, float] | None:
     """The metrics row of one run, or None if it lacks the riser signals."""
     try:
-        return run_metrics(recorder.time, _columns(recorder))
+        return run_metrics(recorder.time, _columns(recorder), names)
     except KeyError:
         return None
 
@@ -72,7 +72,7 @@ def markdown_table(rows: list[tuple[str, dict[str, float]]], windows=()) -> str:
     for label, m in rows:
         cells = [label]
         for key, _, pattern in HEADINGS:
-            cells.append(" / ".join(_fmt(m[f"{key}_{j}"], pattern) for j in DIRECTIONS))
+            cells.append(" / ".join(format_cell(m[f"{key}_{j}"], pattern) for j in DIRECTIONS))
         cells.append(f"{m['final_energy']:.3g}")
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
@@ -97,7 +97,7 @@ def write_report(results, out_dir: Path, plots: bool = True, command: str = "") 
     if command:
         text += f"\nProduced by: `{command}`\n"
     md = out_dir / "metrics.md"
-    _atomic_text(md, text)
+    write_text(md, text)
     paths["markdown"] = md
     table = np.array([[m[c] for c in METRIC_COLUMNS] for _, m in rows])
     csv = out_dir / "metrics.csv"
@@ -105,7 +105,7 @@ def write_report(results, out_dir: Path, plots: bool = True, command: str = "") 
     paths["csv"] = csv
     if plots:
         try:
-            import matplotlib
+            import matplotlib  # optional: the plots extra
         except ImportError:
             return paths
         matplotlib.use("Agg")
@@ -114,28 +114,23 @@ def write_report(results, out_dir: Path, plots: bool = True, command: str = "") 
     return paths
 
 
-def _atomic_text(path: Path, text: str) -> None:
-    write_text(path, text)
-
-
 def _write_metrics_csv(path: Path, labels: list[str], table: np.ndarray) -> None:
     lines = ["variant," + ",".join(METRIC_COLUMNS)]
     for label, row in zip(labels, table.tolist()):
         lines.append(f'"{label}",' + ",".join(repr(v) for v in row))
-    _atomic_text(path, "\n".join(lines) + "\n")
+    write_text(path, "\n".join(lines) + "\n")
 
 
-def _stations(recorder, j: str) -> np.ndarray | None:
-    pattern = re.compile(rf"^plant\.station_{j}\[(\d+)\]$")
-    found = sorted((int(m.group(1)), n) for n in recorder.names if (m := pattern.match(n)))
+def _stations(recorder, j: str, names: RiserSignals = RISER) -> np.ndarray | None:
+    found = names.stations(j, recorder.names)
     if not found:
         return None
-    return np.column_stack([recorder.column(n) for _, n in found])
+    return np.column_stack([recorder.column(n) for n in found])
 
 
 def plot_deflection(results, path: Path) -> Path:
     """Fig. 2 analogue: surfaces of d, e, f over depth fraction z/L and time."""
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # optional (the plots extra): callers check for it
 
     fig = plt.figure(figsize=(12, 3.6 * len(results)))
     for row, (label, rec) in enumerate(results):
@@ -161,16 +156,16 @@ def plot_deflection(results, path: Path) -> Path:
 
 def plot_forces(results, path: Path) -> Path:
     """Fig. 3 analogue: command w_j and force u_j over time, per direction."""
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # optional (the plots extra): callers check for it
 
     fig, axes = plt.subplots(3, 1, figsize=(10, 9), sharex=True)
     for ax, j in zip(axes, DIRECTIONS):
         for label, rec in results:
-            if f"actuator.force_{j}" in rec:
-                ax.plot(rec.time, rec.column(f"actuator.force_{j}"), lw=0.8,
+            if RISER.force(j) in rec:
+                ax.plot(rec.time, rec.column(RISER.force(j)), lw=0.8,
                         label=f"{label}: force u_{j}")
-            if f"controller.command_{j}" in rec:
-                ax.plot(rec.time, rec.column(f"controller.command_{j}"), lw=0.6, ls="--",
+            if RISER.command(j) in rec:
+                ax.plot(rec.time, rec.column(RISER.command(j)), lw=0.6, ls="--",
                         label=f"{label}: command w_{j}")
         ax.set_ylabel(f"direction {j} (N)")
         ax.legend(fontsize=7, ncol=2)
@@ -181,4 +176,4 @@ def plot_forces(results, path: Path) -> Path:
     return path
 
 
-__all__ = ["markdown_table", "summary_lines", "write_report", "metrics_of", "write_csv"]
+__all__ = ["markdown_table", "summary_lines", "write_report", "metrics_of"]

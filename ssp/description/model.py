@@ -1,6 +1,7 @@
 """The plain data model of a system, independent of how it was described.
 
-``ssp.ssd`` reads SSP files into these classes; the master (``ssp.master``) runs them.
+``ssp.description.ssd`` reads SSP files into these classes; the engine
+(``ssp.cosim``) runs them.
 Nothing here knows XML or FMI.
 """
 from __future__ import annotations

@@ -18,11 +18,15 @@ from pathlib import Path
 
 import numpy as np
 
+from ..cosim import Settings, Simulation
+from ..description import load_system
+
 
 def run_libcosim(ssd: Path, n_steps: int, names: list[tuple[str, str]],
                  scenario: Path | None = None) -> dict:
     """Sample ``names`` ((component, variable)) at steps 0..n_steps in libcosim, with the
     scenario file ``scenario`` (libcosim's JSON format) loaded in its scenario manager."""
+    # optional: libcosimpy comes with the test extra only
     from libcosimpy.CosimEnums import CosimVariableType
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
@@ -31,7 +35,7 @@ def run_libcosim(ssd: Path, n_steps: int, names: list[tuple[str, str]],
     log_output_level(CosimLogLevel.ERROR)
     execution = CosimExecution.from_ssp_file(str(ssd))
     if scenario is not None:
-        from libcosimpy.CosimManipulator import CosimManipulator
+        from libcosimpy.CosimManipulator import CosimManipulator  # optional, as above
 
         manager = CosimManipulator.create_scenario_manager()
         if not execution.add_manipulator(manipulator=manager):
@@ -62,9 +66,6 @@ def run_libcosim(ssd: Path, n_steps: int, names: list[tuple[str, str]],
 
 def compare_with_libcosim(ssd: Path, stop: float) -> dict[str, float]:
     """{component.connector: relative error} of our Jacobi run against libcosim's."""
-    from .master import Settings, Simulation
-    from .ssd import load_system
-
     system = load_system(ssd)
     with Simulation(system, Settings(algorithm="jacobi", stop=stop)) as sim:
         rec = sim.run()

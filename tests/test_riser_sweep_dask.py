@@ -6,13 +6,12 @@ import sys
 import pytest
 
 from ssp.cli import main
-from ssp.master import Settings, Simulation
-from ssp.metrics import METRIC_COLUMNS
-from ssp.report import metrics_of
-from ssp.scenario import parse_scenario
-from ssp.ssd import load_system
-from ssp.sweep import grid_cases, parse_grid, run_sweep
-from ssp.testing import riser_fmus, riser_folder
+from ssp.cosim import Settings, Simulation
+from ssp.riser.metrics import METRIC_COLUMNS
+from ssp.riser.report import metrics_of
+from ssp.cosim.scenario import parse_scenario
+from ssp.description.ssd import load_system
+from ssp.riser.sweep import grid_cases, parse_grid, run_sweep
 
 pytest.importorskip("dask.distributed")
 pytestmark = pytest.mark.integration
@@ -22,7 +21,7 @@ STOP = 9.0  # 150 steps per case
 
 @pytest.fixture(scope="module")
 def cluster():
-    from ssp.sweep import local_cluster
+    from ssp.riser.sweep import local_cluster
 
     cluster, client = local_cluster(2)
     yield cluster, client
@@ -31,9 +30,8 @@ def cluster():
 
 
 @pytest.fixture(scope="module")
-def riser(request, tmp_path_factory):
-    return riser_folder(tmp_path_factory.mktemp("riser_sweep"),
-                        riser_fmus(request, tmp_path_factory))
+def riser(riser_folder):
+    return riser_folder("riser_sweep")
 
 
 @pytest.fixture(scope="module")
@@ -58,7 +56,7 @@ def test_four_cases_on_two_workers_equal_the_cases_one_by_one(cluster, system):
     assert all(r["status"] == "ok" for r in rows), [r["error"] for r in rows]
     for case, row in zip(cases, rows):
         with Simulation(system, Settings(stop=STOP, scenario=SCENARIO,
-                                         params=list(case.params))) as sim:
+                                         params=case.overrides())) as sim:
             alone = metrics_of(sim.run())
         assert {m: row[m] for m in METRIC_COLUMNS} == alone, case.label
     # the cases are really different runs

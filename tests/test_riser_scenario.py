@@ -8,11 +8,12 @@ import pytest
 
 from ssp.cli import main
 from ssp.errors import UserError
-from ssp.master import Settings, Simulation
-from ssp.observers import read_csv
-from ssp.scenario import check_scenario, parse_scenario, read_scenario, shipped_scenarios
-from ssp.ssd import load_system
-from ssp.testing import riser_fmus, riser_folder
+from ssp.cosim import Settings, Simulation
+from ssp.cosim.observers import read_csv
+from ssp.cosim import check_scenario
+from ssp.cosim.scenario import parse_scenario, read_scenario
+from ssp.riser import shipped_scenarios
+from ssp.description.ssd import load_system
 
 pytestmark = pytest.mark.integration
 
@@ -25,13 +26,13 @@ HEALTHY = [{"time": 0.0, "variable": f"{v}_{j}", "value": x}
 
 
 @pytest.fixture(scope="module")
-def fmus(request, tmp_path_factory):
-    return riser_fmus(request, tmp_path_factory)
+def fmus(built_fmus):
+    return built_fmus
 
 
 @pytest.fixture(scope="module")
-def riser(fmus, tmp_path_factory):
-    return riser_folder(tmp_path_factory.mktemp("riser_scenario"), fmus)
+def riser(riser_folder):
+    return riser_folder("riser_scenario")
 
 
 @pytest.fixture(scope="module")
@@ -167,11 +168,11 @@ def test_bad_entries_are_one_line_errors_before_anything_runs(tmp_path, riser, c
 
 
 def test_schedule_errors_come_before_instantiation(system, monkeypatch):
-    import ssp.master
+    import ssp.cosim.master
 
     def no_instantiation(self):
         raise AssertionError("instantiated")
-    monkeypatch.setattr(ssp.master.Simulation, "instantiate", no_instantiation)
+    monkeypatch.setattr(ssp.cosim.master.Simulation, "instantiate", no_instantiation)
     scenario = _scenario([{"time": 60.0, "variable": "stuck_d", "value": 1.0}])
     with pytest.raises(UserError, match="outside the run"):
         Simulation(system, Settings(stop=STOP, scenario=scenario))

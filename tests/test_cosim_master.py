@@ -5,18 +5,14 @@ import numpy as np
 import pytest
 
 from ssp.errors import SimulationError, UserError
-from ssp.master import (Settings, Simulation, communication_points, exit_order_for,
-                        gauss_seidel_order, simulate)
-from ssp.ssd import load_system, read_ssd
-from ssp.builds import DEFAULT_SSD
-from ssp.testing import build_test_fmus, write_loop_ssd
+from ssp.cosim import Settings, Simulation, communication_points, simulate
+from ssp.cosim.master import exit_order_for, gauss_seidel_order
+from ssp.description.ssd import load_system, read_ssd
+from ssp.riser import DEFAULT_SSD
+from ssp.description import Override
+from systems import write_loop_ssd
 
 K, X0 = -0.5, 1.0
-
-
-@pytest.fixture(scope="module")
-def test_fmus(tmp_path_factory):
-    return build_test_fmus(tmp_path_factory.mktemp("test_fmus"))
 
 
 @pytest.fixture
@@ -68,8 +64,8 @@ def test_parameters_apply_in_order_and_read_back(loop):
         sim.initialize()
         assert sim.read("gain", "k") == K
         assert sim.read("gain", "n") == 3 and sim.read("gain", "on") is True
-    params = [("gain", "k", "-0.25"), ("gain", "n", "7"), ("gain", "on", "false"),
-              ("integrator", "x0", "2.5")]
+    params = [Override("gain", "k", "-0.25"), Override("gain", "n", "7"),
+              Override("gain", "on", "false"), Override("integrator", "x0", "2.5")]
     with Simulation(loop, Settings(params=params)) as sim:
         sim.initialize()
         assert sim.read("gain", "k") == -0.25
@@ -107,7 +103,7 @@ def test_bad_parameters_are_named(loop):
     ]
     for params, message in cases:
         with pytest.raises(UserError, match=message):
-            Simulation(loop, Settings(params=params))
+            Simulation(loop, Settings(params=[Override(*p) for p in params]))
 
 
 @pytest.mark.parametrize("settings, message", [
@@ -199,7 +195,7 @@ def test_a_non_finite_output_is_never_recorded(loop, test_fmus):
     system = loop.with_source("integrator", test_fmus["flaky"])
     for algorithm in ("gauss-seidel", "jacobi"):
         with Simulation(system, Settings(stop=2.0, algorithm=algorithm,
-                                         params=[("integrator", "mode", "2")])) as sim:
+                                         params=[Override("integrator", "mode", "2")])) as sim:
             with pytest.raises(SimulationError) as info:
                 sim.run()
             assert sim.result.rows == 11
@@ -211,7 +207,7 @@ def test_a_non_finite_output_is_never_recorded(loop, test_fmus):
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")
 def test_unzipped_fmus_go_to_private_folders_and_are_removed(loop, test_fmus):
     system = loop.with_source("integrator", test_fmus["flaky"])
-    with Simulation(system, Settings(params=[("integrator", "mode", "3")])) as sim:
+    with Simulation(system, Settings(params=[Override("integrator", "mode", "3")])) as sim:
         sim.instantiate()
         folders = [Path(u.unzipdir) for u in sim.units.values()]
         assert all(f.name.startswith("riser_cosim_") and f.is_dir() for f in folders)
@@ -224,7 +220,7 @@ def test_unzipped_fmus_go_to_private_folders_and_are_removed(loop, test_fmus):
 def test_a_rejected_parameter_is_bad_input(loop, test_fmus):
     system = loop.with_source("integrator", test_fmus["flaky"])
     with pytest.raises(SimulationError) as info:
-        simulate(system, Settings(params=[("integrator", "x0", "-1")]))
+        simulate(system, Settings(params=[Override("integrator", "x0", "-1")]))
     assert info.value.code == 2 and info.value.last_good_time is None
     assert str(info.value).startswith("component 'integrator' (flaky.fmu) rejected its "
                                       "parameters in exitInitializationMode: ")

@@ -6,50 +6,36 @@ or a file given to ``--swap``) are used as they are.
 """
 from __future__ import annotations
 
+import shutil
 import sys
 import zipfile
 from pathlib import Path
 
-from .errors import UserError
-from .files import atomic_path
-from .model import System
+from fmus import build as builder
 
-HERE = Path(__file__).resolve().parent
-DEFAULT_SSD = HERE / "riser.ssd"
-PARAMETER_SETS = ("paper.ssv", "paper_no_current.ssv", "faults_midrun.ssv")
+from ..cosim.files import atomic_path
+from ..description.model import System
+from ..errors import UserError
+from . import DEFAULT_SSD, HERE, PARAMETER_SETS
+
 ARCHIVE_NAME = "riser.ssp"
-
-
-def _builder():
-    try:
-        from fmus import build
-    except ImportError as error:
-        raise UserError(f"the FMU builder (fmus.build) cannot be imported: {error}") from None
-    return build
 
 
 def fmus_folder() -> Path:
     """Where built FMUs live (the fmus/ package folder)."""
-    try:
-        return Path(_builder().default_folder())
-    except UserError:
-        return HERE.parent / "fmus"
+    return Path(builder.default_folder())
 
 
 def recipe_for(file_name: str) -> str | None:
     """The builder's name for an FMU file of ours (``afftc.fmu`` -> ``afftc``), or None."""
-    try:
-        recipes = _builder().RECIPES
-    except UserError:
-        return None
-    for name, recipe in recipes.items():
+    for name, recipe in builder.RECIPES.items():
         if recipe.file == file_name:
             return name
     return None
 
 
 def _is_stale(path: Path, name: str) -> bool:
-    return bool(_builder().is_stale(path, name))
+    return bool(builder.is_stale(path, name))
 
 
 def stale_in_archive(system_path: Path, system: System) -> list[str]:
@@ -87,7 +73,7 @@ def ensure_fmu(path: Path, say=print) -> Path:
     reason = "missing" if not target.is_file() else "older than its sources"
     say(f"riser-cosim: building {target.name} ({reason}) into {folder}")
     try:
-        _builder().build_one(name, folder)
+        builder.build_one(name, folder)
     except Exception as error:
         raise UserError(f"building {target.name} failed: {' '.join(str(error).split())}") from None
     return target
@@ -104,7 +90,6 @@ def ensure_built(system: System, say=print) -> System:
 
 def build(dest: Path | None = None, say=print) -> dict[str, Path]:
     """Build every FMU into ``dest`` (default fmus/) and write the .ssp archive there."""
-    builder = _builder()
     dest = Path(dest) if dest is not None else fmus_folder()
     if dest.exists() and not dest.is_dir():
         raise UserError(f"{dest}: not a folder")
@@ -126,12 +111,26 @@ def write_archive(target: Path, fmus: list[Path]) -> Path:
     target = Path(target)
     with atomic_path(target) as tmp:
         with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-            z.write(DEFAULT_SSD, "SystemStructure.ssd")
-            for name in PARAMETER_SETS:
-                z.write(HERE / name, name)
-            for fmu in fmus:
-                z.write(fmu, f"resources/{Path(fmu).name}")
+            for source, member in _layout(fmus):
+                z.write(source, member)
     return target
+
+
+def write_folder(folder: Path, fmus) -> Path:
+    """A loose copy of the riser system laid out as in the .ssp (SystemStructure.ssd,
+    the parameter sets, ``fmus`` under resources/); returns the .ssd path."""
+    folder = Path(folder)
+    (folder / "resources").mkdir(parents=True, exist_ok=True)
+    for source, member in _layout(fmus):
+        shutil.copy2(source, folder / member)
+    return folder / "SystemStructure.ssd"
+
+
+def _layout(fmus) -> list[tuple[Path, str]]:
+    """(file, member name) of every file of the riser system's .ssp."""
+    return ([(DEFAULT_SSD, "SystemStructure.ssd")]
+            + [(HERE / name, name) for name in PARAMETER_SETS]
+            + [(Path(fmu), f"resources/{Path(fmu).name}") for fmu in fmus])
 
 
 def stderr_say(message: str) -> None:

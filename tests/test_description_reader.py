@@ -4,10 +4,10 @@ from pathlib import Path
 
 import pytest
 
-from ssp import ssd
-from ssp.builds import DEFAULT_SSD, PARAMETER_SETS
+from ssp.description import ssd
+from ssp.riser import DEFAULT_SSD, PARAMETER_SETS
 from ssp.errors import UserError
-from ssp.testing import loop_ssd_text
+from systems import loop_ssd_text
 
 SSP_DIR = DEFAULT_SSD.parent
 
@@ -142,7 +142,7 @@ def test_system_argument_forms(tmp_path):
 def test_metrics_on_known_signals():
     import numpy as np
 
-    from ssp import metrics
+    from ssp.riser import metrics
     t = np.linspace(0.0, 100.0, 1001)
     x = 4.0 * np.exp(-t / 10.0)
     assert metrics.settling_time(t, x) == pytest.approx(10.0 * np.log(8.0), abs=0.1)
@@ -157,7 +157,7 @@ def test_metrics_on_known_signals():
 def test_a_nan_sample_is_not_settled():
     import numpy as np
 
-    from ssp import metrics
+    from ssp.riser import metrics
     t = np.linspace(0.0, 10.0, 11)
     x = np.zeros_like(t)
     x[-1] = np.nan
@@ -169,7 +169,7 @@ def test_a_nan_sample_is_not_settled():
 def test_metrics_heading_says_the_real_window():
     import numpy as np
 
-    from ssp import metrics, report
+    from ssp.riser import metrics, report
     names = ["plant.tip_d", "plant.tip_e", "plant.tip_f", "actuator.force_d",
              "actuator.force_e", "actuator.force_f", "plant.energy"]
 

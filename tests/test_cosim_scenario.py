@@ -6,9 +6,10 @@ from pathlib import Path
 import pytest
 
 from ssp.errors import UserError
-from ssp.interface import FmuInterface, Variable
-from ssp.scenario import (parse_scenario, read_scenario, schedule, shipped_scenarios,
-                          step_index)
+from ssp.description.interface import FmuInterface, Variable
+from ssp.cosim.scenario import parse_scenario, read_scenario, schedule
+from ssp.cosim.timeline import step_index
+from ssp.riser import shipped_scenarios
 
 
 def _interfaces():

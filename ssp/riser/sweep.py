@@ -9,10 +9,10 @@ text) applied after the .ssd/.ssv bindings and --param, like --param. The cases 
   ``--range component.name=lo:hi`` uniformly in [lo, hi), every --grid axis uniformly
   among its values.
 
-Each case is one task: :func:`run_case` builds its own :class:`ssp.master.Simulation`
+Each case is one task: :func:`run_case` builds its own :class:`ssp.cosim.Simulation`
 (its own FMU instances, loaded in the worker process) from plain data, the system
 description (a frozen dataclass of names, paths and values) and the settings, and returns
-a plain dict: the case's metrics (``ssp.metrics.run_metrics``, the columns of the
+a plain dict: the case's metrics (``ssp.riser.metrics.run_metrics``, the columns of the
 comparison report) or its error. A case that fails (an FMU that rejects a value at
 initialisation, a run that diverges, even a worker process that dies) becomes a row with
 its error; the other cases go on.
@@ -29,6 +29,7 @@ from __future__ import annotations
 import csv
 import io
 import itertools
+import logging
 import math
 import os
 import sys
@@ -36,8 +37,19 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from .errors import UserError
-from .metrics import DIRECTIONS, METRIC_COLUMNS
+import numpy as np
+from tqdm import tqdm
+
+from ..cosim import Simulation, experiment_times
+from ..cosim.files import write_text
+from ..cosim.scenario import schedule
+from ..description import Override, read_interfaces, resolve_parameters
+from ..description.interface import lookup
+from ..description.plans import coerce, settable
+from ..errors import UserError
+from .metrics import METRIC_COLUMNS
+from .report import HEADINGS, format_cell, metrics_of, titles
+from .signals import DIRECTIONS
 
 INSTALL_HINT = ("install the sweeps extra (pip install 'riser-cosim[sweeps]'), or run the "
                 "cases one after the other in this process with --workers 0")
@@ -82,6 +94,11 @@ class Case:
     @property
     def label(self) -> str:
         return ", ".join(f"{c}.{n}={v}" for c, n, v in self.params)
+
+    def overrides(self) -> list[Override]:
+        """The case's values as parameter overrides, named by the case in errors."""
+        return [Override(c, n, v, f"case {self.number} ({c}.{n}={v})")
+                for c, n, v in self.params]
 
 
 def _split(text: str, option: str, form: str) -> tuple[str, str, str]:
@@ -145,8 +162,6 @@ def sample_cases(grids: list[GridAxis], ranges: list[RangeAxis], samples: int,
                  seed: int) -> list[Case]:
     """``samples`` cases drawn from the ranges (uniform) and grids (uniform choice),
     reproducible from ``seed``; the axes are drawn in the order given."""
-    import numpy as np
-
     if samples < 1:
         raise UserError(f"--samples {samples}: must be at least 1")
     if not (grids or ranges):
@@ -171,9 +186,6 @@ def sample_cases(grids: list[GridAxis], ranges: list[RangeAxis], samples: int,
 def check_cases(system, settings, axes, cases: list[Case]) -> None:
     """Every axis names a settable variable and every value fits it; the scenario and
     --param check out too. Reads model descriptions only: nothing runs."""
-    from .interface import coerce, lookup, read_interfaces, resolve_parameters, settable
-    from .master import experiment_times
-
     experiment_times(system, settings)
     interfaces = read_interfaces(system)
     plan = resolve_parameters(system, interfaces, settings.params)
@@ -189,7 +201,6 @@ def check_cases(system, settings, axes, cases: list[Case]) -> None:
             for value in axis.values:
                 coerce(value, var, where)
     if settings.scenario is not None:
-        from .scenario import schedule
         t0, _, h, n = experiment_times(system, settings)
         schedule(settings.scenario, interfaces, plan, t0, h, n)
     if not cases:
@@ -201,13 +212,10 @@ def check_cases(system, settings, axes, cases: list[Case]) -> None:
 def run_case(system, settings, case: Case) -> dict:
     """Run one case to the end (in whatever process calls it); a plain dict row:
     ``case``, ``status`` ("ok" or "error"), ``error``, ``seconds`` and the metrics."""
-    from .master import Simulation
-    from .report import metrics_of
-
     started = time.perf_counter()
     row = {"case": case.number, "status": "ok", "error": ""}
     try:
-        run_settings = replace(settings, params=[*settings.params, *case.params],
+        run_settings = replace(settings, params=[*settings.params, *case.overrides()],
                                progress=False)
         with Simulation(system, run_settings) as sim:
             recorder = sim.run()
@@ -242,7 +250,7 @@ def run_serial(system, settings, cases: list[Case], on_done=None) -> list[dict]:
 
 def run_on_client(client, system, settings, cases: list[Case], on_done=None) -> list[dict]:
     """Submit one task per case to a ``dask.distributed.Client``; rows in case order."""
-    from dask.distributed import as_completed
+    from dask.distributed import as_completed  # optional (the sweeps extra), checked before
 
     futures = {client.submit(run_case, system, settings, case, pure=False): case
                for case in cases}
@@ -264,16 +272,14 @@ def run_on_client(client, system, settings, cases: list[Case], on_done=None) -> 
 def require_dask() -> None:
     """A UserError naming the extra to install when Dask distributed is missing."""
     try:
-        import dask.distributed  # noqa: F401
+        import dask.distributed  # noqa: F401  (optional: the sweeps extra)
     except ImportError:
         raise UserError(f"sweep: Dask distributed is not installed; {INSTALL_HINT}") from None
 
 
 def local_cluster(workers: int):
     """A LocalCluster of ``workers`` single-threaded worker processes, and its client."""
-    import logging
-
-    try:
+    try:  # optional: the sweeps extra
         from dask.distributed import Client, LocalCluster
     except ImportError:
         raise UserError(f"sweep: Dask distributed is not installed; {INSTALL_HINT}") from None
@@ -296,7 +302,7 @@ def run_sweep(system, settings, cases: list[Case], workers: int | None = None,
         return run_on_client(client, system, settings, cases, on_done)
     if scheduler is None and workers == 0:
         return run_serial(system, settings, cases, on_done)
-    try:
+    try:  # optional: the sweeps extra
         from dask.distributed import Client
     except ImportError:
         raise UserError(f"sweep: Dask distributed is not installed; {INSTALL_HINT}") from None
@@ -343,8 +349,6 @@ def write_results(rows: list[dict], cases: list[Case], axes, out_dir: Path,
     """sweep.csv (every column), sweep.md (the report's headings; ``window``: the
     length of the final window of the runs, s) and, with matplotlib,
     sweep_settling.png. Every file is written atomically."""
-    from .report import _atomic_text
-
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     by_case = {c.number: c for c in cases}
@@ -356,11 +360,11 @@ def write_results(rows: list[dict], cases: list[Case], axes, out_dir: Path,
         values = {**_case_values(by_case[row["case"]]), **row}
         writer.writerow([_csv_cell(values.get(c, "")) for c in columns])
     paths = {"csv": out_dir / "sweep.csv", "markdown": out_dir / "sweep.md"}
-    _atomic_text(paths["csv"], buffer.getvalue())
-    _atomic_text(paths["markdown"], markdown_table(rows, cases, axes, command, window))
+    write_text(paths["csv"], buffer.getvalue())
+    write_text(paths["markdown"], markdown_table(rows, cases, axes, command, window))
     if plots:
         try:
-            import matplotlib
+            import matplotlib  # optional: the plots extra
         except ImportError:
             return paths
         matplotlib.use("Agg")
@@ -378,8 +382,6 @@ def _csv_cell(value):
 
 def markdown_table(rows: list[dict], cases: list[Case], axes, command: str = "",
                    window: float | None = None) -> str:
-    from .report import HEADINGS, _fmt, titles
-
     by_case = {c.number: c for c in cases}
     head = (["case", *[a.key for a in axes]]
             + [f"{title}, d / e / f" for title in titles([window] if window else ())]
@@ -390,8 +392,8 @@ def markdown_table(rows: list[dict], cases: list[Case], axes, command: str = "",
         cells = [str(row["case"]), *[values.get(a.key, "") for a in axes]]
         if row["status"] == "ok":
             for key, _, pattern in HEADINGS:
-                cells.append(" / ".join(_fmt(row[f"{key}_{j}"], pattern) for j in DIRECTIONS))
-            cells += [_fmt(row["final_energy"], "{:.3g}"), ""]
+                cells.append(" / ".join(format_cell(row[f"{key}_{j}"], pattern) for j in DIRECTIONS))
+            cells += [format_cell(row["final_energy"], "{:.3g}"), ""]
         else:
             cells += ["-"] * (len(HEADINGS) + 1) + [row["error"].replace("|", "\\|")]
         lines.append("| " + " | ".join(cells) + " |")
@@ -413,7 +415,7 @@ def _number(text: str) -> float:
 def plot_settling(rows, cases, axes, path: Path) -> Path | None:
     """Settling time into 0.5 m per direction against the first swept parameter, coloured
     by the second (if any); a case that never settles is drawn as x at the top."""
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # optional (the plots extra): write_results checks
 
     if not axes:
         return None
@@ -466,10 +468,6 @@ def progress_printer(total: int, wanted: bool | None):
     if wanted is None:
         wanted = sys.stderr.isatty()
     if not wanted:
-        return None, None
-    try:
-        from tqdm import tqdm
-    except ImportError:
         return None, None
     bar = tqdm(total=total, unit="case", desc="sweep", leave=False, file=sys.stderr)
     return (lambda row: bar.update(1)), bar

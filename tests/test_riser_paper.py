@@ -8,11 +8,11 @@ import functools
 import numpy as np
 import pytest
 
-from ssp import metrics
-from ssp.builds import DEFAULT_SSD
-from ssp.master import Settings, simulate
-from ssp.ssd import load_system, read_ssv
-from ssp.testing import riser_fmus, riser_folder
+from ssp.riser import metrics
+from ssp.riser import DEFAULT_SSD
+from ssp.cosim import Settings, simulate
+from ssp.description.ssd import load_system, read_ssv
+from ssp.description import Override
 
 pytestmark = [pytest.mark.slow, pytest.mark.integration]
 
@@ -20,9 +20,8 @@ SMALL_P = {"1e-4": "0.0001", "1e-6": "0.000001"}
 
 
 @pytest.fixture(scope="module")
-def run(request, tmp_path_factory):
-    fmus = riser_fmus(request, tmp_path_factory)
-    ssd = riser_folder(tmp_path_factory.mktemp("paper"), fmus)
+def run(riser_folder):
+    ssd = riser_folder("paper")
 
     @functools.lru_cache(maxsize=None)
     def run_variant(variant, ssv="paper.ssv", p=None):
@@ -30,7 +29,7 @@ def run(request, tmp_path_factory):
                                               f"{variant}.fmu")
         pset = read_ssv(DEFAULT_SSD.parent / ssv)
         system = system.with_bindings({c.name: (pset,) for c in system.components})
-        params = [("controller", f"P_{j}", p) for j in "def"] if p else []
+        params = [Override("controller", f"P_{j}", p) for j in "def"] if p else []
         rec = simulate(system, Settings(params=params))
         columns = {n: rec.column(n) for n in rec.names}
         return rec.time, columns, metrics.run_metrics(rec.time, columns)

@@ -3,11 +3,11 @@ the same signals as our master in Jacobi mode (libcosim's algorithm)."""
 import numpy as np
 import pytest
 
-from ssp.crosscheck import run_libcosim
-from ssp.master import Settings, Simulation
-from ssp.scenario import read_scenario, shipped_scenarios
-from ssp.ssd import load_system
-from ssp.testing import riser_fmus, riser_folder
+from ssp.riser.crosscheck import run_libcosim
+from ssp.cosim import Settings, Simulation
+from ssp.cosim.scenario import read_scenario
+from ssp.riser import shipped_scenarios
+from ssp.description.ssd import load_system
 
 pytest.importorskip("libcosimpy")
 pytestmark = pytest.mark.integration
@@ -15,9 +15,8 @@ pytestmark = pytest.mark.integration
 STOP = 54.0  # past the fault at 50 s (applied at 50.04 s) of fault_d_50s.json
 
 
-def test_fault_scenario_agrees_with_libcosim(request, tmp_path_factory):
-    ssd = riser_folder(tmp_path_factory.mktemp("riser_lc_scenario"),
-                       riser_fmus(request, tmp_path_factory))
+def test_fault_scenario_agrees_with_libcosim(riser_folder):
+    ssd = riser_folder("riser_lc_scenario")
     path = shipped_scenarios()["fault_d_50s"]
     system = load_system(ssd)
     settings = Settings(algorithm="jacobi", stop=STOP, scenario=read_scenario(path))

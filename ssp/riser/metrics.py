@@ -10,7 +10,8 @@ from typing import Mapping
 
 import numpy as np
 
-DIRECTIONS = ("d", "e", "f")
+from .signals import DIRECTIONS, RISER, RiserSignals
+
 BAND = 0.5       # m, the settling band
 WINDOW = 20.0    # s, the final window of "max |tip| over the last 20 s"
 
@@ -61,25 +62,25 @@ def chattering_index(t: np.ndarray, u: np.ndarray) -> float:
 
 
 def run_metrics(t: np.ndarray, columns: Mapping[str, np.ndarray],
-                plant: str = "plant", actuator: str = "actuator") -> dict[str, float]:
+                names: RiserSignals = RISER) -> dict[str, float]:
     """One table row: per direction j, max |tip_j| over the last 20 s, settling time into
     0.5 m, peak and RMS force, chattering index of the force and of the command (the
     actuator input, NaN if not recorded); and the final energy."""
     row: dict[str, float] = {}
     for j in DIRECTIONS:
-        tip = columns[f"{plant}.tip_{j}"]
+        tip = columns[names.tip(j)]
         row[f"max_tip_last20_{j}"] = max_abs_last(t, tip)
         row[f"settling_{j}"] = settling_time(t, tip)
     for j in DIRECTIONS:
-        force = columns[f"{actuator}.force_{j}"]
+        force = columns[names.force(j)]
         row[f"peak_force_{j}"] = peak(force)
         row[f"rms_force_{j}"] = rms(force)
         row[f"chattering_{j}"] = chattering_index(t, force)
     for j in DIRECTIONS:
-        command = columns.get(f"{actuator}.command_{j}")
+        command = columns.get(names.actuator_command(j))
         row[f"command_chattering_{j}"] = (chattering_index(t, command) if command is not None
                                           else math.nan)
-    row["final_energy"] = float(np.asarray(columns[f"{plant}.energy"])[-1])
+    row["final_energy"] = float(np.asarray(columns[names.energy])[-1])
     return row
 
 

@@ -1,4 +1,5 @@
-"""Read SSP 1.0 files (.ssd, .ssv, .ssp) into the plain data model of ``ssp.model``.
+"""Read SSP 1.0 files (.ssd, .ssv, .ssp) into the plain data model of
+:mod:`ssp.description.model`.
 
 This is the project's one SSD reader. Every file is
 
@@ -26,7 +27,10 @@ from pathlib import Path, PurePosixPath
 from urllib.parse import unquote, urlparse
 from xml.etree import ElementTree as ET
 
-from .errors import UserError
+from fmpy.ssp.ssd import validate_tree
+from lxml import etree
+
+from ..errors import UserError
 from .model import (Component, Connection, Connector, DefaultExperiment, Parameter,
                     ParameterSet, System)
 
@@ -79,9 +83,6 @@ def parse_xml(data: bytes, origin: str) -> ET.Element:
 
 def _validate(data: bytes | ET.Element, schema: str, origin: str) -> None:
     """Validate against one of fmpy's SSP schemas; the first problem becomes the message."""
-    from lxml import etree
-    from fmpy.ssp.ssd import validate_tree
-
     if isinstance(data, ET.Element):
         data = ET.tostring(data)
     # the text has no DOCTYPE (checked above): nothing to resolve, nothing to fetch
@@ -245,9 +246,21 @@ def read_ssd(path: Path | str, fallbacks: tuple[Path, ...] = ()) -> System:
     _validate(data, SSD_SCHEMA, origin)
     base = path.resolve().parent
     system = root.find("ssd:System", NS)
+    components = _components(system, base, tuple(fallbacks), origin)
+    components = _with_system_bindings(components, _bindings(system, base, origin))
+    names = [c.name for c in components]
+    return System(name=system.get("name", root.get("name", "")),
+                  components=tuple(components),
+                  connections=tuple(_connections(system, names, origin)),
+                  experiment=_experiment(root, origin), origin=origin)
 
+
+def _components(system: ET.Element, base: Path, fallbacks: tuple[Path, ...],
+                origin: str) -> list[Component]:
+    """The FMU components of ``system``, in .ssd order; anything else is refused."""
     components = []
-    for element in system.find("ssd:Elements", NS) if system.find("ssd:Elements", NS) is not None else ():
+    elements = system.find("ssd:Elements", NS)
+    for element in elements if elements is not None else ():
         tag = element.tag.rpartition("}")[2]
         name = element.get("name")
         if tag != "Component":
@@ -264,41 +277,47 @@ def read_ssd(path: Path | str, fallbacks: tuple[Path, ...] = ()) -> System:
         connectors = tuple(Connector(c.get("name"), c.get("kind"))
                            for c in element.findall("ssd:Connectors/ssd:Connector", NS))
         components.append(Component(
-            name=name, source=resolve_source(source, base, tuple(fallbacks), where),
+            name=name, source=resolve_source(source, base, fallbacks, where),
             source_text=source, connectors=connectors,
             bindings=tuple(_bindings(element, base, origin))))
     names = [c.name for c in components]
     duplicates = sorted({n for n in names if names.count(n) > 1})
     if duplicates:
         raise UserError(f"{origin}: component name '{duplicates[0]}' is used twice")
+    return components
 
-    # system-level bindings use hierarchical names (component.variable) and win over
-    # component-level ones (SSP 1.0, ParameterBinding)
-    system_sets = _bindings(system, base, origin)
-    if system_sets:
-        extra: dict[str, list[ParameterSet]] = {n: [] for n in names}
-        for pset in system_sets:
-            for p in pset.parameters:
-                comp, dot, var = p.name.partition(".")
-                if not dot or comp not in extra:
-                    raise UserError(f"{pset.origin}: system-level parameter '{p.name}' does "
-                                    f"not name a component (component.variable); components: "
-                                    f"{', '.join(names)}")
-            for comp in names:
-                picked = tuple(Parameter(p.name.partition(".")[2], p.kind, p.value)
-                               for p in pset.parameters if p.name.partition(".")[0] == comp)
-                if picked:
-                    extra[comp].append(ParameterSet(pset.name, picked, pset.origin,
-                                                    pset.source))
-        components = [Component(c.name, c.source, c.source_text, c.connectors,
-                                c.bindings + tuple(extra[c.name])) for c in components]
 
+def _with_system_bindings(components: list[Component], system_sets: list[ParameterSet]
+                          ) -> list[Component]:
+    """System-level bindings use hierarchical names (component.variable) and win over
+    component-level ones (SSP 1.0, ParameterBinding): each component gets the part of
+    every set that names it, after its own bindings."""
+    if not system_sets:
+        return components
+    names = [c.name for c in components]
+    extra: dict[str, list[ParameterSet]] = {n: [] for n in names}
+    for pset in system_sets:
+        for p in pset.parameters:
+            comp, dot, var = p.name.partition(".")
+            if not dot or comp not in extra:
+                raise UserError(f"{pset.origin}: system-level parameter '{p.name}' does "
+                                f"not name a component (component.variable); components: "
+                                f"{', '.join(names)}")
+        for comp in names:
+            picked = tuple(Parameter(p.name.partition(".")[2], p.kind, p.value)
+                           for p in pset.parameters if p.name.partition(".")[0] == comp)
+            if picked:
+                extra[comp].append(ParameterSet(pset.name, picked, pset.origin, pset.source))
+    return [Component(c.name, c.source, c.source_text, c.connectors,
+                      c.bindings + tuple(extra[c.name])) for c in components]
+
+
+def _connections(system: ET.Element, names: list[str], origin: str) -> list[Connection]:
     connections = []
     for c in system.findall("ssd:Connections/ssd:Connection", NS):
         connection = Connection(c.get("startElement", ""), c.get("startConnector"),
                                 c.get("endElement", ""), c.get("endConnector"))
-        for element, connector in ((connection.start_element, connection.start_connector),
-                                   (connection.end_element, connection.end_connector)):
+        for element in (connection.start_element, connection.end_element):
             if element == "":
                 raise UserError(f"{origin}: connection {connection}: connections to the "
                                 f"system's own connectors are not supported")
@@ -306,9 +325,7 @@ def read_ssd(path: Path | str, fallbacks: tuple[Path, ...] = ()) -> System:
                 raise UserError(f"{origin}: connection {connection}: unknown component "
                                 f"'{element}' (components: {', '.join(names)})")
         connections.append(connection)
-    return System(name=system.get("name", root.get("name", "")),
-                  components=tuple(components), connections=tuple(connections),
-                  experiment=_experiment(root, origin), origin=origin)
+    return connections
 
 
 # -- archives -----------------------------------------------------------------------

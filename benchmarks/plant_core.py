@@ -7,23 +7,18 @@ as the FMU does. Printed per run (medians of ``--repeat``): the internal step, i
 steps per second of CPU, the real-time factor (simulated / wall time) and the ratio of
 each integrator's time to the explicit one's in the same process.
 
-    python benchmarks/plant.py [--segments 20 100 500] [--stop 200] [--repeat 3]
+    python -m benchmarks.plant_core [--segments 20 100 500] [--stop 200] [--repeat 3]
 """
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
-import sys
 import time
 
 import numpy as np
 
-# this script is called plant.py: its folder must not hide the plant package
-_HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _HERE]
 
-from plant import EXPLICIT, IMEX, RiserModel, RiserParameters  # noqa: E402
+from plant import EXPLICIT, IMEX, RiserModel, RiserParameters
 
 RUNS = {
     "explicit": dict(integrator=EXPLICIT),

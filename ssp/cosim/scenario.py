@@ -47,10 +47,12 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass
-from fractions import Fraction
 from pathlib import Path
 
-from .errors import UserError
+from ..description.interface import lookup
+from ..description.plans import coerce
+from ..errors import UserError
+from .timeline import step_index, steps_before
 
 ACTIONS = ("override",)
 _EVENT_KEYS = ("time", "model", "variable", "action", "value")
@@ -117,39 +119,8 @@ def parse_scenario(data, origin: str = "scenario") -> Scenario:
     events = data.get("events")
     if not isinstance(events, list):
         raise UserError(f"{origin}: 'events' must be a list of events")
-    changes = []
-    for number, event in enumerate(events, start=1):
-        where = f"{origin}: event {number}"
-        if not isinstance(event, dict):
-            raise UserError(f"{where}: an event is an object with time, model, variable, "
-                            f"action and value")
-        for key in event:
-            if key not in _EVENT_KEYS:
-                raise UserError(f"{where}: unknown key {key!r} (an event has "
-                                f"{', '.join(_EVENT_KEYS)})")
-        if "time" not in event:
-            raise UserError(f"{where}: no 'time'")
-        time = _time(event["time"], where)
-        fields = {}
-        for key in ("model", "variable", "action"):
-            value = event.get(key, defaults.get(key))
-            if value is None:
-                raise UserError(f"{where}: no '{key}' (give it in the event or in 'defaults')")
-            if not isinstance(value, str) or not value:
-                raise UserError(f"{where}: '{key}' must be a non-empty string, not {value!r}")
-            fields[key] = value
-        where = f"{where} (t = {time:g} s, {fields['model']}.{fields['variable']})"
-        if fields["action"] not in ACTIONS:
-            raise UserError(f"{where}: action {fields['action']!r} is not supported "
-                            f"(only 'override')")
-        if "value" not in event:
-            raise UserError(f"{where}: no 'value'")
-        value = event["value"]
-        if not (_is_number(value) or isinstance(value, bool)):
-            raise UserError(f"{where}: value {value!r} is not a number")
-        if _is_number(value) and not math.isfinite(float(value)):
-            raise UserError(f"{where}: value {value!r} is not a finite number")
-        changes.append(Change(time, fields["model"], fields["variable"], value, number))
+    changes = [_change(event, number, defaults, origin)
+               for number, event in enumerate(events, start=1)]
     end = data.get("end")
     if end is not None:
         end = _time(end, f"{origin}: 'end'")
@@ -161,6 +132,42 @@ def parse_scenario(data, origin: str = "scenario") -> Scenario:
     if not isinstance(description, str):
         raise UserError(f"{origin}: 'description' must be a string")
     return Scenario(tuple(changes), end, origin, description)
+
+
+def _change(event, number: int, defaults: dict, origin: str) -> Change:
+    """Event ``number`` of a scenario file, checked; ``defaults`` fill in model,
+    variable and action."""
+    where = f"{origin}: event {number}"
+    if not isinstance(event, dict):
+        raise UserError(f"{where}: an event is an object with time, model, variable, "
+                        f"action and value")
+    for key in event:
+        if key not in _EVENT_KEYS:
+            raise UserError(f"{where}: unknown key {key!r} (an event has "
+                            f"{', '.join(_EVENT_KEYS)})")
+    if "time" not in event:
+        raise UserError(f"{where}: no 'time'")
+    time = _time(event["time"], where)
+    fields = {}
+    for key in ("model", "variable", "action"):
+        value = event.get(key, defaults.get(key))
+        if value is None:
+            raise UserError(f"{where}: no '{key}' (give it in the event or in 'defaults')")
+        if not isinstance(value, str) or not value:
+            raise UserError(f"{where}: '{key}' must be a non-empty string, not {value!r}")
+        fields[key] = value
+    where = f"{where} (t = {time:g} s, {fields['model']}.{fields['variable']})"
+    if fields["action"] not in ACTIONS:
+        raise UserError(f"{where}: action {fields['action']!r} is not supported "
+                        f"(only 'override')")
+    if "value" not in event:
+        raise UserError(f"{where}: no 'value'")
+    value = event["value"]
+    if not (_is_number(value) or isinstance(value, bool)):
+        raise UserError(f"{where}: value {value!r} is not a number")
+    if _is_number(value) and not math.isfinite(float(value)):
+        raise UserError(f"{where}: value {value!r} is not a finite number")
+    return Change(time, fields["model"], fields["variable"], value, number)
 
 
 def read_scenario(path: Path | str) -> Scenario:
@@ -186,35 +193,16 @@ def _reject_constant(name):
     raise ValueError(f"{name} is not a finite number")
 
 
-def shipped_scenarios() -> dict[str, Path]:
-    """The example scenarios in ssp/scenarios/: name -> path."""
-    folder = Path(__file__).resolve().parent / "scenarios"
-    return {p.stem: p for p in sorted(folder.glob("*.json"))}
-
-
 # -- scheduling against a system --------------------------------------------------------
-
-def step_index(time: float, t0: float, h: float, n_steps: int, where: str) -> int:
-    """The first k with t0 + k h >= t0 + ``time`` (decimal arithmetic, as the master counts
-    its communication points), 0 <= k < n_steps; else a UserError."""
-    fh = Fraction(repr(float(h)))
-    k = math.ceil(Fraction(repr(float(time))) / fh)
-    if k >= n_steps:
-        raise UserError(f"{where}: t = {time:g} s lies outside the run (the last step "
-                        f"starts at {float(fh * (n_steps - 1)):g} s, the run ends at "
-                        f"{float(n_steps * fh):g} s)")
-    return k
-
 
 def schedule(scenario: Scenario, interfaces: dict, plan: dict, t0: float, h: float,
              n_steps: int) -> dict[int, tuple]:
     """{step index k: ((component, Variable, value), ...)} to apply before step k.
 
-    ``interfaces`` and ``plan`` are the master's (``ssp.interface.read_interfaces`` and
-    ``resolve_parameters``): the plan gives the value a variable returns to at ``end``.
+    ``interfaces`` and ``plan`` are the master's (``read_interfaces`` and
+    ``resolve_parameters`` of :mod:`ssp.description`): the plan gives the value a
+    variable returns to at ``end``.
     """
-    from .interface import coerce, lookup
-
     events: dict[int, list] = {}
     seen: dict[tuple[int, str, str], int] = {}
     changed: dict[tuple[str, str], object] = {}
@@ -227,7 +215,7 @@ def schedule(scenario: Scenario, interfaces: dict, plan: dict, t0: float, h: flo
                     else f"an {var.causality}")
             raise UserError(f"{where}: '{c.variable}' is {kind} of {fmu.path.name}; only "
                             f"tunable parameters can change during a run")
-        value = _checked_value(c.value, var, where, coerce)
+        value = _checked_value(c.value, var, where)
         k = step_index(c.time, t0, h, n_steps, where)
         key = (k, c.component, c.variable)
         if key in seen:
@@ -237,15 +225,14 @@ def schedule(scenario: Scenario, interfaces: dict, plan: dict, t0: float, h: flo
         events.setdefault(k, []).append((c.component, var, value))
         changed.setdefault((c.component, c.variable), var)
     if scenario.end is not None and changed:
-        k_end = Fraction(repr(float(scenario.end))) / Fraction(repr(float(h)))
-        if k_end < n_steps:
+        if steps_before(scenario.end, h) < n_steps:
             k = step_index(scenario.end, t0, h, n_steps, f"{scenario.origin}: 'end'")
             for (comp, name), var in changed.items():
                 events.setdefault(k, []).append((comp, var, _value_before(plan, comp, var)))
     return {k: tuple(v) for k, v in sorted(events.items())}
 
 
-def _checked_value(value, var, where: str, coerce):
+def _checked_value(value, var, where: str):
     if var.kind == "Boolean":
         if not isinstance(value, bool):
             raise UserError(f"{where}: value {value!r} is not a boolean (true or false)")
@@ -261,22 +248,8 @@ def _checked_value(value, var, where: str, coerce):
 def _value_before(plan: dict, component: str, var):
     """The value ``var`` has before the scenario touches it: the last one the parameter
     plan sets (bindings, then --param), else the FMU's start value."""
-    from .interface import coerce
-
     value = var.start
     for planned, v in plan.get(component, ()):
         if planned.name == var.name:
             value = v
     return coerce(value, var, f"start value of {component}.{var.name}")
-
-
-def check_scenario(scenario: Scenario, system, settings) -> dict[int, tuple]:
-    """Check ``scenario`` against ``system`` run with ``settings`` (no FMU is loaded);
-    return its schedule."""
-    from .interface import read_interfaces, resolve_parameters
-    from .master import experiment_times
-
-    t0, _, h, n = experiment_times(system, settings)
-    interfaces = read_interfaces(system)
-    plan = resolve_parameters(system, interfaces, settings.params)
-    return schedule(scenario, interfaces, plan, t0, h, n)

@@ -1,0 +1,50 @@
+"""How to run a system: times, algorithm, parameter overrides and a scenario."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from ..description.model import System
+from ..description.plans import Override
+from ..errors import UserError
+from .scenario import Scenario
+
+ALGORITHMS = ("gauss-seidel", "jacobi")
+
+
+@dataclass
+class Settings:
+    """How to run a system; None takes the value from the system's DefaultExperiment."""
+
+    start: float | None = None
+    stop: float | None = None
+    step: float | None = None
+    algorithm: str = "gauss-seidel"
+    params: list[Override] = field(default_factory=list)  # set after the bindings, in order
+    progress: bool | None = None  # None: a bar on a terminal for runs over 1000 steps
+    scenario: Scenario | None = None  # time-stamped changes during the run
+
+
+def experiment_times(system: System, settings: Settings) -> tuple[float, float, float, int]:
+    """(t0, stop, h, number of steps), checked. The run ends at the last communication
+    point not after the stop time."""
+    exp = system.experiment
+    t0 = settings.start if settings.start is not None else exp.start_time
+    stop = settings.stop if settings.stop is not None else exp.stop_time
+    h = settings.step if settings.step is not None else exp.step_size
+    if h is None:
+        raise UserError(f"{system.origin}: no step size (no OSP FixedStepAlgorithm "
+                        f"annotation); give --step")
+    if stop is None:
+        raise UserError(f"{system.origin}: no stop time in DefaultExperiment; give --stop")
+    for label, value in (("start", t0), ("stop", stop), ("step", h)):
+        if not math.isfinite(value):
+            raise UserError(f"{label} time {value!r} is not a finite number")
+    if not h > 0:
+        raise UserError(f"step {h!r} must be > 0")
+    if not stop > t0:
+        raise UserError(f"stop {stop!r} must be > start {t0!r}")
+    n = int(math.floor((stop - t0) / h + 1e-9))
+    if n < 1:
+        raise UserError(f"step {h!r} is longer than the run from {t0!r} to {stop!r}")
+    return t0, stop, h, n

@@ -1,0 +1,46 @@
+"""Communication points in exact decimal arithmetic: the one home of the time arithmetic.
+
+The master counts integer steps, t_k = t0 + k h, and never accumulates a float: each
+t_k is evaluated exactly on the decimal values of t0 and h (the shortest decimal text
+of each double, as a user writes it) and rounded to a double once. So with h = 0.1,
+t_3 = 0.3, where 3 * 0.1 = 0.30000000000000004 and 0.1 + 0.1 + 0.1 is the same; libcosim's
+integer nanoseconds give the same doubles. A time is mapped to its step index the same
+way: the first k with k h >= time, so 0.3 s at h = 0.1 s is step 3, although
+0.3 / 0.1 = 2.9999999999999996 in doubles.
+"""
+from __future__ import annotations
+
+import math
+from fractions import Fraction
+
+import numpy as np
+
+from ..errors import UserError
+
+
+def decimal(x: float) -> Fraction:
+    """The exact value of the shortest decimal text of the double ``x``."""
+    return Fraction(repr(float(x)))
+
+
+def communication_points(t0: float, h: float, n: int) -> np.ndarray:
+    """t_k = t0 + k h for k = 0..n, each rounded once from the exact decimal value."""
+    f0, fh = decimal(t0), decimal(h)
+    return np.array([float(f0 + k * fh) for k in range(n + 1)])
+
+
+def steps_before(time: float, h: float) -> Fraction:
+    """``time`` / ``h`` in exact decimal arithmetic (not rounded)."""
+    return decimal(time) / decimal(h)
+
+
+def step_index(time: float, t0: float, h: float, n_steps: int, where: str) -> int:
+    """The first k with t0 + k h >= t0 + ``time`` (``time`` in seconds from the start),
+    0 <= k < n_steps; else a UserError naming ``where``."""
+    k = math.ceil(steps_before(time, h))
+    if k >= n_steps:
+        fh = decimal(h)
+        raise UserError(f"{where}: t = {time:g} s lies outside the run (the last step "
+                        f"starts at {float(fh * (n_steps - 1)):g} s, the run ends at "
+                        f"{float(n_steps * fh):g} s)")
+    return k

@@ -1,0 +1,52 @@
+"""Test FMU: an integrator that misbehaves from t >= ``at`` (default 1 s) as its Integer
+parameter ``mode`` says: 0 never, 1 doStep returns False (pythonfmu reports
+fmi2Discard), 2 the output becomes NaN, 3 a RuntimeWarning and then an exception, 4 a
+SIGINT to its own process (Ctrl-C) while its Python runs. A negative ``x0`` is rejected
+in exitInitializationMode."""
+import os
+import signal
+import time
+import warnings
+
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu_compat import keep_class_namespace
+
+
+class flaky(Fmi2Slave):
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        keep_class_namespace(type(self))  # a pythonfmu 0.7.0 fault
+        self.x0 = 1.0
+        self.at = 1.0
+        self.mode = 0
+        self.u = 0.0
+        self.y = 0.0
+        self.register_variable(Real("x0", causality=Fmi2Causality.parameter,
+                                    variability=Fmi2Variability.fixed))
+        self.register_variable(Real("at", causality=Fmi2Causality.parameter,
+                                    variability=Fmi2Variability.fixed))
+        self.register_variable(Integer("mode", causality=Fmi2Causality.parameter,
+                                       variability=Fmi2Variability.fixed))
+        self.register_variable(Real("u", causality=Fmi2Causality.input))
+        self.register_variable(Real("y", causality=Fmi2Causality.output))
+
+    def exit_initialization_mode(self):
+        if self.x0 < 0:
+            raise ValueError("parameter 'x0' = %r: must be >= 0" % self.x0)
+        self.y = self.x0
+
+    def do_step(self, current_time, step_size):
+        if current_time >= self.at - 1e-12:
+            if self.mode == 1:
+                return False
+            if self.mode == 2:
+                self.y = float("nan")
+                return True
+            if self.mode == 3:
+                warnings.warn("overflow encountered in multiply", RuntimeWarning)
+                raise RuntimeError("state overflowed at t = %g" % current_time)
+            if self.mode == 4:  # Ctrl-C while the FMU's Python runs
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(1.0)
+        self.y = self.y + step_size * self.u
+        return True

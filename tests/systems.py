@@ -1,0 +1,100 @@
+"""Tiny FMUs and systems for testing the master without the riser physics.
+
+The FMU sources are the plain pythonfmu scripts in ``tests/fmus/``, built like ours
+(``fmus.build.build_slave``: the pythonfmu 0.7.0 workaround module packed beside them),
+with its base-class script where one subclasses another:
+
+- ``gain``: y = k u (parameters k: Real, tunable; n: Integer; on: Boolean);
+- ``gain_renamed``: a gain whose output is called ``z`` (a variant missing ``y``);
+- ``integrator``: y' = u from y(t0) = x0;
+- ``failing``: an integrator whose doStep raises once t >= fail_at (default 1 s);
+- ``flaky``: an integrator that misbehaves from t >= ``at`` as its ``mode`` says.
+
+``write_loop_ssd(folder, ...)`` writes a two-component feedback loop (integrator ->
+gain -> integrator) that uses them. Every output after doStep(t, h) is the value at
+t + h; after exitInitializationMode it is the value at t0.
+"""
+from __future__ import annotations
+
+import shutil
+import sys
+from pathlib import Path
+
+from fmus.build import build_slave
+
+SOURCES = Path(__file__).resolve().parent / "fmus"
+TEST_FMUS = ("gain", "gain_renamed", "integrator", "failing", "flaky")
+BASES = {"gain_renamed": ("gain",), "failing": ("integrator",)}
+
+
+def build_test_fmus(folder: Path | str, names=TEST_FMUS) -> dict[str, Path]:
+    """Build the test FMUs ``names`` into ``folder``; return name -> path."""
+    folder = Path(folder)
+    if str(SOURCES) not in sys.path:  # a subclass script imports its base while it builds
+        sys.path.insert(0, str(SOURCES))
+    return {name: build_slave(SOURCES / f"{name}.py", folder / f"{name}.fmu",
+                              [SOURCES / f"{base}.py" for base in BASES.get(name, ())])
+            for name in names}
+
+
+_NS = ('xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
+       'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
+       'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" '
+       'xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations"')
+
+
+def loop_ssd_text(integrator: str = "resources/integrator.fmu",
+                  gain: str = "resources/gain.fmu", k: float | None = -0.5,
+                  gain_binding: str | None = None, stop: float = 2.0, step: float = 0.1,
+                  extra_connection: str = "") -> str:
+    """The text of a loop system: integrator.y -> gain.u, gain.y -> integrator.u."""
+    if gain_binding is None and k is not None:
+        gain_binding = (
+            '<ssd:ParameterBinding><ssd:ParameterValues>'
+            '<ssv:ParameterSet version="1.0" name="gain_values"><ssv:Parameters>'
+            f'<ssv:Parameter name="k"><ssv:Real value="{k!r}"/></ssv:Parameter>'
+            '</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding>')
+    bindings = f"<ssd:ParameterBindings>{gain_binding}</ssd:ParameterBindings>" if gain_binding else ""
+    return f'''<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription {_NS} version="1.0" name="loop">
+  <ssd:System name="loop">
+    <ssd:Elements>
+      <ssd:Component name="integrator" source="{integrator}">
+        <ssd:Connectors>
+          <ssd:Connector name="u" kind="input"><ssc:Real/></ssd:Connector>
+          <ssd:Connector name="y" kind="output"><ssc:Real/></ssd:Connector>
+        </ssd:Connectors>
+      </ssd:Component>
+      <ssd:Component name="gain" source="{gain}">
+        <ssd:Connectors>
+          <ssd:Connector name="u" kind="input"><ssc:Real/></ssd:Connector>
+          <ssd:Connector name="y" kind="output"><ssc:Real/></ssd:Connector>
+        </ssd:Connectors>
+        {bindings}
+      </ssd:Component>
+    </ssd:Elements>
+    <ssd:Connections>
+      <ssd:Connection startElement="integrator" startConnector="y" endElement="gain" endConnector="u"/>
+      <ssd:Connection startElement="gain" startConnector="y" endElement="integrator" endConnector="u"/>
+      {extra_connection}
+    </ssd:Connections>
+  </ssd:System>
+  <ssd:DefaultExperiment startTime="0" stopTime="{stop!r}">
+    <ssd:Annotations><ssc:Annotation type="com.opensimulationplatform"><osp:Algorithm>
+      <osp:FixedStepAlgorithm baseStepSize="{step!r}"/>
+    </osp:Algorithm></ssc:Annotation></ssd:Annotations>
+  </ssd:DefaultExperiment>
+</ssd:SystemStructureDescription>
+'''
+
+
+def write_loop_ssd(folder: Path | str, fmus: dict[str, Path], name: str = "loop.ssd",
+                   **kwargs) -> Path:
+    """Write a loop system into ``folder`` with the FMUs copied under resources/."""
+    folder = Path(folder)
+    (folder / "resources").mkdir(parents=True, exist_ok=True)
+    for path in fmus.values():
+        shutil.copy2(path, folder / "resources" / Path(path).name)
+    target = folder / name
+    target.write_text(loop_ssd_text(**kwargs))
+    return target
