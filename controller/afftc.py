@@ -81,17 +81,6 @@ def r_of_t(t: float, r_decay: float) -> float:
     return math.exp(max(-r_decay * t, _LOG_R_FLOOR))
 
 
-def sliding_variable(vel, slope, c_pi, length):
-    """s_j = j_t + c_pi L j_z, the combination that recurs in eqs. (25)-(39)."""
-    return vel + c_pi * length * slope
-
-
-def upsilon(s, sigma_hat, r, lambda_hat, iota, eps_sq, mass, c_pi, length, slope_rate, k, vel):
-    """Y_j of eqs. (25)-(27)."""
-    return _upsilon(s, sigma_hat, r, lambda_hat, 4.0 * iota * eps_sq,
-                    mass * c_pi * length * slope_rate, 2.0 * k * vel)
-
-
 def _upsilon(s, sigma_hat, r, lambda_hat, four_iota_eps_sq, inertia, damping):
     """eqs. (25)-(27) with the products of gains and signals formed by the caller."""
     robust = s * sigma_hat**2 / np.hypot(s * sigma_hat, r)
@@ -110,11 +99,6 @@ def _clip(x, lo, hi):
     """np.clip's values for finite bounds, as two ufuncs (np.clip's Python layers cost
     more than the arithmetic on these (3,) and (3, 3) arrays)."""
     return np.minimum(np.maximum(x, lo), hi)
-
-
-def adaptive_rates(g: AfftcGains, state: dict, s, y, w, gr, gl, eps_sq):
-    """Right-hand sides of eqs. (28)-(39) at the current signals and estimates."""
-    return _adaptive_rates(g, state, s, y, w, gr, gl, g.four_iota * eps_sq)
 
 
 def _adaptive_rates(g: AfftcGains, state: dict, s, y, w, gr, gl, four_iota_eps_sq):
@@ -166,7 +150,7 @@ class AfftcController:
     def step(self, t: float, h: float, meas: np.ndarray) -> None:
         g, st = self.gains, self.state
         pos, vel, slope, slope_rate = self.sensors.update(t, meas)
-        s = vel + g.c_pi_length * slope                                   # sliding_variable
+        s = vel + g.c_pi_length * slope                                   # s_j
         # eqs. (55)-(56): the basis of a_j = [d_z, e_z, f_z, j_t, j_zt] depends on its sum
         # only, summed in the order fuzzy_basis sums a_j (the same values)
         eps = fuzzy_basis_of_sum(slope.sum() + vel + slope_rate)

@@ -620,11 +620,6 @@ class RiserModel:
     def tip_slope_rate(self) -> np.ndarray:
         return (self._v_tip - self._v[:, self._n - 1]) / self._dz
 
-    def tip_d3(self) -> np.ndarray:
-        """d_zzz and e_zzz at the tip, (0 - kappa_{N-1}) / dz; shape (2,)."""
-        n, q = self._n, self._q[:2]
-        return -(q[:, n] - 2.0 * q[:, n - 1] + q[:, n - 2]) / self._dz**3
-
     def max_offset(self) -> np.ndarray:
         return np.abs(self._q).max(axis=1)
 
