@@ -19,6 +19,7 @@ See plant/README.md.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import lapack
@@ -65,6 +66,154 @@ class DivergenceError(FloatingPointError):
         super().__init__(msg + (f" ({detail})" if detail else ""))
 
 
+def _force_list(force) -> list[float]:
+    """The tip force (force_d, force_e, force_f) as a list of 3 finite floats."""
+    u = np.asarray(force, dtype=float)
+    if u.shape != (3,):
+        raise ValueError("force: expected 3 values (force_d, force_e, force_f), "
+                         f"got shape {u.shape}")
+    u = u.tolist()
+    for j, x in enumerate(u):
+        if not math.isfinite(x):
+            raise ValueError(f"input 'force_{DIRECTIONS[j]}' = {x!r}: must be finite")
+    return u
+
+
+@dataclass(eq=False)
+class Workspace:
+    """Preallocated buffers and views of the fast path, by name.
+
+    Every hot operation is one ufunc on a contiguous 1-D array: per-direction rows of
+    length N+1 are laid end to end, so a shift by one along the riser is a shift by one
+    in memory. Column N of a segment quantity (segment k sits in column k-1) is padding,
+    kept at 0 by a mask where it matters. Names ending in ``f`` are flat views of the
+    array without it; ``_hi``/``_lo`` are the same buffer shifted by one (k and k-1);
+    ``_de`` the d and e rows; ``_in`` the N real segments without the padding column;
+    ``_to`` the target of a difference (the slots from index 1 on).
+    """
+
+    # state: rows d, e, f, d_t, e_t, f_t, nodes 0..N
+    x: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    q_tip: np.ndarray
+    v_tip: np.ndarray
+    qf: np.ndarray
+    vf: np.ndarray
+    q_hi: np.ndarray
+    q_lo: np.ndarray
+    v_de: np.ndarray
+    # per segment: rows delta_d, delta_e, delta_f (q_k - q_{k-1}), delta_d^2 + delta_e^2
+    dl: np.ndarray
+    dl_q: np.ndarray
+    dl_de: np.ndarray
+    dl_de_hi: np.ndarray
+    dl_de_lo: np.ndarray
+    dl_tip: np.ndarray
+    dl_g: np.ndarray
+    dl_g_in: np.ndarray
+    sq: np.ndarray                 # delta_d^2, delta_e^2 laid end to end
+    sq_d_in: np.ndarray
+    sq_e_in: np.ndarray
+    coef_f: np.ndarray             # EA eps_k = coef_f . dl
+    # segment forces S_k (d, e rows times dz), column N = 0
+    seg: np.ndarray
+    seg_de: np.ndarray
+    seg_f: np.ndarray
+    seg_rows_de: np.ndarray
+    seg_hi: np.ndarray
+    seg_lo: np.ndarray
+    seg_f_in: np.ndarray
+    # EA eps_k: the f row of ``seg`` for the explicit scheme; the IMEX remainder puts only
+    # its nonlinear part in that row, so it keeps EA eps apart
+    tau: np.ndarray
+    coef_nl: float                 # EA / (2 dz^2): EA g / 2 = coef_nl * dl_g
+    ten: np.ndarray                # EA eps_k + T
+    ten_in: np.ndarray
+    # EI kappa_i at nodes i = 0..N of d and e (0 at both ends, eq. (7)) and dz * shear
+    kap: np.ndarray
+    kap_to: np.ndarray
+    kap_hi: np.ndarray
+    kap_lo: np.ndarray
+    kap_mask: np.ndarray
+    kap_tip: np.ndarray
+    shear: np.ndarray
+    shear_to: np.ndarray
+    # dt/2 times the position/time accelerations, rows d, e, f
+    acc: np.ndarray
+    accf: np.ndarray
+    acc_to: np.ndarray
+    acc_de: np.ndarray
+    acc_tip: np.ndarray
+    # IMEX: right-hand side, then q_mid, of the implicit midpoint solve; drift buffer
+    mid: np.ndarray
+    buf: np.ndarray
+    # current load: relative velocity w (rows d, e), then dt/2 Phi / M
+    w: np.ndarray
+    wf: np.ndarray
+    wrel: np.ndarray
+    v_pred: np.ndarray
+    w_osc: np.ndarray
+    speed: np.ndarray
+    # tip kicks
+    tip3: np.ndarray
+    vtip3: np.ndarray
+    # outputs: the linear map's result, the maxima and the energy; src orders them
+    outbuf: np.ndarray
+    out_lin: np.ndarray
+    out_max: np.ndarray
+    out_src: np.ndarray
+
+    @classmethod
+    def allocate(cls, p: RiserParameters, n: int, imex: bool) -> "Workspace":
+        dz = p.L / n
+        m = n + 1
+        x = np.zeros((6, m))
+        q, v = x[:3], x[3:]
+        qf, vf = x.ravel()[:3 * m], x.ravel()[3 * m:]
+        dl = np.zeros((4, m))
+        dlf = dl.ravel()
+        sq = np.zeros(2 * m)
+        seg = np.zeros((3, m))
+        segf = seg.ravel()
+        kap = np.zeros(2 * m)
+        kap_mask = np.full((2, m), p.EI / dz**2)
+        kap_mask[:, [0, n]] = 0.0
+        shear = np.zeros(2 * m)
+        acc = np.zeros((3, m))
+        accf = acc.ravel()
+        ten = np.zeros(m)
+        w = np.zeros((2, m))
+        ncol = 2 + N_STATIONS
+        outbuf = np.zeros(6 * ncol + 4)
+        src = [j * ncol for j in range(3)] + [(3 + j) * ncol for j in range(3)] \
+            + [j * ncol + 1 for j in range(3)] + [(3 + j) * ncol + 1 for j in range(3)] \
+            + [6 * ncol + j for j in range(3)] + [6 * ncol + 3] \
+            + [j * ncol + 2 + k for j in range(3) for k in range(N_STATIONS)]
+        return cls(
+            x=x, q=q, v=v, q_tip=q[:, n], v_tip=v[:, n], qf=qf, vf=vf,
+            q_hi=qf[1:], q_lo=qf[:-1], v_de=x.ravel()[3 * m:5 * m],
+            dl=dl, dl_q=dlf[:3 * m - 1], dl_de=dlf[:2 * m],
+            dl_de_hi=dlf[1:2 * m], dl_de_lo=dlf[:2 * m - 1], dl_tip=dl[:3, n - 1],
+            dl_g=dl[3], dl_g_in=dl[3, :n], sq=sq, sq_d_in=sq[:n], sq_e_in=sq[m:m + n],
+            coef_f=np.array([0.0, 0.0, p.EA / dz, 0.5 * p.EA / dz**2]),
+            seg=seg, seg_de=segf[:2 * m], seg_f=seg[2], seg_rows_de=seg[:2],
+            seg_hi=segf[1:], seg_lo=segf[:-1], seg_f_in=seg[2, :n],
+            tau=np.zeros(m) if imex else seg[2], coef_nl=0.5 * p.EA / dz**2,
+            ten=ten, ten_in=ten[:n],
+            kap=kap, kap_to=kap[1:], kap_hi=kap[1:], kap_lo=kap[:-1],
+            kap_mask=kap_mask.ravel(), kap_tip=kap.reshape(2, m)[:, n - 1],
+            shear=shear, shear_to=shear[:-1],
+            acc=acc, accf=accf, acc_to=accf[1:], acc_de=accf[:2 * m], acc_tip=acc[:, n],
+            mid=np.zeros(3 * m), buf=np.zeros(3 * m),
+            w=w, wf=w.ravel(), wrel=np.zeros(2 * m), v_pred=np.zeros(2 * m),
+            w_osc=np.zeros((2, 1)), speed=np.zeros(m),
+            tip3=np.zeros(3), vtip3=np.zeros(3),
+            outbuf=outbuf, out_lin=outbuf[:6 * ncol].reshape(6, ncol),
+            out_max=outbuf[6 * ncol:6 * ncol + 3], out_src=np.array(src),
+        )
+
+
 class RiserModel:
     """State, step and outputs of the riser-vessel plant.
 
@@ -100,7 +249,24 @@ class RiserModel:
         #: internal step of the last communication step (s)
         self.dt_last = self.dt_internal
 
-        # ocean current (Morison drag): mean profile times heading, lumped at the nodes
+        self._init_current_load()
+        # tip disturbance Gamma (Assumption 2) and uncertainty factor of Theta
+        self._gamma_gain = p.vessel_disturbance * _GAMMA_GAIN
+        self._gamma_list = self._gamma_gain.tolist()
+        self._u = [0.0, 0.0, 0.0]               # tip force held over the current step
+        self._gamma_on = p.vessel_disturbance != 0.0
+        self._out_map = self._output_map()
+        self._ws = Workspace.allocate(p, n, self._imex)
+        self._factors: dict[float, tuple] = {}
+        self._set_half_dt(0.5 * self.dt_internal)
+
+        self.t = 0.0
+        self.reset(0.0)
+
+    def _init_current_load(self) -> None:
+        """Ocean current (Morison drag): mean profile times heading, lumped at the nodes
+        with their tributary lengths (dz inside, dz / 2 at the tip)."""
+        p, n, dz = self.params, self._n, self._dz
         drag_on = p.current_load != 0.0 and p.drag_coefficient != 0.0
         # relative-velocity drag is evaluated in each kick, current-only drag (a function
         # of z and t alone) with the position forces
@@ -117,13 +283,10 @@ class RiserModel:
         self._drag_acc = (0.5 * p.current_load * p.water_density * p.drag_coefficient
                           * p.outer_diameter) * tributary * self._inv_mass  # 1/m
 
-        # tip disturbance Gamma (Assumption 2) and uncertainty factor of Theta
-        self._gamma_gain = p.vessel_disturbance * _GAMMA_GAIN
-        self._gamma_list = self._gamma_gain.tolist()
-        self._u = [0.0, 0.0, 0.0]               # tip force held over the current step
-        self._gamma_on = p.vessel_disturbance != 0.0
-
-        # linear output map: columns tip, tip slope, stations z_k = k L / 10
+    def _output_map(self) -> np.ndarray:
+        """The linear output map, (N+1, 2 + N_STATIONS): columns tip, tip slope and the
+        stations z_k = k L / (N_STATIONS - 1), linearly interpolated."""
+        p, n, dz = self.params, self._n, self._dz
         out_map = np.zeros((n + 1, 2 + N_STATIONS))
         out_map[n, 0] = 1.0
         out_map[n, 1], out_map[n - 1, 1] = 1.0 / dz, -1.0 / dz
@@ -132,11 +295,7 @@ class RiserModel:
         w = (z_st - self.z[i0]) / dz
         out_map[i0, 2 + np.arange(N_STATIONS)] = 1.0 - w
         out_map[i0 + 1, 2 + np.arange(N_STATIONS)] += w
-        self._out_map = out_map
-        self._build_workspace()
-
-        self.t = 0.0
-        self.reset(0.0)
+        return out_map
 
     def _stability_limit(self) -> float:
         """2 / omega_max, omega_max^2 a Gershgorin bound of M^-1 K (linearised stiffness),
@@ -180,90 +339,10 @@ class RiserModel:
         so the limit is dz sqrt(rho / H). Maxima are taken separately (an upper bound).
         """
         p, dz = self.params, self._dz
-        tau = self._tau
-        g = float(self._dl_g.max()) / dz**2                  # max of d'^2 + e'^2
+        tau = self._ws.tau
+        g = float(self._ws.dl_g.max()) / dz**2                  # max of d'^2 + e'^2
         h = max(float(tau.max()), -float(tau.min())) + p.EA * (1.5 * g + math.sqrt(2.0 * g))
         return dz * math.sqrt(p.rho / h) if h > 0.0 else math.inf
-
-    def _build_workspace(self) -> None:
-        """Preallocated buffers and views for the fast path.
-
-        Every hot operation is one ufunc on a contiguous 1-D array: per-direction rows of
-        length N+1 are laid end to end, so a shift by one along the riser is a shift by one
-        in memory. Column N of a segment quantity (segment k sits in column k-1) is padding,
-        kept at 0 by a mask where it matters.
-        """
-        p, n, dz = self.params, self._n, self._dz
-        m = n + 1
-        self._x = np.zeros((6, m))              # state: rows d, e, f, d_t, e_t, f_t
-        self._q, self._v = self._x[:3], self._x[3:]
-        self._q_tip, self._v_tip = self._q[:, n], self._v[:, n]
-        qf = self._x.ravel()[:3 * m]
-        self._qf, self._vf = qf, self._x.ravel()[3 * m:]
-        self._q_hi, self._q_lo = qf[1:], qf[:-1]
-        self._v_de = self._x.ravel()[3 * m:5 * m]
-        # per segment: rows delta_d, delta_e, delta_f (q_k - q_{k-1}), delta_d^2 + delta_e^2
-        self._dl = np.zeros((4, m))
-        dlf = self._dl.ravel()
-        self._dl_q = dlf[:3 * m - 1]
-        self._dl_de = dlf[:2 * m]
-        self._dl_de_hi, self._dl_de_lo = dlf[1:2 * m], dlf[:2 * m - 1]
-        self._dl_tip = self._dl[:3, n - 1]
-        self._sq = np.zeros(2 * m)
-        self._sq_d, self._sq_e = self._sq[:m], self._sq[m:]
-        self._dl_g = self._dl[3]
-        self._dl_g_in = self._dl[3, :n]
-        self._sq_d_in, self._sq_e_in = self._sq[:n], self._sq[m:m + n]
-        self._coef_f = np.array([0.0, 0.0, p.EA / dz, 0.5 * p.EA / dz**2])
-        # segment forces S_k (d, e rows times dz), column N = 0
-        self._seg = np.zeros((3, m))
-        segf = self._seg.ravel()
-        self._seg_de, self._seg_f = segf[:2 * m], self._seg[2]
-        self._seg_rows_de = self._seg[:2]
-        self._seg_hi, self._seg_lo = segf[1:], segf[:-1]
-        self._seg_f_in = self._seg[2, :n]
-        # EA eps_k: the f-row segment force of the explicit scheme; the IMEX remainder
-        # puts only its nonlinear part in that row, so it keeps EA eps apart
-        self._tau = np.zeros(m) if self._imex else self._seg_f
-        self._coef_nl = 0.5 * p.EA / dz**2
-        self._mid = np.zeros(3 * m)
-        self._factors: dict[float, tuple] = {}
-        self._ten = np.zeros(m)
-        self._ten_in = self._ten[:n]
-        # EI kappa_i at nodes i = 0..N of d and e (0 at both ends, eq. (7)) and dz * shear
-        self._kap = np.zeros(2 * m)
-        self._kap_to = self._kap[1:]
-        self._kap_hi, self._kap_lo = self._kap[1:], self._kap[:-1]
-        self._kap_mask = np.full((2, m), p.EI / dz**2)
-        self._kap_mask[:, [0, n]] = 0.0
-        self._kap_mask = self._kap_mask.ravel()
-        self._kap_tip = self._kap.reshape(2, m)[:, n - 1]
-        self._shear = np.zeros(2 * m)
-        self._shear_to = self._shear[:-1]
-        self._acc = np.zeros((3, m))            # dt/2 times position/time accelerations
-        self._accf = self._acc.ravel()
-        self._acc_to = self._accf[1:]
-        self._acc_de = self._accf[:2 * m]
-        self._acc_tip = self._acc[:, n]
-        self._buf = np.zeros(3 * m)
-        self._w = np.zeros((2, m))
-        self._wf = self._w.ravel()
-        self._wrel = np.zeros(2 * m)
-        self._v_pred = np.zeros(2 * m)
-        self._w_osc = np.zeros((2, 1))
-        self._speed = np.zeros(m)
-        self._tip3 = np.zeros(3)
-        self._vtip3 = np.zeros(3)
-        ncol = 2 + N_STATIONS
-        self._outbuf = np.zeros(6 * ncol + 4)
-        self._out_lin = self._outbuf[:6 * ncol].reshape(6, ncol)
-        self._out_max = self._outbuf[6 * ncol:6 * ncol + 3]
-        src = [j * ncol for j in range(3)] + [(3 + j) * ncol for j in range(3)] \
-            + [j * ncol + 1 for j in range(3)] + [(3 + j) * ncol + 1 for j in range(3)] \
-            + [6 * ncol + j for j in range(3)] + [6 * ncol + 3] \
-            + [j * ncol + 2 + k for j in range(3) for k in range(N_STATIONS)]
-        self._out_src = np.array(src)
-        self._set_half_dt(0.5 * self.dt_internal)
 
     def _set_half_dt(self, half_dt: float) -> None:
         """Fold dt/2 and 1/M (and 1/dz for the d, e rows) into the acceleration scales;
@@ -340,28 +419,30 @@ class RiserModel:
 
     def _remainder(self) -> np.ndarray:
         """The nonlinear remainder of the conservative force, -dV/dq - (-K q), d and e
-        rows times dz, into and returned as ``self._acc`` (unscaled); also leaves EA eps
-        in ``self._tau`` and EI kappa in ``self._kap`` (energy, Theta).
+        rows times dz, into and returned as ``self._ws.acc`` (unscaled); also leaves EA eps
+        in ``self._ws.tau`` and EI kappa in ``self._ws.kap`` (energy, Theta).
 
         With eps = f' + g/2, g = d'^2 + e'^2, the segment forces less their linear parts
         are EA eps d' (d, e) and EA g / 2 (f); bending is linear and entirely implicit.
         """
-        np.subtract(self._q_hi, self._q_lo, out=self._dl_q)           # q_k - q_{k-1}
-        np.multiply(self._dl_de, self._dl_de, out=self._sq)
-        np.add(self._sq_d_in, self._sq_e_in, out=self._dl_g_in)
-        np.dot(self._coef_f, self._dl, out=self._tau)                  # EA eps_k
-        np.multiply(self._dl[:2], self._tau, out=self._seg_rows_de)    # dz EA eps d'
-        np.multiply(self._dl_g, self._coef_nl, out=self._seg_f)        # EA g / 2
-        np.subtract(self._dl_de_hi, self._dl_de_lo, out=self._kap_to)
-        np.multiply(self._kap, self._kap_mask, out=self._kap)         # EI kappa_i
-        np.subtract(self._seg_hi, self._seg_lo, out=self._acc_to)
-        return self._acc
+        ws = self._ws
+        np.subtract(ws.q_hi, ws.q_lo, out=ws.dl_q)           # q_k - q_{k-1}
+        np.multiply(ws.dl_de, ws.dl_de, out=ws.sq)
+        np.add(ws.sq_d_in, ws.sq_e_in, out=ws.dl_g_in)
+        np.dot(ws.coef_f, ws.dl, out=ws.tau)                  # EA eps_k
+        np.multiply(ws.dl[:2], ws.tau, out=ws.seg_rows_de)    # dz EA eps d'
+        np.multiply(ws.dl_g, ws.coef_nl, out=ws.seg_f)        # EA g / 2
+        np.subtract(ws.dl_de_hi, ws.dl_de_lo, out=ws.kap_to)
+        np.multiply(ws.kap, ws.kap_mask, out=ws.kap)         # EI kappa_i
+        np.subtract(ws.seg_hi, ws.seg_lo, out=ws.acc_to)
+        return ws.acc
 
     def _linear_flow(self) -> None:
         """The implicit midpoint rule over dt for M q'' = -K q (node 0 stays 0):
         A q_mid = M (q + dt/2 v), A = M + dt^2/4 K; q <- 2 q_mid - q,
         v <- 4 (q_mid - q) / dt - v. Exactly conserves v.M v / 2 + q.K q / 2."""
-        qf, vf, mid, buf = self._qf, self._vf, self._mid, self._buf
+        ws = self._ws
+        qf, vf, mid, buf = ws.qf, ws.vf, ws.mid, ws.buf
         fac_de, fac_d, fac_e = self._factor
         np.multiply(vf, self._half_dt, out=mid)
         np.add(mid, qf, out=mid)
@@ -382,13 +463,13 @@ class RiserModel:
 
     @property
     def q(self) -> np.ndarray:
-        view = self._q.view()
+        view = self._ws.q.view()
         view.flags.writeable = False
         return view
 
     @property
     def v(self) -> np.ndarray:
-        view = self._v.view()
+        view = self._ws.v.view()
         view.flags.writeable = False
         return view
 
@@ -397,8 +478,8 @@ class RiserModel:
         t0 = float(t0)
         if not math.isfinite(t0):
             raise ValueError(f"reset time t0 = {t0!r}: must be finite")
-        self._q[:] = self.params.initial_tip_offset * self.z / self.params.L
-        self._v[:] = 0.0
+        self._ws.q[:] = self.params.initial_tip_offset * self.z / self.params.L
+        self._ws.v[:] = 0.0
         self._u = [0.0, 0.0, 0.0]
         self.t = t0
         self._position_acc()
@@ -411,8 +492,8 @@ class RiserModel:
             if value is None:
                 continue
             arr = np.asarray(value, dtype=float)
-            if arr.shape != self._q.shape:
-                raise ValueError(f"state {name}: shape {arr.shape}, expected {self._q.shape}")
+            if arr.shape != self._ws.q.shape:
+                raise ValueError(f"state {name}: shape {arr.shape}, expected {self._ws.q.shape}")
             if not np.isfinite(arr).all():
                 raise ValueError(f"state {name}: must be finite")
             if np.any(arr[:, 0] != 0.0):
@@ -421,9 +502,9 @@ class RiserModel:
         if t is not None and not math.isfinite(float(t)):
             raise ValueError(f"state t = {t!r}: must be finite")
         if "q" in new:
-            self._q[:] = new["q"]
+            self._ws.q[:] = new["q"]
         if "v" in new:
-            self._v[:] = new["v"]
+            self._ws.v[:] = new["v"]
         if t is not None:
             self.t = float(t)
         self._position_acc()
@@ -431,7 +512,7 @@ class RiserModel:
     # ------------------------------------------------------------------ forces
     def _conservative(self) -> np.ndarray:
         """Nodal force -dV/dq of the discrete energy (``potential_energy``), d and e rows
-        times dz, into and returned as ``self._acc`` (unscaled).
+        times dz, into and returned as ``self._ws.acc`` (unscaled).
 
         Segment forces S_k = (EA eps_k + T) d'_k for d, e and EA eps_k for f, eps_k =
         f'_k + (d'_k^2 + e'_k^2) / 2; the nodal force S_{i+1} - S_i is eqs. (1)-(3) inside
@@ -439,36 +520,37 @@ class RiserModel:
         Q_k = EI (kappa_k - kappa_{k-1}) / dz subtracted from S_k, kappa_0 = kappa_N = 0
         (eq. (7)): -EI d_zzzz inside, +EI d_zzz at the tip.
         """
-        np.subtract(self._q_hi, self._q_lo, out=self._dl_q)           # q_k - q_{k-1}
-        np.multiply(self._dl_de, self._dl_de, out=self._sq)
-        np.add(self._sq_d_in, self._sq_e_in, out=self._dl_g_in)
-        np.dot(self._coef_f, self._dl, out=self._seg_f)                # EA eps_k
-        np.add(self._seg_f_in, self.params.T, out=self._ten_in)
-        np.multiply(self._dl[:2], self._ten, out=self._seg_rows_de)    # dz (EA eps + T) d'
-        np.subtract(self._dl_de_hi, self._dl_de_lo, out=self._kap_to)
-        np.multiply(self._kap, self._kap_mask, out=self._kap)         # EI kappa_i
-        np.subtract(self._kap_hi, self._kap_lo, out=self._shear_to)   # dz Q_k
-        np.subtract(self._seg_de, self._shear, out=self._seg_de)
-        np.subtract(self._seg_hi, self._seg_lo, out=self._acc_to)
-        return self._acc
+        ws = self._ws
+        np.subtract(ws.q_hi, ws.q_lo, out=ws.dl_q)           # q_k - q_{k-1}
+        np.multiply(ws.dl_de, ws.dl_de, out=ws.sq)
+        np.add(ws.sq_d_in, ws.sq_e_in, out=ws.dl_g_in)
+        np.dot(ws.coef_f, ws.dl, out=ws.seg_f)                # EA eps_k
+        np.add(ws.seg_f_in, self.params.T, out=ws.ten_in)
+        np.multiply(ws.dl[:2], ws.ten, out=ws.seg_rows_de)    # dz (EA eps + T) d'
+        np.subtract(ws.dl_de_hi, ws.dl_de_lo, out=ws.kap_to)
+        np.multiply(ws.kap, ws.kap_mask, out=ws.kap)         # EI kappa_i
+        np.subtract(ws.kap_hi, ws.kap_lo, out=ws.shear_to)   # dz Q_k
+        np.subtract(ws.seg_de, ws.shear, out=ws.seg_de)
+        np.subtract(ws.seg_hi, ws.seg_lo, out=ws.acc_to)
+        return ws.acc
 
     def _position_acc(self) -> None:
-        """dt/2 times the accelerations that depend on (q, t) only, into ``self._acc``: the
+        """dt/2 times the accelerations that depend on (q, t) only, into ``self._ws.acc``: the
         conservative forces and, at the tip, the control force u (held over the step),
         Theta and the position/time part of Gamma."""
+        ws = self._ws
         if self._imex:
             self._remainder()
         else:
             self._conservative()
-        np.multiply(self._accf, self._acc_scale, out=self._accf)
-        tip = self._tip_force()
-        c = self._acc_scale_tip
-        tip3 = self._tip3
-        tip3[0], tip3[1], tip3[2] = c * tip[0], c * tip[1], c * tip[2]
-        np.add(self._acc_tip, tip3, out=self._acc_tip)
+        np.multiply(ws.accf, self._acc_scale, out=ws.accf)
+        c, tip3 = self._acc_scale_tip, ws.tip3
+        for j, x in enumerate(self._tip_force()):
+            tip3[j] = c * x
+        np.add(ws.acc_tip, tip3, out=ws.acc_tip)
         if self._drag_static:
             self._drag(self.t, None)
-            np.add(self._acc_de, self._wf, out=self._acc_de)
+            np.add(ws.acc_de, ws.wf, out=ws.acc_de)
 
     def _tip_force(self) -> list[float]:
         """u + Gamma (without its velocity part) + Theta at the tip, N, as a list d, e, f.
@@ -479,65 +561,72 @@ class RiserModel:
         Theta_d = mu (T d_z + EA d_z f_z + EA d_z e_z^2 - EI d_zzz), Theta_e with d and e
         swapped, Theta_f = mu EA (f_z + d_z^2 + e_z^2).
         """
+        ws = self._ws
         force = list(self._u)
         if self._gamma_on:
             s = math.sin(0.5 * self.t)
-            for j, (gain, x) in enumerate(zip(self._gamma_list, self._q_tip.tolist())):
+            for j, (gain, x) in enumerate(zip(self._gamma_list, ws.q_tip.tolist())):
                 force[j] += gain * (x + s)
         mu = self.params.model_uncertainty
         if mu != 0.0:
             p, inv_dz = self.params, 1.0 / self._dz
-            sd, se, sf = (x * inv_dz for x in self._dl_tip.tolist())
-            # EI d_zzz at the tip = EI (0 - kappa_{N-1}) / dz
-            ei_d3d, ei_d3e = (-x * inv_dz for x in self._kap_tip.tolist())
+            slope = [x * inv_dz for x in ws.dl_tip.tolist()]          # d_z, e_z, f_z
+            # EI d_zzz, EI e_zzz at the tip = EI (0 - kappa_{N-1}) / dz
+            ei_d3 = [-x * inv_dz for x in ws.kap_tip.tolist()]
+            sd, se, sf = slope
             stretch = p.T + p.EA * sf
-            force[0] += mu * (sd * (stretch + p.EA * se * se) - ei_d3d)
-            force[1] += mu * (se * (stretch + p.EA * sd * sd) - ei_d3e)
+            for j, other in ((0, 1), (1, 0)):                          # Theta_d, Theta_e
+                force[j] += mu * (slope[j] * (stretch + p.EA * slope[other] * slope[other])
+                                  - ei_d3[j])
             force[2] += mu * p.EA * (sf + sd * sd + se * se)
         return force
 
     def _kick(self, t: float) -> None:
         """First half kick, v_n -> v_{n+1/2}: the cached position part, plus Gamma's
         velocity part at the tip and the relative-velocity drag, explicit in v_n."""
+        ws = self._ws
         if self._gamma_on:
-            np.multiply(self._v_tip, self._gamma_v, out=self._vtip3)
+            np.multiply(ws.v_tip, self._gamma_v, out=ws.vtip3)
         if self._drag_kick:
-            self._drag(t, self._v_de)
-            np.add(self._v_de, self._wf, out=self._v_de)
-        np.add(self._vf, self._accf, out=self._vf)
+            self._drag(t, ws.v_de)
+            np.add(ws.v_de, ws.wf, out=ws.v_de)
+        np.add(ws.vf, ws.accf, out=ws.vf)
         if self._gamma_on:
-            np.add(self._v_tip, self._vtip3, out=self._v_tip)
+            np.add(ws.v_tip, ws.vtip3, out=ws.v_tip)
 
     def _kick_implicit(self, t: float) -> None:
         """Second half kick, v_{n+1/2} -> v_{n+1}, implicit in the velocity-dependent forces
         so that the pair of kicks is second order and time-symmetric: Gamma's linear
         velocity term exactly, the drag by one predictor-corrector pass."""
+        ws = self._ws
         if self._drag_kick:
-            self._drag(t, self._v_de)                         # drag at v_{n+1/2}
-            np.add(self._vf, self._accf, out=self._vf)
-            np.add(self._v_de, self._wf, out=self._v_pred)    # predicted v_{n+1}
-            self._drag(t, self._v_pred)                       # drag at predicted v_{n+1}
-            np.add(self._v_de, self._wf, out=self._v_de)
+            self._drag(t, ws.v_de)                         # drag at v_{n+1/2}
+            np.add(ws.vf, ws.accf, out=ws.vf)
+            np.add(ws.v_de, ws.wf, out=ws.v_pred)    # predicted v_{n+1}
+            self._drag(t, ws.v_pred)                       # drag at predicted v_{n+1}
+            np.add(ws.v_de, ws.wf, out=ws.v_de)
         else:
-            np.add(self._vf, self._accf, out=self._vf)
+            np.add(ws.vf, ws.accf, out=ws.vf)
         if self._gamma_on:
-            np.multiply(self._v_tip, self._gamma_implicit, out=self._v_tip)
+            np.multiply(ws.v_tip, self._gamma_implicit, out=ws.v_tip)
 
     def _drag(self, t: float, v_de: np.ndarray | None) -> None:
-        """dt/2 times the current load per node mass into ``self._w`` (rows d, e):
+        """dt/2 times the current load per node mass into ``self._ws.w`` (rows d, e):
         Phi = rho_w C_D D |w| w / 2 per metre, w = U(z, t) (cos psi, sin psi) - a (d_t, e_t),
         U = U_b + (U_s - U_b) z / L + U_osc sin(2 pi t / T_osc), a = drag_relative_velocity,
         lumped with each node's tributary length."""
-        p, w, speed = self.params, self._w, self._speed
+        ws = self._ws
+        p, w, speed = self.params, ws.w, ws.speed
         osc = p.current_oscillation * math.sin(2.0 * math.pi * t / p.current_period)
-        w_osc = self._w_osc
-        w_osc[0, 0], w_osc[1, 0] = osc * self._heading[0], osc * self._heading[1]
+        w_osc = ws.w_osc
+        for j, c in enumerate(self._heading):
+            w_osc[j, 0] = osc * c
         np.add(self._current_mean, w_osc, out=w)
         if v_de is not None:
             if self._relative != 1.0:
-                np.multiply(v_de, self._relative, out=self._wrel)
-                v_de = self._wrel
-            np.subtract(self._wf, v_de, out=self._wf)
+                np.multiply(v_de, self._relative, out=ws.wrel)
+                v_de = ws.wrel
+            np.subtract(ws.wf, v_de, out=ws.wf)
         np.hypot(w[0], w[1], out=speed)
         np.multiply(speed, self._drag_half, out=speed)
         np.multiply(w, speed, out=w)
@@ -545,19 +634,19 @@ class RiserModel:
     # ------------------------------------------------------------------ step
     def step(self, force, h: float) -> None:
         """Advance by the communication step h with the tip force (force_d, force_e, force_f)
-        held constant, in ceil(h / dt_internal) equal velocity-Verlet steps."""
+        held constant, in ceil(h / dt_max) equal internal steps (see ``_internal_step``)."""
         h = float(h)
         if not (math.isfinite(h) and h > 0.0):
             raise ValueError(f"step size 'step' = {h!r}: must be finite and positive")
-        u = np.asarray(force, dtype=float)
-        if u.shape != (3,):
-            raise ValueError("force: expected 3 values (force_d, force_e, force_f), "
-                             f"got shape {u.shape}")
-        u = u.tolist()
-        for j, x in enumerate(u):
-            if not math.isfinite(x):
-                raise ValueError(f"input 'force_{DIRECTIONS[j]}' = {x!r}: must be finite")
+        u = _force_list(force)
+        n_sub, dt = self._internal_step(h)
+        self._hold(u, dt)
+        self._advance(n_sub, dt, h)
 
+    def _internal_step(self, h: float) -> tuple[int, float]:
+        """(n_sub, dt): the fewest equal internal steps of h within the stability (and,
+        for IMEX, accuracy) limit; a dt equal to the previous one up to rounding is
+        replaced by it."""
         dt_max = self.dt_internal
         if self._imex:
             dt_max = min(dt_max, self.params.stability_safety * self._remainder_limit())
@@ -570,6 +659,10 @@ class RiserModel:
             # cached accelerations (and refactorise for IMEX) on most steps
             dt = 2.0 * self._half_dt
         self.dt_last = dt
+        return n_sub, dt
+
+    def _hold(self, u: list[float], dt: float) -> None:
+        """Make the cached accelerations those of the tip force u and the step dt."""
         if 0.5 * dt != self._half_dt:
             self._u = u
             self._set_half_dt(0.5 * dt)
@@ -578,10 +671,16 @@ class RiserModel:
             # the cached accelerations hold the previous force: swap it for the new one
             c, du = self._acc_scale_tip, [a - b for a, b in zip(u, self._u)]
             self._u = u
-            tip3 = self._tip3
-            tip3[0], tip3[1], tip3[2] = c * du[0], c * du[1], c * du[2]
-            np.add(self._acc_tip, tip3, out=self._acc_tip)
-        qf, vf, buf = self._qf, self._vf, self._buf
+            tip3 = self._ws.tip3
+            for j, x in enumerate(du):
+                tip3[j] = c * x
+            np.add(self._ws.acc_tip, tip3, out=self._ws.acc_tip)
+
+    def _advance(self, n_sub: int, dt: float, h: float) -> None:
+        """n_sub internal steps of dt (kick, drift or implicit linear flow, kick), then
+        t = t0 + h; DivergenceError on a non-finite state."""
+        ws = self._ws
+        qf, vf, buf = ws.qf, ws.vf, ws.buf
         kick, kick_implicit, position_acc = self._kick, self._kick_implicit, self._position_acc
         flow = self._linear_flow if self._imex else None
         t0 = self.t
@@ -598,7 +697,7 @@ class RiserModel:
                     self.t = t0 + (k + 1) * dt
                     position_acc()
                     kick_implicit(self.t)
-                finite = math.isfinite(float(self._x.sum()))
+                finite = math.isfinite(float(ws.x.sum()))
         except FloatingPointError as exc:
             self.t = t0 + (k + 1) * dt
             raise DivergenceError(self.t, str(exc)) from None
@@ -608,34 +707,34 @@ class RiserModel:
 
     # ------------------------------------------------------------------ outputs
     def tip(self) -> np.ndarray:
-        return self._q_tip.copy()
+        return self._ws.q_tip.copy()
 
     def tip_vel(self) -> np.ndarray:
-        return self._v_tip.copy()
+        return self._ws.v_tip.copy()
 
     def tip_slope(self) -> np.ndarray:
         """(q_N - q_{N-1}) / dz: second-order accurate at z = L because d_zz(L) = 0."""
-        return (self._q_tip - self._q[:, self._n - 1]) / self._dz
+        return (self._ws.q_tip - self._ws.q[:, self._n - 1]) / self._dz
 
     def tip_slope_rate(self) -> np.ndarray:
-        return (self._v_tip - self._v[:, self._n - 1]) / self._dz
+        return (self._ws.v_tip - self._ws.v[:, self._n - 1]) / self._dz
 
     def max_offset(self) -> np.ndarray:
-        return np.abs(self._q).max(axis=1)
+        return np.abs(self._ws.q).max(axis=1)
 
     def potential_energy(self) -> float:
         """Discrete V = sum_k dz [EA/2 eps_k^2 + T/2 (d'_k^2 + e'_k^2)]
         + sum_{i=1}^{N-1} dz EI/2 (kappa_d,i^2 + kappa_e,i^2)  (paper eq. (42)),
         from the workspace, which always matches the current state."""
         p, dz = self.params, self._dz
-        tau, kap = self._tau, self._kap
+        tau, kap = self._ws.tau, self._ws.kap
         return (0.5 * dz / p.EA) * float(np.dot(tau, tau)) \
-            + (0.5 * p.T / dz) * float(self._dl_g.sum()) \
+            + (0.5 * p.T / dz) * float(self._ws.dl_g.sum()) \
             + (0.5 * dz / p.EI) * float(np.dot(kap, kap))
 
     def kinetic_energy(self) -> float:
         """sum_i M_i |v_i|^2 / 2: the riser (eq. (42)) and the vessel m |v_N|^2 / 2."""
-        v = self._vf
+        v = self._ws.vf
         return 0.5 * float(np.dot(self._mass3, v * v))
 
     def energy(self) -> float:
@@ -653,11 +752,11 @@ class RiserModel:
 
     def stations(self) -> np.ndarray:
         """Deflections at z_k = k L / 10, k = 0..10, linearly interpolated; shape (3, 11)."""
-        return self._q @ self._out_map[:, 2:]
+        return self._ws.q @ self._out_map[:, 2:]
 
     def outputs(self) -> np.ndarray:
         """All outputs as one new float64 vector in the order of OUTPUT_NAMES (49)."""
-        np.matmul(self._x, self._out_map, out=self._out_lin)
-        np.max(np.abs(self._q), axis=1, out=self._out_max)
-        self._outbuf[-1] = self.energy()
-        return self._outbuf[self._out_src]
+        np.matmul(self._ws.x, self._out_map, out=self._ws.out_lin)
+        np.max(np.abs(self._ws.q), axis=1, out=self._ws.out_max)
+        self._ws.outbuf[-1] = self.energy()
+        return self._ws.outbuf[self._ws.out_src]
