@@ -719,6 +719,14 @@ class RiserModel:
     def tip_slope_rate(self) -> np.ndarray:
         return (self._ws.v_tip - self._ws.v[:, self._n - 1]) / self._dz
 
+    def tip_load(self) -> np.ndarray:
+        """Gamma + Theta at the tip at the current state and time (N), shape (3,): the tip
+        force of the fast path (``_tip_force``) less u, plus Gamma's j_t term, which the
+        kicks apply. Not on the fast path."""
+        v_tip = self._ws.v_tip.tolist()
+        return np.array([f - u + g * x for f, u, g, x in
+                         zip(self._tip_force(), self._u, self._gamma_list, v_tip)])
+
     def max_offset(self) -> np.ndarray:
         return np.abs(self._ws.q).max(axis=1)
 
