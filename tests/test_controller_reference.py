@@ -1,0 +1,27 @@
+"""The AFFTC fast path equals the readable reference of controller/reference.py."""
+import numpy as np
+import pytest
+
+from controller import make_controller
+from controller.reference import afftc_step
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_afftc_steps_equal_the_reference(seed):
+    rng = np.random.default_rng(seed)
+    ctl = make_controller("afftc", {"P_d": 1e-4, "P_e": 3e-5, "P_f": 20.0})
+    g, h = ctl.gains, 0.06
+    state = {key: value.copy() for key, value in ctl.state.items()}
+    pi_prev = t_prev = None
+    for k in range(40):
+        t = k * h
+        meas = np.concatenate([rng.normal(0, 2, 3), rng.normal(0, 0.3, 3),
+                               rng.normal(0, 0.01, 3), rng.normal(0, 0.002, 3)])
+        ctl.step(t, h, meas)
+        w, pi, state = afftc_step(g, state, t, h, meas[3:6], meas[6:9], meas[9:12],
+                                  pi_prev, t_prev)
+        pi_prev, t_prev = pi, t
+        np.testing.assert_allclose(ctl.pi, pi, rtol=1e-12, atol=0)
+        np.testing.assert_allclose(ctl.command, w, rtol=1e-12, atol=0)
+        for key, value in state.items():
+            np.testing.assert_allclose(ctl.state[key], value, rtol=1e-12, atol=1e-300)
