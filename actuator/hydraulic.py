@@ -57,7 +57,9 @@ class Actuator:
 
     def __init__(self, params: ActuatorParameters | None = None) -> None:
         self._params = ActuatorParameters() if params is None else params
-        self._decay_h = np.nan  # step size for which _decay holds exp(-h / T)
+        # _decay holds exp(-h / T) for the step size _decay_h and the time constants
+        # _decay_T (the parameters' read-only array itself, replaced with the parameters)
+        self._decay_h, self._decay_T = np.nan, None
         self._decay = np.zeros(len(DIRECTIONS))
         self._note_switches()
         self.reset()
@@ -96,7 +98,6 @@ class Actuator:
         if not isinstance(params, ActuatorParameters):
             raise TypeError(f"params must be ActuatorParameters, not {type(params).__name__}")
         self._params = params
-        self._decay_h = np.nan
         self._note_switches()
         self._frozen, self._latched = self._stuck(self._force, self._t)
 
@@ -153,11 +154,11 @@ class Actuator:
             return target
         T = self._params.lag_time_constant
         lagged = self._lagged
-        if h != self._decay_h:
+        if h != self._decay_h or T is not self._decay_T:
             # exp(-h/T) underflows to 0 for T << h: that is the exact limit, not an error.
             with np.errstate(over="ignore", under="ignore"):
                 self._decay = np.exp(-h / np.where(lagged, T, 1.0))
-            self._decay_h = h
+            self._decay_h, self._decay_T = h, T
         with np.errstate(under="ignore"):
             moved = target + (x - target) * self._decay
         return np.where(lagged, moved, target)

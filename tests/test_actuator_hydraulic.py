@@ -73,6 +73,23 @@ def test_effectiveness_change_mid_run():
     np.testing.assert_allclose(u[101:], b[101:] * [0.5, 0.2, 1.0], rtol=1e-15)
 
 
+def test_lag_time_constant_change_mid_run():
+    """T_lag 0.4 s -> 2.0 s at h = 0.06 s, then a unit step of the command: the response is
+    1 - exp(-k h / 2.0) after k steps (0.0296 after one), not that of the old T
+    (1 - exp(-0.06 / 0.4) = 0.139): the decay factor follows T, not only h."""
+    h, n = 0.06, 100
+    cmd = np.zeros((n + 41, 3))
+    cmd[n + 1:] = 1e6
+    slow = ActuatorParameters(lag_time_constant=(2.0, 0.4, 1.0), **IDEAL)
+    t, u, b = run(ActuatorParameters(lag_time_constant=0.4, **IDEAL), cmd, h,
+                  changes={n: slow})
+    np.testing.assert_array_equal(u[:n + 1], 0.0)
+    k = np.arange(1, 41)[:, None]
+    expected = 1e6 * (1.0 - np.exp(-k * h / np.array([2.0, 0.4, 1.0])))
+    np.testing.assert_allclose(u[n + 1:], expected, rtol=1e-12)
+    assert u[n + 1, 0] == pytest.approx(29554.46645, rel=1e-9)
+
+
 # -- lag ---------------------------------------------------------------------------------
 @pytest.mark.parametrize("h", [0.001, 0.06, 0.37, 1.0])
 @pytest.mark.parametrize("T", [0.05, 0.8, 2.5])
