@@ -1,4 +1,4 @@
-"""Hydraulic actuator core: gearbox backlash (eq. 8), faults (eq. 16), motor lag,
+"""Hydraulic actuator core: gearbox backlash (eq. (8)), faults (eq. (16)), motor lag,
 saturation and a stuck fault, per direction d, e, f. Pure numpy, no FMI import."""
 from .backlash import play
 from .hydraulic import Actuator

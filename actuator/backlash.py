@@ -9,7 +9,7 @@ def play(b_prev: ArrayLike, w: ArrayLike, slope: ArrayLike, gap_right: ArrayLike
          gap_left: ArrayLike) -> np.ndarray:
     """Backlash output b for command w, given the previous output b_prev.
 
-    Eq. (8): b follows slope (w - gap_right) while w rises, slope (w - gap_left) while w
+    eq. (8): b follows slope (w - gap_right) while w rises, slope (w - gap_left) while w
     falls, and stays put while w moves inside the gap. Sampled, this is the exact play
     operator b = min(max(b_prev, slope (w - B_r)), slope (w - B_l)), which needs no
     derivative of w and is exact for any sampling of a monotone stretch of w.

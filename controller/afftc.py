@@ -102,10 +102,10 @@ def _clip(x, lo, hi):
 
 
 def _adaptive_rates(g: AfftcGains, state: dict, s, y, w, gr, gl, four_iota_eps_sq):
-    d_lambda = g.z * s**2 / four_iota_eps_sq - g.epsilon * state["lambda_hat"]  # (28)-(30)
+    d_lambda = g.z * s**2 / four_iota_eps_sq - g.epsilon * state["lambda_hat"]  # eqs. (28)-(30)
     nu = np.empty((len(w), 3))                                            # nu_j, after eq. (15)
     nu[:, 0], nu[:, 1], nu[:, 2] = w, -gr, -gl
-    d_theta = project_box(state["theta_hat"],                             # eqs. (31)-(33), (40)
+    d_theta = project_box(state["theta_hat"],                   # eqs. (31)-(33), eq. (40)
                           (g.delta * s)[:, None] * nu - state["theta_hat"],
                           g.theta_min, g.theta_max)
     d_sigma = g.gamma_sigma * s - g.gamma_sigma * state["sigma_hat"]      # eqs. (34)-(36)

@@ -1,9 +1,9 @@
-"""Backlash inverses: the paper's smooth inverse (eqs. 10-12), a nonsmooth one, and none.
+"""Backlash inverses: the paper's smooth inverse (eqs. (10)-(12)), a nonsmooth one, and none.
 
 Each inverse maps the desired actuator output pi_j (after backlash, before faults) and its
 rate pi_dot_j to the command w_j, given the estimate theta_hat_j = [rho_hat, (rho B_r)^,
 (rho B_l)^]. It also returns the G_r, G_l it used: they enter the regressor
-nu_j = [w_j, -G_r, -G_l] of the adaptive law (31)-(33).
+nu_j = [w_j, -G_r, -G_l] of the adaptive law, eqs. (31)-(33).
 """
 from __future__ import annotations
 
@@ -55,9 +55,9 @@ class SmoothInverse:
 
 
 class NonsmoothInverse:
-    """Eq. (12) with G_r replaced by the step 1[pi_dot > 0] (G_l = 1 - G_r).
+    """eq. (12) with G_r replaced by the step 1[pi_dot > 0] (G_l = 1 - G_r).
 
-    When pi_dot = 0 the previous G_r is held (the inverse of eq. 8's "otherwise" branch).
+    When pi_dot = 0 the previous G_r is held (the inverse of eq. (8)'s "otherwise" branch).
     Before any motion G_r = 1/2, the same value the smooth inverse takes at pi_dot = 0: the
     command then sits mid-gap, where the backlash output does not move.
     """

@@ -2,7 +2,7 @@
 
 Five rules, five inputs per direction j: a_j = [d_z, e_z, f_z, j_t, j_zt] at the tip, with
 Gaussian memberships exp(-(a_i - c_l)^2), centres c_l = -1, 0, 1, 2, 3 (the same for every
-input), product inference and normalisation (eq. 56, the paper's eq. 20).
+input), product inference and normalisation (eq. (56), the paper's eq. (20)).
 
 Because every input uses the same centres, the log of rule l's firing strength is
 
@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-#: Rule centres c_l = l - 2, l = 1..5 (eq. 55).
+#: Rule centres c_l = l - 2, l = 1..5 (eq. (55)).
 CENTRES = np.array([-1.0, 0.0, 1.0, 2.0, 3.0])
 N_RULES = CENTRES.size
 N_INPUTS = 5

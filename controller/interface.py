@@ -20,16 +20,16 @@ COMMAND_NAMES: list[str] = names_for(["command"])
 
 # (base name, unit, description) of each monitor; one value per direction.
 MONITOR_TABLE: list[tuple[str, str, str]] = [
-    ("pi", "N", "desired actuator output pi_j (eq. 24); the command itself for pd/none"),
+    ("pi", "N", "desired actuator output pi_j (eq. (24)); the command itself for pd/none"),
     ("pi_rate", "N/s", "backward difference of pi_j over the last step"),
     ("s", "m/s", "s_j = j_t + c_pi*L*j_z at the tip (rates as used by the law)"),
-    ("Lambda_hat", "", "fuzzy-weight bound estimate Lambda_hat_j (eqs. 28-30); 0 for pd/none"),
-    ("rho_hat", "1", "backlash slope estimate theta_hat_j[0] (eqs. 31-33); 0 for pd/none"),
+    ("Lambda_hat", "", "fuzzy-weight bound estimate Lambda_hat_j (eqs. (28)-(30)); 0 for pd/none"),
+    ("rho_hat", "1", "backlash slope estimate theta_hat_j[0] (eqs. (31)-(33)); 0 for pd/none"),
     ("gap_right_hat", "N", "estimate of rho_j*B_rj, theta_hat_j[1]; 0 for pd/none"),
     ("gap_left_hat", "N", "estimate of rho_j*B_lj, theta_hat_j[2]; 0 for pd/none"),
-    ("sigma_hat", "m/s", "fault/compensation-error bound estimate sigma_hat_j (eqs. 34-36); "
+    ("sigma_hat", "m/s", "fault/compensation-error bound estimate sigma_hat_j (eqs. (34)-(36)); "
                        "0 for pd/none"),
-    ("q_hat", "1", "estimate q_hat_j of 1/eta_j (eqs. 37-39); 0 for pd/none"),
+    ("q_hat", "1", "estimate q_hat_j of 1/eta_j (eqs. (37)-(39)); 0 for pd/none"),
 ]
 
 #: Flat monitor vector: grouped by quantity, then direction d, e, f.

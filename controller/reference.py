@@ -2,7 +2,7 @@
 
 The controller forms gain products once, evaluates the fuzzy basis from the input sums
 (fuzzy.py) and G_r, G_l from one tanh; this function writes one step out in the paper's
-form, eqs. (10)-(12), (24)-(40), (55)-(56), for reading and for
+form, eqs. (10)-(12), eqs. (24)-(40) and eqs. (55)-(56), for reading and for
 tests/test_controller_reference.py, which checks that the two agree to 1e-12.
 """
 from __future__ import annotations
@@ -43,10 +43,12 @@ def afftc_step(g: AfftcGains, state: dict, t: float, h: float, vel, slope, slope
         theta = state["theta_hat"][j]
         w = (pi + theta[1] * gr + theta[2] * gl) / theta[0]           # eq. (12)
         nu = np.array([w, -gr, -gl])
-        d_lambda = g.z[j] * s**2 / (4.0 * g.iota[j] * eps_sq) - g.epsilon[j] * lam  # (28)-(30)
+        # eqs. (28)-(30)
+        d_lambda = g.z[j] * s**2 / (4.0 * g.iota[j] * eps_sq) - g.epsilon[j] * lam
         d_theta = g.delta[j] * s * nu - theta                         # eqs. (31)-(33)
         lo, hi = g.theta_min[j], g.theta_max[j]
-        d_theta[((theta >= hi) & (d_theta > 0)) | ((theta <= lo) & (d_theta < 0))] = 0.0  # (40)
+        outward = ((theta >= hi) & (d_theta > 0)) | ((theta <= lo) & (d_theta < 0))
+        d_theta[outward] = 0.0                                        # eq. (40)
         d_sigma = g.gamma_sigma[j] * s - g.gamma_sigma[j] * sigma     # eqs. (34)-(36)
         d_q = g.gamma[j] * s * y - q                                  # eqs. (37)-(39)
         new.setdefault("w", []).append(w)

@@ -1,4 +1,4 @@
-"""Actuator chain: faults (eq. 16), lag, saturation, stuck, step rules, directions."""
+"""Actuator chain: faults (eq. (16)), lag, saturation, stuck, step rules, directions."""
 import io
 import pathlib
 import tokenize

@@ -1,4 +1,5 @@
-"""AFFTC law (eqs. 24-27), adaptive laws (28-39) and projection (40), step by step."""
+"""AFFTC law (eqs. (24)-(27)), adaptive laws (eqs. (28)-(39)) and projection (eq. (40)),
+step by step."""
 import math
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""Backlash inverses (eqs. 10-12) composed with the actuator's play operator (eq. 8).
+"""Backlash inverses (eqs. (10)-(12)) composed with the actuator's play operator (eq. (8)).
 
 Smoothing error, derived. Let theta = [rho, rho B_r, rho B_l] be exact and write
 gap = rho (B_r - B_l). On a stretch where pi rises (pi_dot > 0, so w rises), the play
