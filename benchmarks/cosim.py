@@ -142,11 +142,11 @@ def run_bare(system, settings: Settings):
         start = clocks()
         for k in range(sim.n_steps):
             t, h = times[k], steps[k]
-            for set_real, do_step, get_real, c, u in calls:
+            for set_real, _, _, c, u in calls:
                 set_real(c, u.in_vr, u.n_in, u.in_ptr)
-            for set_real, do_step, get_real, c, u in calls:
+            for _, do_step, _, c, _ in calls:
                 do_step(c, t, h, 1)
-            for set_real, do_step, get_real, c, u in calls:
+            for _, _, get_real, c, u in calls:
                 get_real(c, u.out_vr, u.n_out, u.out_ptr)
         return since(start)
 
@@ -271,8 +271,9 @@ def main(argv=None) -> int:
                                   for a, b in zip(results[name], results["bare FMU calls"]))
                 for i in (0, 1)]
 
+    given = [f"{p.component}.{p.name}={p.text}" for p in params]
     print(f"paper scenario: {sim_time:g} s, {n_steps} steps of {probe.h:g} s, "
-          f"params {[f'{p.component}.{p.name}={p.text}' for p in params]}; medians of {args.repeat}")
+          f"params {given}; medians of {args.repeat}")
     print(f"{'run':<16} {'wall s':>8} {'cpu s':>8} {'RTF':>8} {'us/step':>9}")
     for name, (wall, cpu) in med.items():
         print(f"{name:<16} {wall:8.3f} {cpu:8.3f} {sim_time / wall:8.1f} "

@@ -30,7 +30,8 @@ _LOG_R_FLOOR = -700.0
 
 @dataclass(frozen=True)
 class AfftcGains:
-    """The gains of the AFFTC (eqs. (24)-(39)) as (3,) arrays over d, e, f (scalars where shared)."""
+    """The gains of the AFFTC (eqs. (24)-(39)) as (3,) arrays over d, e, f (scalars where
+    shared)."""
 
     k: np.ndarray
     z: np.ndarray

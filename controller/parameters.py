@@ -1,8 +1,8 @@
 """The controller's parameter table and its validation.
 
-Every gain of the AFFTC (paper section IV) appears under a readable per-direction name ``<name>_<j>``,
-j in d, e, f, with the paper's value as default. The FMU slave registers its parameters
-from :data:`PARAMETER_TABLE`; nothing else in the package lists them.
+Every gain of the AFFTC (paper section IV) appears under a readable per-direction name
+``<name>_<j>``, j in d, e, f, with the paper's value as default. The FMU slave registers
+its parameters from :data:`PARAMETER_TABLE`; nothing else in the package lists them.
 """
 from __future__ import annotations
 

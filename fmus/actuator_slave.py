@@ -10,7 +10,8 @@ VARIABLES = (
       for j in DIRECTIONS),
     *(Variable(f"force_{j}", "output", 0.0, "N", f"force u applied to the vessel, direction {j}")
       for j in DIRECTIONS),
-    *(Variable(f"backlash_{j}", "output", 0.0, "N", f"backlash output b before faults, direction {j}")
+    *(Variable(f"backlash_{j}", "output", 0.0, "N",
+               f"backlash output b before faults, direction {j}")
       for j in DIRECTIONS),
 )
 

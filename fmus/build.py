@@ -179,7 +179,8 @@ def _strip_caches(fmu: Path) -> None:
         names = zin.namelist()
         if not any("__pycache__" in n for n in names):
             return
-        items = [(info, zin.read(info)) for info in zin.infolist() if "__pycache__" not in info.filename]
+        items = [(info, zin.read(info)) for info in zin.infolist()
+                 if "__pycache__" not in info.filename]
     with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as zout:
         for info, data in items:
             zout.writestr(info, data)

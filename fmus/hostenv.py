@@ -67,7 +67,8 @@ def libpython_path() -> Path:
                 return candidate
     raise HostEnvError(
         f"no shared libpython{version} found for {sys.executable} (looked for "
-        f"{', '.join(dict.fromkeys(names))} in {', '.join(dict.fromkeys(f for f in folders if f))}); "
+        f"{', '.join(dict.fromkeys(names))} in "
+        f"{', '.join(dict.fromkeys(f for f in folders if f))}); "
         "use a Python built with --enable-shared, or install the distribution's "
         f"libpython{version} package"
     )

@@ -1,7 +1,7 @@
 """The riser-vessel plant: a lumped-mass finite-difference model of paper eqs. (1)-(7).
 
-The conservative forces are the exact gradient of a discrete energy (paper eq. (42) plus the vessel), so
-the free system conserves that energy up to the integrator's bounded O(dt^2) error; the
+The conservative forces are the exact gradient of a discrete energy (paper eq. (42) plus the
+vessel), so the free system conserves that energy up to the integrator's bounded O(dt^2) error; the
 vessel disturbance Gamma, the model uncertainty Theta, the ocean-current load Phi and the
 control force act at the tip (Phi along the riser) as explicit non-conservative forces.
 Two time integrators (parameter ``integrator``), both with as many equal internal steps
@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import lapack
 
-from .parameters import IMEX, ParameterError, RiserParameters
+from .parameters import IMEX, RiserParameters
 
 DIRECTIONS: tuple[str, ...] = ("d", "e", "f")
 

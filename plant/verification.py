@@ -2,7 +2,8 @@
 
 The free system (no Gamma, Theta, Phi, no force) at small amplitude is a string (or an
 axial bar) with a tip mass: x tan x = rho L / m gives the fundamental, period
-2 pi L / (c x) with c = sqrt(T / rho) transverse and sqrt(EA / rho) axial. A constant tip force F gives the static offsets F L / T and F L / EA.
+2 pi L / (c x) with c = sqrt(T / rho) transverse and sqrt(EA / rho) axial. A constant tip
+force F gives the static offsets F L / T and F L / EA.
 The tests in tests/test_plant_riser.py assert on the same quantities.
 """
 from __future__ import annotations
@@ -20,13 +21,15 @@ from .riser import RiserModel
 FREE = dict(vessel_disturbance=0.0, model_uncertainty=0.0, current_load=0.0)
 
 
-def tip_mass_root(p: RiserParameters = RiserParameters()) -> float:
+def tip_mass_root(p: RiserParameters | None = None) -> float:
     """Root x = kL of x tan x = rho L / m (string or bar with a tip mass)."""
+    p = p or RiserParameters()
     return brentq(lambda x: x * math.tan(x) - p.rho * p.L / p.m, 1e-9, 1.5)
 
 
-def analytic_periods(p: RiserParameters = RiserParameters()) -> tuple[float, float]:
+def analytic_periods(p: RiserParameters | None = None) -> tuple[float, float]:
     """Fundamental periods (transverse, axial) of the free riser with its vessel, s."""
+    p = p or RiserParameters()
     x = tip_mass_root(p)
     return (2 * math.pi * p.L / (math.sqrt(p.T / p.rho) * x),
             2 * math.pi * p.L / (math.sqrt(p.EA / p.rho) * x))

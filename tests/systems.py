@@ -54,7 +54,8 @@ def loop_ssd_text(integrator: str = "resources/integrator.fmu",
             '<ssv:ParameterSet version="1.0" name="gain_values"><ssv:Parameters>'
             f'<ssv:Parameter name="k"><ssv:Real value="{k!r}"/></ssv:Parameter>'
             '</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding>')
-    bindings = f"<ssd:ParameterBindings>{gain_binding}</ssd:ParameterBindings>" if gain_binding else ""
+    bindings = (f"<ssd:ParameterBindings>{gain_binding}</ssd:ParameterBindings>"
+                if gain_binding else "")
     return f'''<?xml version="1.0" encoding="UTF-8"?>
 <ssd:SystemStructureDescription {_NS} version="1.0" name="loop">
   <ssd:System name="loop">
@@ -74,8 +75,8 @@ def loop_ssd_text(integrator: str = "resources/integrator.fmu",
       </ssd:Component>
     </ssd:Elements>
     <ssd:Connections>
-      <ssd:Connection startElement="integrator" startConnector="y" endElement="gain" endConnector="u"/>
-      <ssd:Connection startElement="gain" startConnector="y" endElement="integrator" endConnector="u"/>
+   <ssd:Connection startElement="integrator" startConnector="y" endElement="gain" endConnector="u"/>
+   <ssd:Connection startElement="gain" startConnector="y" endElement="integrator" endConnector="u"/>
       {extra_connection}
     </ssd:Connections>
   </ssd:System>

@@ -337,11 +337,11 @@ def test_a_non_finite_output_stops_the_run(capsys, loop, test_fmus):
 def test_do_step_returning_false_stops_the_run(capsys, loop, test_fmus):
     out = loop.parent / "r.csv"
     for algorithm in ("gauss-seidel", "jacobi"):
-        line = fails(capsys, ["run", str(loop), "--swap", f"integrator={test_fmus['flaky']}",
-                              "--param", "integrator.mode=1", "--algorithm", algorithm,
-                              "--out", str(out)],
-                     "component 'integrator' (flaky.fmu)", "step from t = 1 s",
-                     "fmi2DoStep returned fmi2Discard", code=1)
+        fails(capsys, ["run", str(loop), "--swap", f"integrator={test_fmus['flaky']}",
+                       "--param", "integrator.mode=1", "--algorithm", algorithm,
+                       "--out", str(out)],
+              "component 'integrator' (flaky.fmu)", "step from t = 1 s",
+              "fmi2DoStep returned fmi2Discard", code=1)
         assert len(out.read_text().splitlines()) == 12
 
 

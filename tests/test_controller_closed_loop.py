@@ -6,13 +6,8 @@ the actuator steps with the command held, the plant steps with the actuator forc
 import numpy as np
 import pytest
 
-try:
-    import actuator
-    import plant
-    plant.RiserModel, plant.RiserParameters, actuator.Actuator, actuator.ActuatorParameters
-except (ImportError, AttributeError) as exc:  # pragma: no cover - only while cores are missing
-    pytest.skip(f"plant/actuator cores not importable yet: {exc}", allow_module_level=True)
-
+import actuator
+import plant
 from controller import make_controller
 
 H = 0.06

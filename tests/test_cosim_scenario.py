@@ -38,7 +38,7 @@ def _schedule(events, n_steps=100, h=0.06, plan=None, **top):
 def test_shipped_scenarios_read_and_follow_the_issue():
     found = shipped_scenarios()
     assert set(found) >= {"fault_d_50s", "effectiveness_drop_80s", "stuck_d_120s", "combined"}
-    for name, path in found.items():
+    for path in found.values():
         scenario = read_scenario(path)
         assert scenario.end == 200.0 and scenario.description
         # each starts from a healthy actuator at t = 0

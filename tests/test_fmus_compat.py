@@ -9,7 +9,7 @@ from importlib import metadata
 import pytest
 
 from fmus import pythonfmu_compat as compat
-from fmus.slavekit import TableSlave, Variable
+from fmus.slavekit import SlaveError, TableSlave, Variable
 
 
 @pytest.fixture
@@ -95,6 +95,6 @@ def test_slavekit_goes_through_the_version_check(fresh, monkeypatch, needed):
     assert len(compat._NAMESPACE_REFERENCES) == int(needed)
     slave = toy(instance_name="toy")
     slave.start_core = lambda: 1 / 0
-    with pytest.raises(Exception):
+    with pytest.raises(SlaveError):
         slave.exit_initialization_mode()
     assert len(compat._RELEASED_ON_ERROR) == 3 * int(needed)

@@ -47,7 +47,8 @@ def test_full_environment_keeps_what_the_caller_had():
 
 def test_export_lines_give_the_same_values_in_a_shell(tmp_path):
     env = hostenv.host_environment()
-    script = hostenv.export_lines(env) + 'printf "%s\\n" "$LD_PRELOAD" "$PYTHONHOME" "$PYTHONPATH" "$PATH"\n'
+    script = (hostenv.export_lines(env)
+              + 'printf "%s\\n" "$LD_PRELOAD" "$PYTHONHOME" "$PYTHONPATH" "$PATH"\n')
     out = subprocess.run(["sh", "-c", script], capture_output=True, text=True, check=True,
                          env={"PATH": "/usr/bin:/bin"}).stdout.splitlines()
     assert out[:3] == [env["LD_PRELOAD"], env["PYTHONHOME"], env["PYTHONPATH"]]

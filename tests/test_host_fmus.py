@@ -222,7 +222,8 @@ def test_every_fmu_declares_the_libraries_its_code_imports(built_fmus):
         imported = set().union(*(_imported_top_level(s) for s in sources.values()))
         third_party = imported - packed - set(sys.stdlib_module_names) - {"__future__"}
         declared = {r.name.lower() for r in _requirements(fmu)}
-        assert third_party <= declared, f"{name}: imports {sorted(third_party - declared)} undeclared"
+        assert third_party <= declared, \
+            f"{name}: imports {sorted(third_party - declared)} undeclared"
         assert {"numpy", "scipy"} & third_party, f"{name}: expected numpy or scipy imports"
         for requirement in _requirements(fmu):  # and this environment satisfies them
             installed = importlib.metadata.version(requirement.name)

@@ -67,7 +67,8 @@ def _build(folder: Path, name: str, fixed: bool, numpy: bool = True) -> Path:
     script.write_text(textwrap.dedent(SLAVE).format(
         name=name,
         numpy_import="import numpy as np" if numpy else "",
-        exp="np.exp(-np.array([step_size]) / self.tau)[0]" if numpy else "math.exp(-step_size / self.tau)",
+        exp=("np.exp(-np.array([step_size]) / self.tau)[0]" if numpy
+             else "math.exp(-step_size / self.tau)"),
         fix_import="from pythonfmu_compat import arm_exit_fix" if fixed else "",
         fix_call="arm_exit_fix()" if fixed else "pass"))
     project = []

@@ -280,7 +280,8 @@ def test_time_is_accurate_after_many_steps(integrator):
 BAD = [
     ("L", 0.0), ("L", -1.0), ("rho", 0.0), ("T", -1.0), ("EA", -1.0), ("EI", 0.0),
     ("m", 0.0), ("water_density", 0.0), ("outer_diameter", -0.5), ("current_period", 0.0),
-    ("n_segments", 1), ("n_segments", 10_001), ("n_segments", 10**9), ("n_segments", 2.5), ("n_segments", True), ("drag_coefficient", -0.1),
+    ("n_segments", 1), ("n_segments", 10_001), ("n_segments", 10**9), ("n_segments", 2.5),
+    ("n_segments", True), ("drag_coefficient", -0.1),
     ("stability_safety", 0.0), ("stability_safety", 1.5), ("drag_relative_velocity", 2.0),
     ("L", math.nan), ("EA", math.inf), ("vessel_disturbance", math.nan),
     ("model_uncertainty", math.inf), ("current_load", -math.inf),

@@ -58,7 +58,8 @@ class HostRun:
         return self.values[:, self.names.index(name)]
 
 
-def write_input_table(path: Path, times: Sequence[float], columns: Mapping[str, Sequence[float]]) -> Path:
+def write_input_table(path: Path, times: Sequence[float],
+                      columns: Mapping[str, Sequence[float]]) -> Path:
     """Write a ``-U`` input table: ``time`` and one column per input, ``%.17g``."""
     path = Path(path)
     names = list(columns)

@@ -26,8 +26,8 @@ exchange the connected values read in initialisation mode (as libcosim does), le
 initialisation mode, and exchange the outputs at t0 before the first step. In
 Gauss-Seidel mode the FMUs leave initialisation mode in a topological order that opens a
 loop at the component reading the fewest loop signals (ties: .ssd order; a plant, whose
-outputs at t0 are its state alone, comes first), each with inputs set from the outputs at t0 of those
-before it, so the recorded row at t0 is consistent. Jacobi mode leaves
+outputs at t0 are its state alone, comes first), each with inputs set from the outputs at
+t0 of those before it, so the recorded row at t0 is consistent. Jacobi mode leaves
 initialisation mode like libcosim, with the values read in initialisation mode.
 
 Scenario changes (:mod:`ssp.cosim.scenario`, ``Settings.scenario``): set before the step that
@@ -118,7 +118,7 @@ def check_scenario(scenario: Scenario, system: System, settings: Settings) -> di
     return schedule(scenario, interfaces, plan, t0, h, n)
 
 
-class _Failed(Exception):
+class _StatusError(Exception):
     """An FMI call of the step loop returned a status above fmi2Warning."""
 
     def __init__(self, unit: "_Unit", function: str, status: int):
@@ -265,9 +265,8 @@ class Simulation:
             except Exception as error:  # no binary for this platform, a broken library
                 raise UserError(f"{where}: cannot load the FMU's binary: "
                                 f"{_one_line(error)}") from None
-            self._call(name, "instantiate", self.t0,
-                       lambda: slave.instantiate(callbacks=self._log.callbacks, loggingOn=True),
-                       code=2)
+            self._call(name, "instantiate", self.t0, slave.instantiate, code=2,
+                       callbacks=self._log.callbacks, loggingOn=True)
             unit.slave = slave
 
     def close(self) -> None:
@@ -284,11 +283,11 @@ class Simulation:
             if slave is not None and not fatal:
                 # free the instance but keep the library loaded (pythonfmu binaries
                 # cannot be unloaded cleanly)
-                actions = [] if unit.status >= 3 else [slave.terminate]
-                actions.append(lambda: slave.fmi2FreeInstance(slave.component))
-                for action in actions:
+                calls = [] if unit.status >= 3 else [(slave.terminate, ())]
+                calls.append((slave.fmi2FreeInstance, (slave.component,)))
+                for action, args in calls:
                     try:
-                        action()
+                        action(*args)
                     except Exception:
                         pass
             unit.slave = None
@@ -296,12 +295,13 @@ class Simulation:
                 shutil.rmtree(unit.unzipdir, ignore_errors=True)
                 unit.unzipdir = None
 
-    def _call(self, name: str, what: str, t: float, action, last_good=None, code=1,
-              message=None):
-        """Run one FMI call of ``name``; a failure is a SimulationError naming the
-        component, the call (``what``) and the time, or ``message`` if given."""
+    def _call(self, name: str, what: str, t: float, action, *args, last_good=None, code=1,
+              message=None, **kwargs):
+        """Run one FMI call of ``name``, ``action(*args, **kwargs)``; a failure is a
+        SimulationError naming the component, the call (``what``) and the time, or
+        ``message`` if given."""
         try:
-            return action()
+            return action(*args, **kwargs)
         except UserError:
             raise
         except Exception as error:  # fmpy's FMICallException, or its own Exception
@@ -330,7 +330,7 @@ class Simulation:
             setter = {"Real": slave.setReal, "Integer": slave.setInteger,
                       "Enumeration": slave.setInteger, "Boolean": slave.setBoolean}[var.kind]
             self._call(name, f"scenario change '{var.name}' = {value!r}", t,
-                       lambda: setter([var.vr], [value]), last_good=t)
+                       setter, [var.vr], [value], last_good=t)
 
     def _set_parameters(self, name: str) -> None:
         slave = self.units[name].slave
@@ -338,12 +338,12 @@ class Simulation:
             setter = {"Real": slave.setReal, "Integer": slave.setInteger,
                       "Enumeration": slave.setInteger, "Boolean": slave.setBoolean}[var.kind]
             self._call(name, f"setting '{var.name}' = {value!r}", self.t0,
-                       lambda: setter([var.vr], [value]), code=2,
+                       setter, [var.vr], [value], code=2,
                        message=f"rejected parameter '{var.name}' = {value!r}")
 
-    def _init_call(self, name: str, what: str, action) -> None:
+    def _init_call(self, name: str, what: str, action, *args, **kwargs) -> None:
         """One call of the initialisation: a failure is bad input (exit status 2)."""
-        self._call(name, what, self.t0, action, code=2)
+        self._call(name, what, self.t0, action, *args, code=2, **kwargs)
 
     def _leave_initialization(self, name: str) -> None:
         unit = self.units[name]
@@ -361,32 +361,28 @@ class Simulation:
             self.instantiate()
         t0 = self.t0
         for name, unit in self.units.items():
-            self._init_call(name, "setupExperiment",
-                            lambda: unit.slave.setupExperiment(startTime=t0))
+            self._init_call(name, "setupExperiment", unit.slave.setupExperiment, startTime=t0)
             self._init_call(name, "enterInitializationMode", unit.slave.enterInitializationMode)
             self._set_parameters(name)
         # the exchange in initialisation mode, with the values the FMUs report there
         for _ in range(len(self.units)):
             for name, unit in self.units.items():
-                self._init_call(name, "getReal (initialisation)",
-                                lambda: self._read_outputs(unit))
+                self._init_call(name, "getReal (initialisation)", self._read_outputs, unit)
             for name, unit in self.units.items():
-                self._init_call(name, "setReal (initialisation)",
-                                lambda: self._write_inputs(unit))
+                self._init_call(name, "setReal (initialisation)", self._write_inputs, unit)
         if self.settings.algorithm == "gauss-seidel":
             exit_order = exit_order_for(self.system)
             for name in exit_order:
                 unit = self.units[name]
-                self._init_call(name, "setReal (initialisation)",
-                                lambda: self._write_inputs(unit))
+                self._init_call(name, "setReal (initialisation)", self._write_inputs, unit)
                 self._leave_initialization(name)
-                self._init_call(name, "getReal", lambda: self._read_outputs(unit))
+                self._init_call(name, "getReal", self._read_outputs, unit)
                 self._check_finite(unit, t0, None, code=2)
         else:
             for name in self.units:
                 self._leave_initialization(name)
             for name, unit in self.units.items():
-                self._init_call(name, "getReal", lambda: self._read_outputs(unit))
+                self._init_call(name, "getReal", self._read_outputs, unit)
                 self._check_finite(unit, t0, None, code=2)
 
     def _check_finite(self, unit: _Unit, t: float, last_good, code: int = 1) -> None:
@@ -404,7 +400,7 @@ class Simulation:
         """A status other than fmi2OK from ``function`` in the step from ``t``: a warning
         is reported (once per component) and the run goes on; anything else stops it."""
         if status != 1:
-            raise _Failed(unit, function, status)
+            raise _StatusError(unit, function, status)
         self._warned(unit, function, t)
 
     def _warned(self, unit: _Unit, function: str, t: float) -> None:
@@ -459,8 +455,8 @@ class Simulation:
                     recorder.record(k + 1, self.y)
                     if bar is not None and (k + 1) % chunk == 0:
                         bar.update(chunk)
-        except (_Failed, SimulationError) as failure:
-            if isinstance(failure, _Failed):  # before anything else: close() needs it
+        except (_StatusError, SimulationError) as failure:
+            if isinstance(failure, _StatusError):  # before anything else: close() needs it
                 failure.unit.status = max(failure.unit.status, failure.status)
             if interrupts.seen:  # Ctrl-C inside an FMU's Python: it reports a failure
                 raise KeyboardInterrupt from None
@@ -491,7 +487,7 @@ class Simulation:
         for unit in units:
             self._check_finite(unit, t_next, t)
 
-    def _step_failure(self, failure: _Failed, t: float) -> SimulationError:
+    def _step_failure(self, failure: _StatusError, t: float) -> SimulationError:
         """The error of a failed FMI call in the step from ``t``, with the FMU's message."""
         unit = failure.unit
         name = STATUS_NAMES.get(failure.status, f"status {failure.status}")

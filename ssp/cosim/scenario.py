@@ -227,7 +227,7 @@ def schedule(scenario: Scenario, interfaces: dict, plan: dict, t0: float, h: flo
     if scenario.end is not None and changed:
         if steps_before(scenario.end, h) < n_steps:
             k = step_index(scenario.end, t0, h, n_steps, f"{scenario.origin}: 'end'")
-            for (comp, name), var in changed.items():
+            for (comp, _), var in changed.items():
                 events.setdefault(k, []).append((comp, var, _value_before(plan, comp, var)))
     return {k: tuple(v) for k, v in sorted(events.items())}
 

@@ -392,7 +392,8 @@ def markdown_table(rows: list[dict], cases: list[Case], axes, command: str = "",
         cells = [str(row["case"]), *[values.get(a.key, "") for a in axes]]
         if row["status"] == "ok":
             for key, _, pattern in HEADINGS:
-                cells.append(" / ".join(format_cell(row[f"{key}_{j}"], pattern) for j in DIRECTIONS))
+                cells.append(" / ".join(format_cell(row[f"{key}_{j}"], pattern)
+                                        for j in DIRECTIONS))
             cells += [format_cell(row["final_energy"], "{:.3g}"), ""]
         else:
             cells += ["-"] * (len(HEADINGS) + 1) + [row["error"].replace("|", "\\|")]

@@ -2,5 +2,5 @@
 from integrator import integrator
 
 
-class failing(integrator):
+class failing(integrator):  # noqa: N801 (the class name is the FMI model identifier)
     FAIL_AT = 1.0

@@ -12,7 +12,7 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu_compat import keep_class_namespace
 
 
-class flaky(Fmi2Slave):
+class flaky(Fmi2Slave):  # noqa: N801 (the class name is the FMI model identifier)
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         keep_class_namespace(type(self))  # a pythonfmu 0.7.0 fault
@@ -43,7 +43,7 @@ class flaky(Fmi2Slave):
                 self.y = float("nan")
                 return True
             if self.mode == 3:
-                warnings.warn("overflow encountered in multiply", RuntimeWarning)
+                warnings.warn("overflow encountered in multiply", RuntimeWarning, stacklevel=1)
                 raise RuntimeError("state overflowed at t = %g" % current_time)
             if self.mode == 4:  # Ctrl-C while the FMU's Python runs
                 os.kill(os.getpid(), signal.SIGINT)

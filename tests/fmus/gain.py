@@ -3,7 +3,7 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Intege
 from pythonfmu_compat import keep_class_namespace
 
 
-class gain(Fmi2Slave):
+class gain(Fmi2Slave):  # noqa: N801 (the class name is the FMI model identifier)
     OUTPUT = "y"
 
     def __init__(self, **kwargs):

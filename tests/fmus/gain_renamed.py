@@ -2,5 +2,5 @@
 from gain import gain
 
 
-class gain_renamed(gain):
+class gain_renamed(gain):  # noqa: N801 (the class name is the FMI model identifier)
     OUTPUT = "z"

@@ -3,7 +3,7 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu_compat import keep_class_namespace
 
 
-class integrator(Fmi2Slave):
+class integrator(Fmi2Slave):  # noqa: N801 (the class name is the FMI model identifier)
     FAIL_AT = float("inf")
 
     def __init__(self, **kwargs):
