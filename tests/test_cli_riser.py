@@ -17,11 +17,6 @@ VARIANTS = ["afftc", "afftc_nonsmooth", "afftc_no_inverse", "pd", "none"]
 
 
 @pytest.fixture(scope="module")
-def fmus(built_fmus):
-    return built_fmus
-
-
-@pytest.fixture(scope="module")
 def riser(riser_folder):
     return riser_folder("riser")
 
@@ -32,9 +27,9 @@ def test_validate(capsys, riser):
 
 
 @pytest.mark.parametrize("variant", VARIANTS)
-def test_swap_each_variant(capsys, tmp_path, riser, fmus, variant):
+def test_swap_each_variant(capsys, tmp_path, riser, built_fmus, variant):
     out = tmp_path / f"{variant}.csv"
-    argv = ["run", str(riser), "--stop", "1.2", "--swap", f"controller={fmus[variant]}",
+    argv = ["run", str(riser), "--stop", "1.2", "--swap", f"controller={built_fmus[variant]}",
             "--out", str(out)]
     assert main(argv) == 0, capsys.readouterr().err
     names, data = read_csv(out)
@@ -86,11 +81,12 @@ def test_runs_are_byte_identical(tmp_path, riser):
     assert not list(tmp_path.glob("*.tmp"))
 
 
-def test_compare_writes_table_and_plots(capsys, tmp_path, riser, fmus):
+def test_compare_writes_table_and_plots(capsys, tmp_path, riser, built_fmus):
     out = tmp_path / "report"
     argv = ["compare", str(riser), "--stop", "2.4", "--out", str(out),
-            "--swap", f"controller={fmus['none']}", "--swap", f"controller={fmus['afftc']}",
-            "--swap", f"controller={fmus['afftc']}@P_d=1e-4,P_e=1e-4,P_f=1e-4"]
+            "--swap", f"controller={built_fmus['none']}",
+            "--swap", f"controller={built_fmus['afftc']}",
+            "--swap", f"controller={built_fmus['afftc']}@P_d=1e-4,P_e=1e-4,P_f=1e-4"]
     assert main(argv) == 0, capsys.readouterr().err
     text = capsys.readouterr().out
     assert "| none |" in text and "| afftc |" in text and "afftc(P_d=1e-4" in text
@@ -155,10 +151,10 @@ def test_a_parameter_the_plant_rejects_reads_once(capsys, tmp_path, riser, param
     assert detail in capsys.readouterr().err
 
 
-def test_a_stale_archive_is_pointed_out(capsys, tmp_path, fmus):
+def test_a_stale_archive_is_pointed_out(capsys, tmp_path, built_fmus):
     import os
 
-    archive = builds.write_archive(tmp_path / "riser.ssp", list(fmus.values()))
+    archive = builds.write_archive(tmp_path / "riser.ssp", list(built_fmus.values()))
     assert main(["validate", str(archive)]) == 0
     captured = capsys.readouterr()
     assert "warning" not in captured.err

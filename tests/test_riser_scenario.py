@@ -26,11 +26,6 @@ HEALTHY = [{"time": 0.0, "variable": f"{v}_{j}", "value": x}
 
 
 @pytest.fixture(scope="module")
-def fmus(built_fmus):
-    return built_fmus
-
-
-@pytest.fixture(scope="module")
 def riser(riser_folder):
     return riser_folder("riser_scenario")
 
@@ -118,7 +113,7 @@ def test_shipped_scenarios_fit_the_paper_run(system):
     assert sorted(combined) == [0, 834, 1334, 2000]   # 0, 50.04, 80.04 and 120 s at h = 0.06 s
 
 
-def test_run_and_compare_take_a_scenario(tmp_path, riser, fmus, capsys):
+def test_run_and_compare_take_a_scenario(tmp_path, riser, built_fmus, capsys):
     scenario = tmp_path / "fault.json"
     scenario.write_text(json.dumps({"defaults": {"model": "actuator", "action": "override"},
                                     "events": HEALTHY + [{"time": 0.6, "variable": "stuck_e",
@@ -133,7 +128,8 @@ def test_run_and_compare_take_a_scenario(tmp_path, riser, fmus, capsys):
     assert np.all(a[10:, e] == a[10, e]) and not np.all(b[10:, e] == b[10, e])
     out = tmp_path / "compare"
     argv = ["compare", str(riser), "--stop", "1.2", "--scenario", str(scenario), "--no-plots",
-            "--swap", f"controller={fmus['afftc']}", "--swap", f"controller={fmus['pd']}",
+            "--swap", f"controller={built_fmus['afftc']}",
+            "--swap", f"controller={built_fmus['pd']}",
             "--out", str(out)]
     assert main(argv) == 0, capsys.readouterr().err
     for variant in ("afftc", "pd"):

@@ -57,6 +57,7 @@ from .timeline import step_index, steps_before
 ACTIONS = ("override",)
 _EVENT_KEYS = ("time", "model", "variable", "action", "value")
 _TOP_KEYS = ("description", "defaults", "events", "end")
+_DEFAULT_KEYS = ("model", "variable", "action")
 
 
 @dataclass(frozen=True)
@@ -105,17 +106,15 @@ def parse_scenario(data, origin: str = "scenario") -> Scenario:
     if not isinstance(data, dict):
         raise UserError(f"{origin}: a scenario is a JSON object with 'events', not "
                         f"{type(data).__name__}")
-    for key in data:
-        if key not in _TOP_KEYS:
-            raise UserError(f"{origin}: unknown key {key!r} (a scenario has "
-                            f"{', '.join(_TOP_KEYS)})")
+    key = _unknown_key(data, _TOP_KEYS)
+    if key is not None:
+        raise UserError(f"{origin}: unknown key {key!r} (a scenario has {', '.join(_TOP_KEYS)})")
     defaults = data.get("defaults", {})
     if not isinstance(defaults, dict):
         raise UserError(f"{origin}: 'defaults' must be an object")
-    for key in defaults:
-        if key not in ("model", "variable", "action"):
-            raise UserError(f"{origin}: unknown key {key!r} in 'defaults' "
-                            f"(model, variable, action)")
+    key = _unknown_key(defaults, _DEFAULT_KEYS)
+    if key is not None:
+        raise UserError(f"{origin}: unknown key {key!r} in 'defaults' ({', '.join(_DEFAULT_KEYS)})")
     events = data.get("events")
     if not isinstance(events, list):
         raise UserError(f"{origin}: 'events' must be a list of events")
@@ -141,15 +140,14 @@ def _change(event, number: int, defaults: dict, origin: str) -> Change:
     if not isinstance(event, dict):
         raise UserError(f"{where}: an event is an object with time, model, variable, "
                         f"action and value")
-    for key in event:
-        if key not in _EVENT_KEYS:
-            raise UserError(f"{where}: unknown key {key!r} (an event has "
-                            f"{', '.join(_EVENT_KEYS)})")
+    key = _unknown_key(event, _EVENT_KEYS)
+    if key is not None:
+        raise UserError(f"{where}: unknown key {key!r} (an event has {', '.join(_EVENT_KEYS)})")
     if "time" not in event:
         raise UserError(f"{where}: no 'time'")
     time = _time(event["time"], where)
     fields = {}
-    for key in ("model", "variable", "action"):
+    for key in _DEFAULT_KEYS:
         value = event.get(key, defaults.get(key))
         if value is None:
             raise UserError(f"{where}: no '{key}' (give it in the event or in 'defaults')")
@@ -168,6 +166,11 @@ def _change(event, number: int, defaults: dict, origin: str) -> Change:
     if _is_number(value) and not math.isfinite(float(value)):
         raise UserError(f"{where}: value {value!r} is not a finite number")
     return Change(time, fields["model"], fields["variable"], value, number)
+
+
+def _unknown_key(mapping: dict, allowed: tuple[str, ...]):
+    """The first key of ``mapping`` that is not ``allowed``, or None."""
+    return next((key for key in mapping if key not in allowed), None)
 
 
 def read_scenario(path: Path | str) -> Scenario:

@@ -57,8 +57,16 @@ INSTALL_HINT = ("install the sweeps extra (pip install 'riser-cosim[sweeps]'), o
 
 # -- axes and cases ---------------------------------------------------------------------
 
+class _Axis:
+    """What every axis has: ``component``, ``name`` and the option ``text`` it came from."""
+
+    @property
+    def key(self) -> str:
+        return f"{self.component}.{self.name}"
+
+
 @dataclass(frozen=True)
-class GridAxis:
+class GridAxis(_Axis):
     """``component.name=v1,v2,...``: the values as given (the FMU's type decides)."""
 
     component: str
@@ -66,13 +74,9 @@ class GridAxis:
     values: tuple[str, ...]
     text: str
 
-    @property
-    def key(self) -> str:
-        return f"{self.component}.{self.name}"
-
 
 @dataclass(frozen=True)
-class RangeAxis:
+class RangeAxis(_Axis):
     """``component.name=lo:hi``: a Real parameter drawn uniformly in [lo, hi)."""
 
     component: str
@@ -80,10 +84,6 @@ class RangeAxis:
     low: float
     high: float
     text: str
-
-    @property
-    def key(self) -> str:
-        return f"{self.component}.{self.name}"
 
 
 @dataclass(frozen=True)

@@ -8,32 +8,24 @@ import signal
 import time
 import warnings
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
-from pythonfmu_compat import keep_class_namespace
+from integrator import integrator
+from pythonfmu import Fmi2Causality, Fmi2Variability, Integer, Real
 
 
-class flaky(Fmi2Slave):  # noqa: N801 (the class name is the FMI model identifier)
+class flaky(integrator):  # noqa: N801 (the class name is the FMI model identifier)
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        keep_class_namespace(type(self))  # a pythonfmu 0.7.0 fault
-        self.x0 = 1.0
         self.at = 1.0
         self.mode = 0
-        self.u = 0.0
-        self.y = 0.0
-        self.register_variable(Real("x0", causality=Fmi2Causality.parameter,
-                                    variability=Fmi2Variability.fixed))
         self.register_variable(Real("at", causality=Fmi2Causality.parameter,
                                     variability=Fmi2Variability.fixed))
         self.register_variable(Integer("mode", causality=Fmi2Causality.parameter,
                                        variability=Fmi2Variability.fixed))
-        self.register_variable(Real("u", causality=Fmi2Causality.input))
-        self.register_variable(Real("y", causality=Fmi2Causality.output))
 
     def exit_initialization_mode(self):
         if self.x0 < 0:
             raise ValueError("parameter 'x0' = %r: must be >= 0" % self.x0)
-        self.y = self.x0
+        super().exit_initialization_mode()
 
     def do_step(self, current_time, step_size):
         if current_time >= self.at - 1e-12:
@@ -48,5 +40,4 @@ class flaky(Fmi2Slave):  # noqa: N801 (the class name is the FMI model identifie
             if self.mode == 4:  # Ctrl-C while the FMU's Python runs
                 os.kill(os.getpid(), signal.SIGINT)
                 time.sleep(1.0)
-        self.y = self.y + step_size * self.u
-        return True
+        return super().do_step(current_time, step_size)
