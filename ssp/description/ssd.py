@@ -15,7 +15,7 @@ Every problem is a :class:`ssp.errors.UserError` whose one-line message names th
 Component sources are resolved first relative to the folder of the .ssd (inside an .ssp
 archive that is where ``resources/`` lives) and then, by file name, in the fallback
 folders given by the caller (the command line passes the folder of built FMUs), so the
-loose ``ssp/riser.ssd`` runs straight from the repository.
+loose ``ssp/riser/riser.ssd`` runs straight from the repository.
 """
 from __future__ import annotations
 
