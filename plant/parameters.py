@@ -60,6 +60,8 @@ class RiserParameters:
     integrator: int = 0                      # 0: explicit velocity Verlet; 1: IMEX, the
     #                                          linear stiffness implicit (plant/README.md)
     implicit_step: float = 0.03              # largest internal step of the IMEX integrator, s
+    kernel: int = 1                          # 1: the compiled kernel (plant/kernel.c),
+    #                                          0: the numpy reference (plant/README.md)
 
     def validate(self) -> None:
         """Raise ``ParameterError`` naming the first field that is not acceptable."""
@@ -71,6 +73,11 @@ class RiserParameters:
                 if not 2 <= value <= MAX_SEGMENTS:
                     raise ParameterError(f.name, value,
                                          f"must be an integer from 2 to {MAX_SEGMENTS}")
+                continue
+            if f.name == "kernel":
+                if isinstance(value, bool) or not isinstance(value, numbers.Integral) \
+                        or value not in KERNELS:
+                    raise ParameterError(f.name, value, "must be 0 (numpy) or 1 (compiled)")
                 continue
             if f.name == "integrator":
                 if isinstance(value, bool) or not isinstance(value, numbers.Integral) \
@@ -100,6 +107,10 @@ _POSITIVE = frozenset({"L", "rho", "T", "EA", "EI", "m", "water_density", "outer
 EXPLICIT, IMEX = 0, 1
 INTEGRATORS = {EXPLICIT: "explicit velocity Verlet", IMEX: "IMEX (implicit linear stiffness)"}
 
+#: Values of the ``kernel`` parameter.
+NUMPY_KERNEL, COMPILED_KERNEL = 0, 1
+KERNELS = {NUMPY_KERNEL: "numpy reference", COMPILED_KERNEL: "compiled C kernel"}
+
 _UNITS_AND_MEANING: dict[str, tuple[str, str]] = {
     "L": ("m", "riser length"),
     "rho": ("kg/m", "riser mass per unit length"),
@@ -127,6 +138,8 @@ _UNITS_AND_MEANING: dict[str, tuple[str, str]] = {
     "integrator": ("1", "time integrator: 0 = explicit velocity Verlet, 1 = IMEX (linear "
                    "stiffness implicit midpoint, nonlinear remainder explicit)"),
     "implicit_step": ("s", "largest internal step of the IMEX integrator (accuracy bound)"),
+    "kernel": ("1", "fast path: 1 = compiled C kernel (numpy if none can be loaded), "
+               "0 = numpy reference"),
 }
 
 #: (fmi_name, default, unit, description) for every plant parameter, in field order.

@@ -18,13 +18,17 @@ See plant/README.md.
 """
 from __future__ import annotations
 
+import ctypes
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from scipy.linalg import lapack
 
-from .parameters import IMEX, RiserParameters
+from .parameters import COMPILED_KERNEL, IMEX, RiserParameters
+
+import ckernel
 
 DIRECTIONS: tuple[str, ...] = ("d", "e", "f")
 
@@ -258,6 +262,16 @@ class RiserModel:
         self._out_map = self._output_map()
         self._ws = Workspace.allocate(p, n, self._imex)
         self._factors: dict[float, tuple] = {}
+        #: why the compiled kernel was asked for but is not used ("" when it is, or when
+        #: the numpy path was chosen); an FMU logs it once
+        self.kernel_note = ""
+        self._native: _NativePlant | None = None
+        if p.kernel == COMPILED_KERNEL:
+            lib, why = ckernel.load(KERNEL_SOURCE)
+            if lib is None:
+                self.kernel_note = f"compiled plant kernel unavailable ({why}); using numpy"
+            else:
+                self._native = _NativePlant(self, lib)
         self._set_half_dt(0.5 * self.dt_internal)
 
         self.t = 0.0
@@ -358,6 +372,8 @@ class RiserModel:
         self._gamma_v = self._acc_scale_tip * self._gamma_gain
         self._gamma_implicit = 1.0 / (1.0 - self._gamma_v)
         self._drag_half = half_dt * self._drag_acc
+        if self._native is not None:
+            self._native.set_half_dt(self)
 
     # ------------------------------------------------------------------ IMEX parts
     def linear_stiffness(self) -> tuple[np.ndarray, np.ndarray]:
@@ -538,6 +554,9 @@ class RiserModel:
         """dt/2 times the accelerations that depend on (q, t) only, into ``self._ws.acc``: the
         conservative forces and, at the tip, the control force u (held over the step),
         Theta and the position/time part of Gamma."""
+        if self._native is not None:
+            self._native.position_acc(self.t, self._u)
+            return
         ws = self._ws
         if self._imex:
             self._remainder()
@@ -640,8 +659,23 @@ class RiserModel:
             raise ValueError(f"step size 'step' = {h!r}: must be finite and positive")
         u = _force_list(force)
         n_sub, dt = self._internal_step(h)
-        self._hold(u, dt)
-        self._advance(n_sub, dt, h)
+        if self._native is None:
+            self._hold(u, dt)
+            self._advance(n_sub, dt, h)
+            return
+        if 0.5 * dt != self._half_dt:
+            self._u = u
+            self._set_half_dt(0.5 * dt)
+            self._position_acc()
+        else:
+            self._native.hold(self._native.address, *u)
+            self._u = u
+        t0 = self.t
+        failed = self._native.advance(self._native.address, n_sub, dt, t0)
+        if failed:
+            self.t = t0 + failed * dt
+            raise DivergenceError(self.t)
+        self.t = t0 + h
 
     def _internal_step(self, h: float) -> tuple[int, float]:
         """(n_sub, dt): the fewest equal internal steps of h within the stability (and,
@@ -762,9 +796,127 @@ class RiserModel:
         """Deflections at z_k = k L / 10, k = 0..10, linearly interpolated; shape (3, 11)."""
         return self._ws.q @ self._out_map[:, 2:]
 
-    def outputs(self) -> np.ndarray:
-        """All outputs as one new float64 vector in the order of OUTPUT_NAMES (49)."""
+    @property
+    def kernel_in_use(self) -> str:
+        """"compiled" or "numpy": the fast path this model runs."""
+        return "numpy" if self._native is None else "compiled"
+
+    def outputs(self, out: np.ndarray | None = None) -> np.ndarray:
+        """All outputs in the order of OUTPUT_NAMES (49): a new float64 vector, or
+        written into ``out`` and returned."""
+        if self._native is not None:
+            values = self._native.outputs()
+            if out is None:
+                return values.copy()
+            out[:] = values
+            return out
+        if out is not None:
+            out[:] = self.outputs()
+            return out
         np.matmul(self._ws.x, self._out_map, out=self._ws.out_lin)
         np.max(np.abs(self._ws.q), axis=1, out=self._ws.out_max)
         self._ws.outbuf[-1] = self.energy()
         return self._ws.outbuf[self._ws.out_src]
+
+
+# ---------------------------------------------------------------------- compiled kernel
+#: The C source of the compiled fast path; its library is found or built by ckernel.
+KERNEL_SOURCE = Path(__file__).resolve().parent / "kernel.c"
+
+_P = ctypes.POINTER(ctypes.c_double)
+
+
+class _PlantContext(ctypes.Structure):
+    """Mirror of ``plant_ctx`` in plant/kernel.c (same order, same types)."""
+
+    _fields_ = [(name, ctypes.c_long) for name in
+                ("n", "m", "imex", "gamma_on", "drag_static", "drag_kick")] \
+        + [(name, ctypes.c_double) for name in
+           ("T", "EA", "EI", "dz", "inv_dz", "coef_f2", "coef_f3", "coef_nl", "mu",
+            "relative", "cur_osc", "cur_period", "heading0", "heading1",
+            "half_dt", "acc_scale_tip", "flow_scale")] \
+        + [(name, ctypes.c_double * 3) for name in
+           ("gamma_gain", "gamma_v", "gamma_implicit", "u")] \
+        + [(name, _P) for name in
+           ("x", "dl", "sq", "tau", "ten", "seg", "kap", "kap_mask", "shear", "acc",
+            "acc_scale", "current_mean", "drag_half", "w", "wrel", "v_pred", "speed",
+            "mass3", "mid", "fac_de", "fac_d", "fac_e")] \
+        + [("st_index", ctypes.POINTER(ctypes.c_long)), ("st_weight", _P), ("out", _P)]
+
+
+def _ptr(array: np.ndarray):
+    """A double pointer to a C-contiguous float64 array (which must outlive its use)."""
+    if array.dtype != np.float64 or not array.flags.c_contiguous:
+        raise ValueError("kernel buffers must be C-contiguous float64 arrays")
+    return array.ctypes.data_as(_P)
+
+
+class _NativePlant:
+    """The compiled fast path of one RiserModel: a ``plant_ctx`` pointing at the model's
+    own Workspace buffers, so that everything read from them in Python (energy, tip loads,
+    the IMEX step limit) stays valid. Calls: position_acc, hold + advance, outputs."""
+
+    def __init__(self, model: "RiserModel", lib) -> None:
+        p, ws, n = model.params, model._ws, model._n
+        self.lib = lib
+        for name, restype in (("plant_position_acc", None), ("plant_hold", None),
+                              ("plant_advance", ctypes.c_long), ("plant_outputs", None)):
+            getattr(lib, name).restype = restype
+        lib.plant_position_acc.argtypes = [ctypes.c_void_p, ctypes.c_double]
+        lib.plant_hold.argtypes = [ctypes.c_void_p] + [ctypes.c_double] * 3
+        lib.plant_advance.argtypes = [ctypes.c_void_p, ctypes.c_long, ctypes.c_double,
+                                      ctypes.c_double]
+        lib.plant_outputs.argtypes = [ctypes.c_void_p]
+        self.ctx = c = _PlantContext()
+        self.address = ctypes.addressof(c)
+        self.out = np.zeros(N_OUTPUTS)
+        z_st = np.linspace(0.0, p.L, N_STATIONS)
+        self.st_index = np.minimum((z_st / model._dz).astype(int), n - 1).astype(np.int_)
+        self.st_weight = (z_st - model.z[self.st_index]) / model._dz
+        self.current_mean = np.ascontiguousarray(model._current_mean)
+        c.n, c.m, c.imex = n, n + 1, int(model._imex)
+        c.gamma_on, c.drag_static, c.drag_kick = (int(model._gamma_on), int(model._drag_static),
+                                                  int(model._drag_kick))
+        c.T, c.EA, c.EI, c.dz, c.inv_dz = p.T, p.EA, p.EI, model._dz, 1.0 / model._dz
+        c.coef_f2, c.coef_f3 = float(ws.coef_f[2]), float(ws.coef_f[3])
+        c.coef_nl, c.mu, c.relative = ws.coef_nl, p.model_uncertainty, model._relative
+        c.cur_osc, c.cur_period = p.current_oscillation, p.current_period
+        c.heading0, c.heading1 = model._heading
+        c.gamma_gain[:] = model._gamma_list
+        for name, array in (("x", ws.x), ("dl", ws.dl), ("sq", ws.sq), ("tau", ws.tau),
+                            ("ten", ws.ten), ("seg", ws.seg), ("kap", ws.kap),
+                            ("kap_mask", ws.kap_mask), ("shear", ws.shear), ("acc", ws.acc),
+                            ("current_mean", self.current_mean), ("w", ws.w),
+                            ("wrel", ws.wrel), ("v_pred", ws.v_pred), ("speed", ws.speed),
+                            ("mass3", model._mass3), ("mid", ws.mid), ("st_weight", self.st_weight),
+                            ("out", self.out)):
+            setattr(c, name, _ptr(array))
+        c.st_index = self.st_index.ctypes.data_as(ctypes.POINTER(ctypes.c_long))
+        self._keep: tuple = ()
+        self.advance = lib.plant_advance
+        self.hold = lib.plant_hold
+        self._outputs = lib.plant_outputs
+
+    def set_half_dt(self, model: "RiserModel") -> None:
+        """The dt-dependent scales and (IMEX) factors after RiserModel._set_half_dt."""
+        c = self.ctx
+        c.half_dt = model._half_dt
+        c.acc_scale_tip = model._acc_scale_tip
+        c.flow_scale = 2.0 / model._half_dt
+        c.gamma_v[:] = model._gamma_v.tolist()
+        c.gamma_implicit[:] = model._gamma_implicit.tolist()
+        keep = [model._acc_scale, np.ascontiguousarray(model._drag_half)]
+        c.acc_scale, c.drag_half = _ptr(keep[0]), _ptr(keep[1])
+        if model._imex:
+            fac_de, fac_d, fac_e = (np.ascontiguousarray(a, dtype=float) for a in model._factor)
+            keep += [fac_de, fac_d, fac_e]
+            c.fac_de, c.fac_d, c.fac_e = _ptr(fac_de), _ptr(fac_d), _ptr(fac_e)
+        self._keep = tuple(keep)
+
+    def position_acc(self, t: float, u: list[float]) -> None:
+        self.ctx.u[:] = u
+        self.lib.plant_position_acc(self.address, t)
+
+    def outputs(self) -> np.ndarray:
+        self._outputs(self.address)
+        return self.out
