@@ -12,11 +12,19 @@ All operations are elementwise over the directions d, e, f.
 """
 from __future__ import annotations
 
+import ctypes
+from pathlib import Path
+
 import numpy as np
 from numpy.typing import ArrayLike
 
+import ckernel
+
 from .backlash import play
-from .parameters import DIRECTIONS, ActuatorParameters
+from .parameters import DIRECTIONS, ActuatorParameters, fields
+
+#: The C source of the compiled step; its library is found or built by ckernel.
+KERNEL_SOURCE = Path(__file__).resolve().parent / "kernel.c"
 
 
 _NEVER = np.zeros(len(DIRECTIONS), dtype=bool)   # the latched mask with the fault off
@@ -55,8 +63,17 @@ class Actuator:
     later stuck_start) lets the output follow them again from the next step.
     """
 
-    def __init__(self, params: ActuatorParameters | None = None) -> None:
+    def __init__(self, params: ActuatorParameters | None = None, kernel: bool = False) -> None:
         self._params = ActuatorParameters() if params is None else params
+        #: why the compiled kernel was asked for but is not used ("" otherwise)
+        self.kernel_note = ""
+        self._native: _NativeActuator | None = None
+        if kernel:
+            lib, why = ckernel.load(KERNEL_SOURCE)
+            if lib is None:
+                self.kernel_note = f"compiled actuator kernel unavailable ({why}); using numpy"
+            else:
+                self._native = _NativeActuator(lib)
         # _decay holds exp(-h / T) for the step size _decay_h and the time constants
         # _decay_T (the parameters' read-only array itself, replaced with the parameters)
         self._decay_h, self._decay_T = np.nan, None
@@ -76,17 +93,28 @@ class Actuator:
     @property
     def force(self) -> np.ndarray:
         """u per direction at time t, N (a copy)."""
+        if self._native is not None and self._native.holds_state:
+            return self._native.force.copy()
         return self._force.copy()
 
     @property
     def backlash(self) -> np.ndarray:
         """b, the backlash output before faults, per direction at time t, N (a copy)."""
+        if self._native is not None and self._native.holds_state:
+            return self._native.b.copy()
         return self._b.copy()
 
     @property
     def t(self) -> float:
         """Time of the last communication point, s."""
+        if self._native is not None and self._native.holds_state:
+            return self._native.ctx.t
         return self._t
+
+    @property
+    def kernel_in_use(self) -> str:
+        """"compiled" or "numpy": the fast path this actuator runs."""
+        return "numpy" if self._native is None else "compiled"
 
     @property
     def params(self) -> ActuatorParameters:
@@ -97,9 +125,13 @@ class Actuator:
         """Use new parameters from the next step on (states b and lag are kept)."""
         if not isinstance(params, ActuatorParameters):
             raise TypeError(f"params must be ActuatorParameters, not {type(params).__name__}")
+        if self._native is not None:
+            self._native.pull(self)
         self._params = params
         self._note_switches()
         self._frozen, self._latched = self._stuck(self._force, self._t)
+        if self._native is not None:
+            self._native.push(self)
 
     def reset(self, t0: float = 0.0, command: ArrayLike = (0.0, 0.0, 0.0)) -> None:
         """Start at time t0 with the command held since long before.
@@ -117,6 +149,8 @@ class Actuator:
         self._latched = np.zeros(len(DIRECTIONS), dtype=bool)
         self._frozen = np.zeros(len(DIRECTIONS))
         self._commit(t0, b, x)
+        if self._native is not None:
+            self._native.push(self)
 
     def step(self, command: ArrayLike, h: float, *, t_start: float | None = None) -> None:
         """Advance over [t, t + h] with ``command`` held; outputs are then those at t + h.
@@ -128,9 +162,12 @@ class Actuator:
         h = float(h)
         if not (np.isfinite(h) and h > 0):
             raise ValueError(f"step: communication step h = {h!r}: must be positive and finite")
-        t = self._t if t_start is None else float(t_start)
+        t = self.t if t_start is None else float(t_start)
         if not np.isfinite(t):
             raise ValueError(f"step: t_start = {t!r}: must be finite")
+        if self._native is not None:
+            self._native.step(command, t, h)
+            return
         w = _as_command(command)
         p = self._params
         t_new = t + h
@@ -189,3 +226,65 @@ class Actuator:
                              f"(command too large for the parameters?)")
         self._t, self._b, self._x = t, b, x
         self._frozen, self._latched, self._force = frozen, latched, force
+
+
+class _ActuatorContext(ctypes.Structure):
+    """Mirror of ``actuator_ctx`` in actuator/kernel.c."""
+
+    _fields_ = [(name, ctypes.c_double * 3) for name in fields()] \
+        + [("decay_h", ctypes.c_double), ("decay", ctypes.c_double * 3),
+           ("t", ctypes.c_double)] \
+        + [(name, ctypes.c_double * 3) for name in
+           ("b", "x", "frozen", "latched", "force", "command")]
+
+
+class _NativeActuator:
+    """The compiled step of one Actuator. After a compiled step the state lives in the
+    context (``holds_state``); ``pull`` copies it back before a numpy method changes it and
+    ``push`` copies the result in."""
+
+    def __init__(self, lib) -> None:
+        lib.actuator_step.restype = ctypes.c_long
+        lib.actuator_step.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double]
+        self.call = lib.actuator_step
+        self.ctx = c = _ActuatorContext()
+        self.address = ctypes.addressof(c)
+        self.view = {name: np.ctypeslib.as_array(getattr(c, name))
+                     for name in ("b", "x", "frozen", "latched", "force", "command")}
+        self.b, self.force, self.command = self.view["b"], self.view["force"], self.view["command"]
+        self.holds_state = False
+
+    def push(self, act: "Actuator") -> None:
+        c, p = self.ctx, act._params
+        for name in fields():
+            getattr(c, name)[:] = getattr(p, name).tolist()
+        c.decay_h = float("nan")
+        c.t = act._t
+        for name in ("b", "x", "frozen", "force"):
+            self.view[name][:] = getattr(act, "_" + name)
+        self.view["latched"][:] = act._latched
+        self.holds_state = False
+
+    def pull(self, act: "Actuator") -> None:
+        if not self.holds_state:
+            return
+        act._t = self.ctx.t
+        for name in ("b", "x", "frozen", "force"):
+            setattr(act, "_" + name, self.view[name].copy())
+        act._latched = self.view["latched"] != 0.0
+        self.holds_state = False
+
+    def step(self, command, t: float, h: float) -> None:
+        try:
+            self.command[:] = command
+        except (TypeError, ValueError):
+            _as_command(command)     # raises its error
+            raise
+        bad = self.call(self.address, t, h)
+        if bad:
+            if bad > 10:
+                _as_command(self.command)   # raises naming the non-finite command
+            k = bad - 1
+            raise ValueError(f"force_{DIRECTIONS[k]}: not finite "
+                             f"(command too large for the parameters?)")
+        self.holds_state = True

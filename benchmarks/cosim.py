@@ -67,7 +67,7 @@ def in_process_cores(sim: Simulation):
 
     values = {name: {v.name: value for v, value in sim.plan[name]} for name in sim.units}
     plant_values = dict(values["plant"])
-    for name in ("n_segments", "integrator"):
+    for name in ("n_segments", "integrator", "kernel"):
         if name in plant_values:
             plant_values[name] = int(plant_values[name])
     plant = RiserModel(RiserParameters(**plant_values))

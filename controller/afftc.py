@@ -12,15 +12,19 @@ law through the box projection of eq. (40).
 """
 from __future__ import annotations
 
+import ctypes
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Mapping
 
 import numpy as np
 
+import ckernel
+
 from .backlash_inverse import NoInverse, NonsmoothInverse, SmoothInverse
 from .fuzzy import fuzzy_basis_of_sum
-from .interface import BackwardDifference, Measurements, MONITOR_NAMES
+from .interface import MEASUREMENT_NAMES, MONITOR_NAMES, BackwardDifference, Measurements
 from .parameters import per_direction
 
 # r(t) = exp(-r_decay t) is floored here: exp(-700) is a normal double, so a very long run
@@ -117,8 +121,17 @@ def _adaptive_rates(g: AfftcGains, state: dict, s, y, w, gr, gl, four_iota_eps_s
 class AfftcController:
     """The AFFTC law with a choice of backlash inverse (smooth = the paper's)."""
 
-    def __init__(self, gains: AfftcGains, inverse: str = "smooth"):
+    def __init__(self, gains: AfftcGains, inverse: str = "smooth", kernel: bool = False):
         self.gains = gains
+        #: why the compiled kernel was asked for but is not used ("" otherwise)
+        self.kernel_note = ""
+        self._native: _NativeAfftc | None = None
+        if kernel:
+            lib, why = ckernel.load(KERNEL_SOURCE)
+            if lib is None:
+                self.kernel_note = f"compiled controller kernel unavailable ({why}); using numpy"
+            else:
+                self._native = _NativeAfftc(lib, gains, inverse)
         if inverse == "smooth":
             self.inverse = SmoothInverse(gains.p)
         elif inverse == "nonsmooth":
@@ -147,8 +160,18 @@ class AfftcController:
         self.pi = np.zeros(3)
         self.pi_rate = np.zeros(3)
         self.s = np.zeros(3)
+        if self._native is not None:
+            self._native.reset(self)
+
+    @property
+    def kernel_in_use(self) -> str:
+        """"compiled" or "numpy": the fast path this controller runs."""
+        return "numpy" if self._native is None else "compiled"
 
     def step(self, t: float, h: float, meas: np.ndarray) -> None:
+        if self._native is not None:
+            self._native.step(self, t, h, meas)
+            return
         g, st = self.gains, self.state
         pos, vel, slope, slope_rate = self.sensors.update(t, meas)
         s = vel + g.c_pi_length * slope                                   # s_j
@@ -170,9 +193,89 @@ class AfftcController:
         self.command, self.pi, self.pi_rate, self.s = w, pi, pi_rate, s
 
     def monitors(self) -> np.ndarray:
+        if self._native is not None:
+            return self._native.out[3:].copy()
         st = self.state
         out = np.concatenate([self.pi, self.pi_rate, self.s, st["lambda_hat"],
                               st["theta_hat"][:, 0], st["theta_hat"][:, 1],
                               st["theta_hat"][:, 2], st["sigma_hat"], st["q_hat"]])
         assert out.size == len(MONITOR_NAMES)
         return out
+
+
+# ---------------------------------------------------------------------- compiled kernel
+#: The C source of the compiled AFFTC step; its library is found or built by ckernel.
+KERNEL_SOURCE = Path(__file__).resolve().parent / "kernel.c"
+
+_INVERSES = {"smooth": 0, "nonsmooth": 1, "none": 2}
+
+
+class _AfftcContext(ctypes.Structure):
+    """Mirror of ``afftc_ctx`` in controller/kernel.c."""
+
+    _fields_ = [(name, ctypes.c_long) for name in
+                ("inverse", "differentiate", "have_t_prev", "have_pi_prev")] \
+        + [(name, ctypes.c_double) for name in ("c_pi_length", "mass_c_pi_length", "r_decay")] \
+        + [(name, ctypes.c_double * 3) for name in
+           ("two_k", "z", "epsilon", "delta", "gamma", "gamma_sigma", "four_iota", "p",
+            "limit")] \
+        + [(name, ctypes.c_double * 9) for name in ("theta_min", "theta_max")] \
+        + [("lambda_hat", ctypes.c_double * 3), ("theta_hat", ctypes.c_double * 9),
+           ("sigma_hat", ctypes.c_double * 3), ("q_hat", ctypes.c_double * 3),
+           ("t_prev", ctypes.c_double), ("pos_prev", ctypes.c_double * 3),
+           ("slope_prev", ctypes.c_double * 3), ("pi_t_prev", ctypes.c_double),
+           ("pi_prev", ctypes.c_double * 3), ("gr_prev", ctypes.c_double * 3),
+           ("meas", ctypes.c_double * 12), ("out", ctypes.c_double * 30)]
+
+
+class _NativeAfftc:
+    """The compiled step of one AfftcController; its state lives in the C context, and
+    ``reset``/``step`` copy it to the controller's numpy attributes."""
+
+    def __init__(self, lib, g: AfftcGains, inverse: str) -> None:
+        lib.afftc_step.restype = ctypes.c_long
+        lib.afftc_step.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double]
+        self.call = lib.afftc_step
+        self.ctx = c = _AfftcContext()
+        self.address = ctypes.addressof(c)
+        c.inverse, c.differentiate = _INVERSES[inverse], int(g.differentiate)
+        c.c_pi_length, c.mass_c_pi_length, c.r_decay = (g.c_pi_length, g.mass_c_pi_length,
+                                                        g.r_decay)
+        for name, value in (("two_k", g.two_k), ("z", g.z), ("epsilon", g.epsilon),
+                            ("delta", g.delta), ("gamma", g.gamma),
+                            ("gamma_sigma", g.gamma_sigma), ("four_iota", g.four_iota),
+                            ("p", g.p), ("limit", 40.0 / np.asarray(g.p, dtype=float)),
+                            ("theta_min", g.theta_min), ("theta_max", g.theta_max)):
+            getattr(c, name)[:] = np.asarray(value, dtype=float).ravel().tolist()
+        self.meas = np.ctypeslib.as_array(c.meas)
+        self.out = np.ctypeslib.as_array(c.out)
+        # the estimates as numpy views of the context: ctl.state holds these
+        self.views = {"lambda_hat": np.ctypeslib.as_array(c.lambda_hat),
+                      "theta_hat": np.ctypeslib.as_array(c.theta_hat).reshape(3, 3),
+                      "sigma_hat": np.ctypeslib.as_array(c.sigma_hat),
+                      "q_hat": np.ctypeslib.as_array(c.q_hat)}
+
+    def reset(self, ctl: "AfftcController") -> None:
+        c = self.ctx
+        c.have_t_prev = c.have_pi_prev = 0
+        c.gr_prev[:] = [0.5, 0.5, 0.5]
+        self.out[:] = 0.0
+        self._adopt(ctl.state)
+
+    def _adopt(self, state: dict) -> None:
+        """Make ``state``'s entries the context's views (copying values set from outside)."""
+        for key, view in self.views.items():
+            if state[key] is not view:
+                view[...] = state[key]
+                state[key] = view
+
+    def step(self, ctl: "AfftcController", t: float, h: float, meas) -> None:
+        self._adopt(ctl.state)
+        self.meas[:] = meas
+        bad = self.call(self.address, t, h)
+        if bad:
+            raise ValueError(f"non-finite measurement at t = {t!r}: "
+                             f"{MEASUREMENT_NAMES[bad - 1]}")
+        out = self.out
+        ctl.command, ctl.pi, ctl.pi_rate, ctl.s = (out[0:3].copy(), out[3:6].copy(),
+                                                   out[6:9].copy(), out[9:12].copy())

@@ -80,6 +80,9 @@ _SCALAR = [
     ("differentiate", 0.0, "1",
      "Remark 5: 1 = backward-difference tip position and slope for the rates, "
      "0 = use the plant's tip_vel and tip_slope_rate", "flag"),
+    ("kernel", 1.0, "1",
+     "fast path of the AFFTC variants: 1 = compiled C kernel (numpy if none can be "
+     "loaded), 0 = numpy reference", "flag"),
 ]
 
 #: (fmi_name, default, unit, description), one row per FMI parameter.

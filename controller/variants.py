@@ -32,4 +32,5 @@ def make_controller(variant: str, params: Mapping[str, float] | None = None) -> 
                             v["c_pi"], v["riser_length"], differentiate)
     if variant == "none":
         return ZeroController(v["c_pi"], v["riser_length"], differentiate)
-    return AfftcController(AfftcGains.from_values(v), VARIANTS[variant])
+    return AfftcController(AfftcGains.from_values(v), VARIANTS[variant],
+                           kernel=bool(v["kernel"]))

@@ -6,6 +6,8 @@ VARIABLES = (
     # every actuator parameter is tunable: a scenario may start a fault mid-run
     *(Variable(name, "parameter", default, unit, text, tunable=True)
       for name, default, unit, text in PARAMETER_TABLE),
+    Variable("kernel", "parameter", 1, "1", "fast path: 1 = compiled C kernel (numpy if none "
+             "can be loaded), 0 = numpy reference", integer=True),
     *(Variable(f"command_{j}", "input", 0.0, "N", f"command w from the controller, direction {j}")
       for j in DIRECTIONS),
     *(Variable(f"force_{j}", "output", 0.0, "N", f"force u applied to the vessel, direction {j}")
@@ -23,12 +25,17 @@ class hydraulic_actuator(TableSlave):  # noqa: N801 (the class name is the FMI m
     MODEL_DESCRIPTION = "hydraulic actuator: backlash (eq. 8), faults (eq. 16), lag, saturation"
 
     def start_core(self):
-        self.core = Actuator(ActuatorParameters.from_flat(self.parameters))
+        self.core = Actuator(self._actuator_parameters(), kernel=self.parameters["kernel"] == 1)
+        self.note_kernel(self.core)
         self.core.reset(self.start_time, self.inputs)
         self._publish()
 
     def retune_core(self):
-        self.core.set_parameters(ActuatorParameters.from_flat(self.parameters))
+        self.core.set_parameters(self._actuator_parameters())
+
+    def _actuator_parameters(self):
+        return ActuatorParameters.from_flat(
+            {k: v for k, v in self.parameters.items() if k != "kernel"})
 
     def step_core(self, current_time, step_size):
         self.core.step(self.inputs, step_size, t_start=current_time)

@@ -23,6 +23,8 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
+import ckernel
+
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 REQUIREMENTS = "numpy>=1.24\nscipy>=1.10\n"
@@ -61,6 +63,35 @@ def sources(recipe: Recipe) -> list[Path]:
     """Every file whose change makes the FMU stale."""
     files = [HERE / f"{recipe.module}.py", *KIT, Path(__file__).resolve()]
     files += sorted((ROOT / recipe.package).rglob("*.py"))
+    files += kernel_sources(recipe)
+    return files
+
+
+def kernel_sources(recipe: Recipe) -> list[Path]:
+    """The C kernel of the recipe's core and the loader packed with it."""
+    kernel = ROOT / recipe.package / "kernel.c"
+    if not kernel.is_file():
+        return []
+    return [kernel, *sorted((ROOT / "ckernel").glob("*.py"))]
+
+
+def kernel_files(recipe: Recipe) -> list[Path]:
+    """Project files for the compiled kernel: the ``ckernel`` loader and, when the core's
+    ``kernel.c`` compiles here, its library (built into the package folder, which is packed
+    whole; or into the user cache, then packed flat into resources/, where the loader
+    looks too). Without a compiler the FMU runs numpy and says so in its log."""
+    kernel = ROOT / recipe.package / "kernel.c"
+    if not kernel.is_file():
+        return []
+    files = [ROOT / "ckernel"]
+    try:
+        library = ckernel.build_library(kernel)
+    except ckernel.KernelUnavailableError as error:
+        logging.getLogger(__name__).warning("%s: no compiled kernel packed (%s)",
+                                            recipe.file, error)
+        return files
+    if library.parent != kernel.parent:
+        files.append(library)
     return files
 
 
@@ -100,7 +131,8 @@ def build_one(name: str, dest: Path | None = None) -> Path:
         readme = ROOT / recipe.package / "README.md"
         if readme.is_file():
             shutil.copy2(readme, docs / "README.md")
-        project_files = [ROOT / recipe.package, tmp / "requirements.txt"]
+        project_files = [ROOT / recipe.package, tmp / "requirements.txt",
+                         *kernel_files(recipe)]
         if recipe.variant is None:
             script = HERE / f"{recipe.module}.py"
         else:

@@ -32,6 +32,7 @@ class ControllerSlave(TableSlave):
 
     def start_core(self):
         self.core = make_controller(self.VARIANT, self.parameters)
+        self.note_kernel(self.core)
         self.core.reset(self.start_time)
         self._publish()
 

@@ -20,16 +20,18 @@ class riser_plant(TableSlave):  # noqa: N801 (the class name is the FMI model id
 
     def start_core(self):
         self.model = RiserModel(self._riser_parameters())
+        self.note_kernel(self.model)
         self.model.reset(self.start_time)
-        self.outputs[:] = self.model.outputs()
+        self.model.outputs(self.outputs)
 
     def step_core(self, current_time, step_size):
         self.model.step(self.inputs, step_size)
-        self.outputs[:] = self.model.outputs()
+        self.model.outputs(self.outputs)
 
     def _riser_parameters(self):
         values = {n: v for n, v in self.parameters.items()}
-        values["n_segments"] = int(values["n_segments"])
+        for name in ("n_segments", "integrator", "kernel"):
+            values[name] = int(values[name])
         params = RiserParameters(**values)
         params.validate()
         return params

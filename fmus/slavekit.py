@@ -282,5 +282,11 @@ class TableSlave(Fmi2Slave):
     def step_core(self, current_time: float, step_size: float) -> None:
         raise NotImplementedError
 
+    def note_kernel(self, core) -> None:
+        """Log, once per instance, that a core asked for its compiled kernel runs numpy."""
+        note = getattr(core, "kernel_note", "")
+        if note:
+            self.log(f"{self.instance_name}: {note}", Fmi2Status.warning)
+
     def retune_core(self) -> None:
         """Apply tunable parameters changed between steps (default: rebuild nothing)."""
