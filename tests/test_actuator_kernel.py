@@ -1,0 +1,46 @@
+"""The compiled actuator step (actuator/kernel.c) against the numpy reference path: the
+same operations per direction (only sin and exp are the C library's), equal to 1e-12
+relative with every stage switched on, across a parameter change mid-run."""
+import numpy as np
+import pytest
+
+import ckernel
+from actuator import Actuator, ActuatorParameters
+from actuator.hydraulic import KERNEL_SOURCE
+
+pytestmark = pytest.mark.skipif(ckernel.load(KERNEL_SOURCE)[0] is None,
+                                reason="no C compiler and no compiled actuator kernel")
+
+CASES = [
+    {},
+    {"lag_time_constant": 0.2},
+    {"lag_time_constant": (0.2, 0.0, 0.5), "force_limit": 3e5, "stuck": (1, 0, 1),
+     "stuck_start": 5.0},
+    {"effectiveness_start": 3.0, "fault_start": (1.0, 2.0, 50.0)},
+]
+
+
+@pytest.mark.parametrize("extra", CASES)
+def test_compiled_step_equals_numpy(extra):
+    p = ActuatorParameters(**extra)
+    pair = [Actuator(p, kernel=k) for k in (False, True)]
+    assert [a.kernel_in_use for a in pair] == ["numpy", "compiled"]
+    rng = np.random.default_rng(5)
+    for a in pair:
+        a.reset(0.0, [1e5, -1e5, 0.0])
+    for k in range(400):
+        w = rng.normal(size=3) * 5e5
+        for a in pair:
+            a.step(w, 0.06, t_start=0.06 * k)
+        if k == 200:
+            for a in pair:
+                a.set_parameters(p.updated({"stuck_f": 0.0, "effectiveness_d": 0.3}))
+        assert pair[1].t == pair[0].t
+        np.testing.assert_allclose(pair[1].force, pair[0].force, rtol=1e-12, atol=0.0)
+        np.testing.assert_allclose(pair[1].backlash, pair[0].backlash, rtol=1e-12, atol=0.0)
+
+
+def test_non_finite_command_is_named():
+    a = Actuator(kernel=True)
+    with pytest.raises(ValueError, match="command_e"):
+        a.step([0.0, np.inf, 0.0], 0.06)

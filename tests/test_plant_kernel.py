@@ -1,0 +1,82 @@
+"""The compiled plant kernel (plant/kernel.c) against the numpy reference path.
+
+From the same state, one communication step of the compiled path equals the numpy one to
+1e-12 relative (the largest state or output entry as the scale): the two differ only where
+numpy's BLAS forms EA eps = coef_f . dl, the output map and the energy sums in another order,
+and where the IMEX solves are written out instead of LAPACK's dpbtrs/dpttrs. Over a run
+the difference grows like rounding does, and is bounded here at 1e-9 relative after 30 s.
+"""
+import numpy as np
+import pytest
+
+import ckernel
+from plant import IMEX, DivergenceError, RiserModel, RiserParameters
+from plant.riser import KERNEL_SOURCE
+
+pytestmark = pytest.mark.skipif(ckernel.load(KERNEL_SOURCE)[0] is None,
+                                reason="no C compiler and no compiled plant kernel")
+
+CASES = [
+    {},
+    {"integrator": IMEX},
+    {"drag_relative_velocity": 1.0},
+    {"integrator": IMEX, "drag_relative_velocity": 0.5, "current_load": 2.0},
+    {"vessel_disturbance": 0.0, "model_uncertainty": 0.0, "current_load": 0.0},
+]
+
+
+def pair(n, **extra):
+    models = [RiserModel(RiserParameters(n_segments=n, kernel=k, **extra)) for k in (0, 1)]
+    assert [m.kernel_in_use for m in models] == ["numpy", "compiled"]
+    return models
+
+
+def relative(a, b):
+    return float(np.abs(a - b).max() / np.abs(a).max())
+
+
+@pytest.mark.parametrize("extra", CASES)
+@pytest.mark.parametrize("n", [2, 20, 37])
+def test_one_step_from_the_same_state(n, extra):
+    numpy_model, compiled = pair(n, **extra)
+    rng = np.random.default_rng(n)
+    q = numpy_model.q.copy()
+    q[:, 1:] += rng.normal(scale=0.5, size=(3, n))
+    v = rng.normal(scale=0.2, size=q.shape)
+    v[:, 0] = 0.0
+    for model in (numpy_model, compiled):
+        model.set_state(q=q, v=v, t=12.3)
+    force = [2e5, -1e5, 3e4]
+    for model in (numpy_model, compiled):
+        model.step(force, 0.06)
+    assert compiled.t == numpy_model.t
+    assert compiled.dt_last == numpy_model.dt_last
+    assert relative(numpy_model._ws.x, compiled._ws.x) <= 1e-12
+    assert relative(numpy_model.outputs(), compiled.outputs()) <= 1e-12
+    assert compiled.energy() == pytest.approx(numpy_model.energy(), rel=1e-12)
+
+
+@pytest.mark.parametrize("extra", CASES[:2])
+def test_a_run_stays_within_rounding(extra):
+    numpy_model, compiled = pair(20, **extra)
+    rng = np.random.default_rng(7)
+    for _ in range(500):
+        force = rng.normal(scale=1e5, size=3)
+        for model in (numpy_model, compiled):
+            model.step(force, 0.06)
+    assert relative(numpy_model._ws.x, compiled._ws.x) <= 1e-9
+    assert relative(numpy_model.outputs(), compiled.outputs()) <= 1e-9
+
+
+def test_divergence_is_reported_with_its_time():
+    model = RiserModel(RiserParameters(n_segments=10))
+    assert model.kernel_in_use == "compiled"
+    model.step([0.0, 0.0, 0.0], 0.06)
+    with pytest.raises(DivergenceError, match="non-finite") as caught:
+        model.step([1e308, 0.0, 0.0], 0.06)
+    assert 0.06 < caught.value.time <= 0.12
+
+
+def test_kernel_parameter_is_checked():
+    with pytest.raises(ValueError, match="kernel"):
+        RiserParameters(kernel=2).validate()
