@@ -259,8 +259,11 @@ class _NativeAfftc:
         c = self.ctx
         c.have_t_prev = c.have_pi_prev = 0
         c.gr_prev[:] = [0.5, 0.5, 0.5]
-        self.out[:] = 0.0
         self._adopt(ctl.state)
+        v, out = self.views, self.out         # the monitors of the initial estimates
+        out[:12] = 0.0
+        out[12:15], out[24:27], out[27:30] = v["lambda_hat"], v["sigma_hat"], v["q_hat"]
+        out[15:24] = v["theta_hat"].T.ravel()
 
     def _adopt(self, state: dict) -> None:
         """Make ``state``'s entries the context's views (copying values set from outside)."""

@@ -26,6 +26,7 @@ def test_compiled_step_equals_numpy(variant, differentiate):
     rng = np.random.default_rng(11)
     for c in pair:
         c.reset(0.0)
+    np.testing.assert_array_equal(pair[1].monitors(), pair[0].monitors())
     for k in range(400):
         meas = rng.normal(size=12) * SCALE
         for c in pair:
