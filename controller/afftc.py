@@ -7,8 +7,12 @@ Per direction j, with s_j = j_t + c_pi L j_z at the tip:
     pi_j = -q_hat_j Y_j                                                          eq. (24)
     w_j  = backlash inverse of pi_j                                              eq. (12)
 
-and the estimates advance by one forward-Euler step of eqs. (28)-(39) per call, the theta
-law through the box projection of eq. (40).
+and the estimates advance once per call over the step h, the theta law through the box
+projection of eq. (40): by forward Euler (the default), or with ``adaptive_integration = 1``
+by the exact solution of each law with its inputs (s, Y, nu) held over the step. Every law
+is linear with a constant leakage, dx/dt = a - lam x, so x(t + h) = x e^{-lam h} +
+(a / lam)(1 - e^{-lam h}); for theta the path of each component is monotone, so the
+projected solution is the unprojected one clipped to the box.
 """
 from __future__ import annotations
 
@@ -50,6 +54,7 @@ class AfftcGains:
     length: float
     mass: float
     differentiate: bool
+    exact_adaptation: bool = False
 
     def __post_init__(self) -> None:
         # products the law uses every step, formed once (the same values as inline)
@@ -74,6 +79,7 @@ class AfftcGains:
             q_init=per_direction(v, "q_hat_init"),
             c_pi=v["c_pi"], r_decay=v["r_decay"], length=v["riser_length"],
             mass=v["vessel_mass"], differentiate=bool(v["differentiate"]),
+            exact_adaptation=bool(v["adaptive_integration"]),
         )
 
 
@@ -112,6 +118,19 @@ def _adaptive_rates(g: AfftcGains, state: dict, s, y, w, gr, gl, four_iota_eps_s
     d_sigma = g.gamma_sigma * s - g.gamma_sigma * state["sigma_hat"]      # eqs. (34)-(36)
     d_q = g.gamma * s * y - state["q_hat"]                                # eqs. (37)-(39)
     return {"lambda_hat": d_lambda, "theta_hat": d_theta, "sigma_hat": d_sigma, "q_hat": d_q}
+
+
+def _leakages(g: AfftcGains) -> dict:
+    """The leakage rate lam of each adaptive law dx/dt = a - lam x, eqs. (28)-(39)."""
+    return {"lambda_hat": g.epsilon, "theta_hat": np.ones((3, 1)),
+            "sigma_hat": g.gamma_sigma, "q_hat": np.ones(3)}
+
+
+def _exact_step(state: dict, rates: dict, leakages: dict, h: float) -> dict:
+    """x(t + h) of dx/dt = a - lam x with a held: x + rate (1 - e^{-lam h}) / lam, where
+    rate = a - lam x is the right-hand side at t (the projection's zeros stay zeros)."""
+    return {key: state[key] + rate * (-np.expm1(-leakages[key] * h) / leakages[key])
+            for key, rate in rates.items()}
 
 
 class AfftcController:
@@ -164,8 +183,11 @@ class AfftcController:
         pi_rate = self.pi_rate_of(t, pi)
         w, gr, gl = self.inverse(pi, pi_rate, st["theta_hat"])           # eqs. (10)-(12)
         rates = _adaptive_rates(g, st, s, y, w, gr, gl, four_iota_eps_sq)
-        for key, rate in rates.items():                                   # forward Euler
-            st[key] = st[key] + h * rate
+        if g.exact_adaptation:
+            st.update(_exact_step(st, rates, _leakages(g), h))
+        else:
+            for key, rate in rates.items():                               # forward Euler
+                st[key] = st[key] + h * rate
         st["theta_hat"] = _clip(st["theta_hat"], g.theta_min, g.theta_max)    # eq. (40)
         self.command, self.pi, self.pi_rate, self.s = w, pi, pi_rate, s
 

@@ -80,6 +80,9 @@ _SCALAR = [
     ("differentiate", 0.0, "1",
      "Remark 5: 1 = backward-difference tip position and slope for the rates, "
      "0 = use the plant's tip_vel and tip_slope_rate", "flag"),
+    ("adaptive_integration", 0.0, "1",
+     "how the adaptive laws, eqs. (28)-(39), advance over a step: 0 = forward Euler, "
+     "1 = exact solution of each linear law with its inputs held over the step", "flag"),
 ]
 
 #: (fmi_name, default, unit, description), one row per FMI parameter.
