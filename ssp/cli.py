@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import warnings
 from pathlib import Path
@@ -17,6 +18,7 @@ from fmus.pythonfmu_compat import arm_exit_fix
 
 from .cosim import (Settings, Simulation, check_initialization, communication_points,
                     experiment_times, read_scenario, run_to_csv)
+from .cosim.files import write_text
 from .description import Override
 from .errors import UserError
 from .riser import builds, sweep
@@ -173,6 +175,52 @@ def _validate_parser(sub):
     _system_arguments(p, "check with this component FMU instead (repeatable)")
 
 
+def _paper_parser(sub):
+    p = sub.add_parser("paper", help="regenerate the paper reproduction (docs/paper.md)",
+                       description="Run every case of the paper reproduction (variants, "
+                                   "claims, sensitivity, tuned gains under faults) and "
+                                   "write paper.md, paper_data.json and the figures.")
+    p.add_argument("--out", metavar="DIR", help="folder of the document (default: docs/); "
+                                                "tuned gains are read from "
+                                                "DIR/tune_afftc.json and DIR/tune_pd.json")
+    p.add_argument("--workers", type=_count("--workers", minimum=0), metavar="N",
+                   help="worker processes of the local Dask cluster (default: one per "
+                        "CPU; 0: one by one in this process)")
+    p.add_argument("--no-build", action="store_true",
+                   help="do not build missing or stale FMUs of ours first")
+    p.add_argument("--no-plots", action="store_true", help="skip the figures")
+
+
+def _tune_parser(sub):
+    p = sub.add_parser("tune", help="tune controller parameters against an objective",
+                       description="Tune the named controller parameters with scipy's "
+                                   "differential evolution, each candidate a whole "
+                                   "co-simulation (in parallel on a Dask cluster, or here "
+                                   "with --workers 0). Objective terms: settling, "
+                                   "rms_force, chattering, peak_force or any metric column; "
+                                   "default settling + rms_force + chattering.")
+    _system_arguments(p, "replace a component's FMU (repeatable)")
+    _run_arguments(p)
+    p.add_argument("--controller", default="afftc",
+                   help="controller variant of ours to tune (afftc, pd, ...; default afftc)")
+    p.add_argument("--tune", action="append", default=[], metavar="NAME[,NAME...]=low:high",
+                   help="a tuned value set into every named controller parameter "
+                        "(repeatable; searched in log10 if the bounds are positive and a "
+                        "decade or more apart)")
+    p.add_argument("--objective", action="append", default=[], metavar="TERM[=WEIGHT]",
+                   help="an objective term and its weight (repeatable)")
+    p.add_argument("--maxiter", type=_count("--maxiter"), default=4,
+                   help="generations of differential evolution (default 4)")
+    p.add_argument("--popsize", type=_count("--popsize"), default=6,
+                   help="population per tuned variable (default 6)")
+    p.add_argument("--seed", type=_count("--seed", minimum=0), default=0)
+    p.add_argument("--workers", type=_count("--workers", minimum=0), metavar="N",
+                   help="worker processes of the local Dask cluster (default: one per "
+                        "CPU; 0: one by one in this process)")
+    p.add_argument("--out", metavar="FILE.json",
+                   help="result file (default: results/tune_<controller>.json)")
+
+
 def _host_env_parser(sub):
     sub.add_parser("host-env", help="print the environment for running our FMUs in "
                                     "non-Python hosts (fmus.hostenv)", add_help=False)
@@ -184,7 +232,7 @@ def make_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for add in (_build_parser, _run_parser, _compare_parser, _sweep_parser,
-                _validate_parser, _host_env_parser):
+                _validate_parser, _paper_parser, _tune_parser, _host_env_parser):
         add(sub)
     return parser
 
@@ -347,12 +395,86 @@ def cmd_validate(args) -> int:
     return 0
 
 
+def cmd_paper(args) -> int:
+    from .riser import paper  # the reproduction pulls in the cores; only this command
+
+    if args.workers != 0:
+        sweep.require_dask()
+    _, system = load(None, None, warn=_warn)
+    if not args.no_build:
+        system = builds.ensure_built(system, _say)
+    out_dir = Path(args.out) if args.out else Path("docs")
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UserError(f"--out {out_dir}: not a folder")
+    paths = paper.make(system, out_dir, workers=args.workers, build=not args.no_build,
+                       plots=not args.no_plots, say=_say)
+    print(f"paper: {paths['document']} ({', '.join(Path(p).name for p in paths.values())})")
+    return 0
+
+
+def cmd_tune(args) -> int:
+    import json
+
+    from .riser import runs
+    from .riser import tune as tuning
+
+    if not args.tune:
+        raise UserError("tune: give at least one --tune NAME[,NAME...]=low:high")
+    if args.swap:
+        raise UserError("tune: --swap is not used; choose the controller with --controller")
+    variables = [tuning.parse_tuned(text) for text in args.tune]
+    terms = tuning.parse_objective(args.objective)
+    if args.workers != 0:
+        sweep.require_dask()
+    settings = _settings(args)
+    _, system = _load(args, build=not args.no_build, settings=settings)
+    variant_system = runs.controller_system(system, args.controller, build=not args.no_build,
+                                            say=_say)
+    t0, stop, h, n = experiment_times(variant_system, settings)
+    # every name and range is checked against the FMU before anything runs
+    axes = [sweep.parse_range(f"controller.{name}={v.low!r}:{v.high!r}")
+            for v in variables for name in v.names]
+    sweep.check_cases(variant_system, settings, axes, [sweep.Case(1, ())])
+    out = Path(args.out) if args.out else Path("results") / f"tune_{args.controller}.json"
+    if out.is_dir():
+        raise UserError(f"--out {out}: is a folder; give a file name")
+    base = tuple((o.component, o.name, o.text) for o in args.param)
+    client = cluster = None
+    if args.workers != 0:
+        n_workers = args.workers if args.workers is not None else None
+        cluster, client = sweep.local_cluster(n_workers or (os.cpu_count() or 1))
+    try:
+        tuner = tuning.Tuner({args.controller: variant_system}, args.controller, variables,
+                             terms, base, args.step, args.stop, args.scenario,
+                             run_length=n * h, workers=args.workers, client=client)
+        _say(f"riser-cosim: tuning {', '.join(v.label for v in variables)} of "
+             f"{args.controller} ({args.maxiter} generations of "
+             f"{args.popsize * len(variables)})")
+        result = tuning.tune(tuner, args.maxiter, args.popsize, args.seed)
+    finally:
+        if client is not None:
+            client.close()
+            cluster.close()
+    result["command"] = _command_line()
+    result["note"] = tuning.note(result)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_text(out, json.dumps(result, indent=1, sort_keys=True) + "\n")
+    for name, value in result["parameters"].items():
+        print(f"{name} = {value:.6g}")
+    print(f"objective {result['objective']:.4g} (before tuning "
+          f"{result['reference_objective']:.4g}), {result['evaluations']} runs")
+    print(result["note"])
+    print(f"results: {out}")
+    return 0
+
+
 def cmd_host_env(argv) -> int:
     return int(hostenv.main(list(argv)) or 0)
 
 
 COMMANDS = {"build": cmd_build, "run": cmd_run, "compare": cmd_compare,
-            "sweep": cmd_sweep, "validate": cmd_validate}
+            "sweep": cmd_sweep, "validate": cmd_validate, "paper": cmd_paper,
+            "tune": cmd_tune}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,195 @@
+"""Batches of whole riser runs for the paper reproduction and the tuner, on Dask or here.
+
+A :class:`Job` is plain data (a controller variant, parameter values, a step, a scenario,
+the columns to keep), so it travels to a Dask worker process like a sweep case
+(:mod:`ssp.riser.sweep`). :func:`run_job` runs it and returns its metrics and the kept
+columns. One kind of job needs no FMU: ``hold_q`` runs the three cores in this process with
+q̂ overwritten after every step, because no FMU parameter can hold q̂ (the unit leakage of
+eq. (37) pulls it to γ s Y whatever its start); ``in_process`` runs the same loop without
+holding, to check that loop against the co-simulation.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+import actuator
+import plant
+from controller import make_controller
+
+from ..cosim import Settings, Simulation, read_scenario
+from ..description import Override
+from ..errors import UserError
+from . import builds, sweep
+from .metrics import run_metrics
+from .signals import DIRECTIONS, RISER
+
+
+@dataclass(frozen=True)
+class Job:
+    key: str
+    variant: str = "afftc"                        # controller FMU stem
+    params: tuple[tuple[str, str, str], ...] = ()  # (component, name, text)
+    step: float | None = None
+    stop: float | None = None
+    scenario: str | None = None                   # path of a scenario file
+    keep: tuple[str, ...] = ()                    # column names or prefixes to keep
+    hold_q: float | None = None                   # q̂ held at this value (in-process loop)
+    in_process: bool = False                      # the in-process loop without holding
+
+    def overrides(self) -> list[Override]:
+        return [Override(c, n, v, f"run {self.key} ({c}.{n}={v})") for c, n, v in self.params]
+
+    @property
+    def cost(self) -> float:
+        """Relative cost (number of steps), to start the longest first."""
+        return (self.stop or 200.0) / (self.step or 0.06)
+
+
+def controller_system(system, variant: str, build: bool = True, say=None):
+    """``system`` with its controller FMU replaced by ``<variant>.fmu`` of ours."""
+    path = builds.fmus_folder() / f"{variant}.fmu"
+    if build:
+        path = builds.ensure_fmu(path, say or builds.stderr_say)
+    if not path.is_file():
+        raise UserError(f"{path}: FMU not found (run 'riser-cosim build')")
+    return system.with_source(RISER.controller, path.resolve())
+
+
+def settings_of(job: Job) -> Settings:
+    return Settings(step=job.step, stop=job.stop, params=job.overrides(), progress=False,
+                    scenario=read_scenario(job.scenario) if job.scenario else None)
+
+
+def parameter_values(sim: Simulation) -> dict[str, dict[str, float]]:
+    """Every parameter of every component as the run sets it: the FMU's start value,
+    then the bindings and overrides in order."""
+    values = {}
+    for comp, fmu in sim.interfaces.items():
+        number = {"Real": float, "Integer": int}
+        v = {name: number[var.kind](var.start) for name, var in fmu.variables.items()
+             if var.causality == "parameter" and var.kind in number}
+        for var, value in sim.plan[comp]:
+            if var.kind in number:
+                v[var.name] = number[var.kind](value)
+        values[comp] = v
+    return values
+
+
+def _kept(names, keep) -> list[str]:
+    return [n for n in names if any(n == k or n.startswith(k) for k in keep)]
+
+
+def run_job(systems: dict, job: Job) -> dict:
+    """Run one job; ``systems``: variant -> system. A plain dict: key, metrics, time, the
+    kept columns, the parameter values."""
+    system = systems[job.variant]
+    if job.hold_q is not None or job.in_process:
+        return _run_in_process(system, job)
+    with Simulation(system, settings_of(job)) as sim:
+        rec = sim.run()
+        values = parameter_values(sim)
+    columns = {n: rec.column(n) for n in rec.names}
+    return {"key": job.key, "metrics": run_metrics(rec.time, columns),
+            "time": rec.time.copy(),
+            "columns": {n: columns[n].copy() for n in _kept(rec.names, job.keep)},
+            "values": values}
+
+
+def _run_in_process(system, job: Job) -> dict:
+    """The cores in the master's Gauss-Seidel order (controller at t, actuator with the
+    command held, plant with the force held), q̂ overwritten after each controller step
+    when ``job.hold_q`` is set."""
+    sim = Simulation(system, settings_of(job))  # resolves the parameters; loads no FMU
+    values = parameter_values(sim)
+    riser = plant.RiserModel(plant.RiserParameters(**values[RISER.plant]))
+    riser.reset(sim.t0)
+    act = actuator.Actuator(actuator.ActuatorParameters.from_flat(values[RISER.actuator]))
+    ctl = make_controller(job.variant, values[RISER.controller])
+    ctl.reset(sim.t0)
+    n, h = sim.n_steps, sim.h
+    t = sim.times
+    tips, forces = np.empty((n + 1, 3)), np.zeros((n + 1, 3))
+    energy = np.empty(n + 1)
+    out = riser.outputs()
+    tips[0], energy[0] = out[:3], out[list(plant.OUTPUT_NAMES).index("energy")]
+    if job.hold_q is not None:
+        ctl.state["q_hat"][:] = job.hold_q
+    for k in range(n):
+        ctl.step(float(t[k]), h, np.asarray(riser.outputs()[:12]))
+        if job.hold_q is not None:
+            ctl.state["q_hat"][:] = job.hold_q
+        act.step(ctl.command, h, t_start=float(t[k]))
+        riser.step(act.force, h)
+        out = riser.outputs()
+        tips[k + 1], forces[k + 1] = out[:3], act.force
+        energy[k + 1] = out[list(plant.OUTPUT_NAMES).index("energy")]
+    columns = {RISER.energy: energy}
+    for i, j in enumerate(DIRECTIONS):
+        columns[RISER.tip(j)] = tips[:, i]
+        columns[RISER.force(j)] = forces[:, i]
+    return {"key": job.key, "metrics": run_metrics(t, columns), "time": np.asarray(t).copy(),
+            "columns": {n: columns[n] for n in _kept(list(columns), job.keep)},
+            "values": values}
+
+
+def _safe_run(systems, job):
+    try:
+        return run_job(systems, job)
+    except UserError as error:
+        return {"key": job.key, "error": str(error)}
+    except Exception as error:  # reported by the caller with the job's name
+        message = " ".join(str(error).split()) or "no message"
+        return {"key": job.key, "error": f"{type(error).__name__}: {message}"}
+
+
+def run_jobs(systems: dict, jobs: list[Job], workers: int | None = None,
+             client=None, on_done=None) -> dict[str, dict]:
+    """Run every job (longest first): here one by one with ``workers`` = 0, else on
+    ``client`` or a LocalCluster of ``workers`` processes (default one per CPU). Returns
+    key -> result; a failed job is a result with an ``error``."""
+    if len({j.key for j in jobs}) != len(jobs):
+        raise ValueError("job keys must be unique")
+    systems = {k: sweep.absolute_sources(s) for k, s in systems.items()}
+    order = sorted(jobs, key=lambda j: -j.cost)
+    results = {}
+    if client is None and workers == 0:
+        for job in order:
+            results[job.key] = _safe_run(systems, job)
+            if on_done:
+                on_done(results[job.key])
+        return results
+    from dask.distributed import as_completed  # optional (the sweeps extra)
+
+    own = None
+    if client is None:
+        n = workers if workers is not None else (os.cpu_count() or 1)
+        own = sweep.local_cluster(max(1, min(n, len(jobs))))
+        client = own[1]
+    try:
+        futures = {client.submit(_safe_run, systems, job, pure=False): job for job in order}
+        for future in as_completed(futures):
+            job = futures[future]
+            try:
+                result = future.result()
+            except Exception as error:  # the worker died
+                result = {"key": job.key, "error": f"task failed: {type(error).__name__}"}
+            results[job.key] = result
+            if on_done:
+                on_done(result)
+            future.release()
+    finally:
+        if own is not None:
+            own[1].close()
+            own[0].close()
+    return results
+
+
+def require_ok(results: dict[str, dict]) -> None:
+    failed = [(k, r["error"]) for k, r in results.items() if "error" in r]
+    if failed:
+        key, error = failed[0]
+        raise UserError(f"run {key} failed: {error}"
+                        + (f" (and {len(failed) - 1} more)" if len(failed) > 1 else ""))
