@@ -447,9 +447,8 @@ def cmd_tune(args) -> int:
         tuner = tuning.Tuner({args.controller: variant_system}, args.controller, variables,
                              terms, base, args.step, args.stop, args.scenario,
                              run_length=n * h, workers=args.workers, client=client)
-        _say(f"riser-cosim: tuning {', '.join(v.label for v in variables)} of "
-             f"{args.controller} ({args.maxiter} generations of "
-             f"{args.popsize * len(variables)})")
+        _say(f"riser-cosim: tuning {'; '.join(v.label for v in variables)} of "
+             f"{args.controller} (differential evolution, up to {args.maxiter} generations)")
         result = tuning.tune(tuner, args.maxiter, args.popsize, args.seed)
     finally:
         if client is not None:

@@ -15,8 +15,10 @@ DOCS = Path(__file__).resolve().parents[1] / "docs"
 
 # digits the template may hold: equation, figure and file names, exponents of the
 # decay law, code spans (parameter names and values of commands)
-ALLOWED = [r"`[^`]*`", r"eqs?\. \(\d+\)(-\(\d+\))?", r"Figs?\. \d", r"[\w./-]*\.(png|json|md|ssv)",
-           r"\^?\(\d/\d\)", r"\(2k\)", r"\b2k\b", r"\b1/h\b", r"1/η", r"\(1 - "]
+ALLOWED = [r"`[^`]*`", r"(?m)^\*\*\d+\. ", r"\bclaims? \d+", r"Figures \d and \d",
+           r"Assumption \d", r"4ι", r"eqs?\. \(\d+\)(-\(\d+\))?", r"Figs?\. \d",
+           r"[\w./-]*\.(png|json|md|ssv)", r"\^?\(\d/\d\)", r"\(2k\)", r"\b2k\b",
+           r"\b1/h\b", r"1/η", r"\(1 - "]
 
 
 class Poison(float):

@@ -37,6 +37,7 @@ TIPS = ("plant.tip_", "actuator.force_")
 STEPS = (0.1, 0.02, 0.01)
 HELD_Q = (2.0, 1.0, 0.5)
 SMALL_P = ("1e-4", "1e-6")
+K_SCAN = ("1.2e7", "8e6", "4e6", "2e6", "1e6")   # k_d = k_e below the paper's
 DATA_FILE = "paper_data.json"
 DOCUMENT = "paper.md"
 TIMING_PREFIX = "Run time:"
@@ -79,6 +80,9 @@ def jobs(values: dict, tuned: dict[str, dict | None]) -> list[Job]:
         for key, params, step in _sensitivity_cases(values):
             out.append(Job(f"sens:{key}/{phi}", "afftc", extra + params, step=step))
     out.append(Job("in_process/paper", "afftc", (), in_process=True, keep=TIPS))
+    for k in K_SCAN:
+        out.append(Job(f"k_scan{k}", "afftc", (("controller", "k_d", k),
+                                               ("controller", "k_e", k))))
     for label, scen, extra in scenario_cases():
         for name, variant, params in _controllers(tuned):
             key = f"faults:{label}:{name}"
@@ -373,6 +377,7 @@ def analyse(results: dict, values: dict, tuned: dict, settings: dict) -> dict:
                      **{phi: _metric_row(results[f"sens:{key}/{phi}"])
                         for phi in ("paper", "nocur")}})
     data["sensitivity"] = sens
+    data["k_scan"] = _k_scan(results, values, claims["decay"]["paper"])
     data["faults"] = _faults(results, tuned)
     data["tuned"] = {name: tuned.get(name) for name in ("afftc", "pd")}
     data["values"] = {"k": [values["controller"][f"k_{j}"] for j in DIRECTIONS],
@@ -382,6 +387,22 @@ def analyse(results: dict, values: dict, tuned: dict, settings: dict) -> dict:
                       "eta": values["actuator"]["effectiveness_d"],
                       "initial_tip_offset": values["plant"]["initial_tip_offset"]}
     return data
+
+
+def _k_scan(results, values, decay):
+    """Settling against k_d = k_e, with the cubic-damper prediction of claim 3."""
+    rows = []
+    for k_text in K_SCAN:
+        k = float(k_text)
+        m = results[f"k_scan{k_text}"]["metrics"]
+        cubic = decay["eta"] / decay["rho_hat"] * decay["gamma"] * (2.0 * k) ** 2
+        slope = (2.0 / 3.0) * (decay["spring"] / cubic) ** (1.0 / 3.0)
+        rows.append({"k": k, "metrics": _metric_row(results[f"k_scan{k_text}"]),
+                     "predicted": float((decay["d0"] ** (2 / 3) - decay["band"] ** (2 / 3))
+                                        / slope),
+                     "settles_all": all(math.isfinite(m[f"settling_{j}"])
+                                        for j in DIRECTIONS)})
+    return rows
 
 
 def _faults(results, tuned):
@@ -520,11 +541,11 @@ def _render_claims(add, data):
         f"({P0}: {_n(mn['settling_f'], '.1f')} s). Transversely, with the current, the "
         f"tip falls from {_n(data['values']['initial_tip_offset'], 'g')} m to "
         f"{_n(h['end'])} m at {_n(h['end_t'], 'g')} s and never enters the band; the "
-        f"maximum over the last 20 s, {_n(h['max_last'])} m, is its value at "
+        f"maximum over the last {W} s, {_n(h['max_last'])} m, is its value at "
         f"{_n(h['max_at'], 'g')} s (the decay is monotone), not the end value. With {P0} "
         f"it enters the band at {_n(mn['settling_d'], '.1f')} s, "
         f"{_n(s['stop'] - mn['settling_d'], '.2g')} s before the end (max over the last "
-        f"20 s {_n(hn['max_last'])} m, {_n(hn['end'])} m at the end). So the headline "
+        f"{W} s {_n(hn['max_last'])} m, {_n(hn['end'])} m at the end). So the headline "
         f"\"converges\" holds; \"inside {B} m within {_n(s['stop'], 'g')} s\" depends on Φ.")
     add("")
     d, dn = c["decay"]["paper"], c["decay"]["nocur"]
@@ -553,7 +574,7 @@ def _render_claims(add, data):
         f"fit gives u = {_n(d['force_slope'], '.4g')} π {_n(d['force_offset'], '+.3g')} N "
         f"against the model η/ρ̂ = {_n(d['model_slope'], '.4g')} and "
         f"η(θ̂₃/ρ̂ - B_l) = {_n(d['model_offset'], '.3g')} N. With the vessel overdamped "
-        "(m d_tt ≈ 0), c |d_t|³ = k_r d with c = (η/ρ̂) γ (2k)² = "
+        "(m d_tt negligible), c |d_t|³ = k_r d with c = (η/ρ̂) γ (2k)² = "
         f"{_n(d['cubic'], '.3g')} N s³/m³, hence d/dt d^(2/3) = -(2/3)(k_r/c)^(1/3), a "
         f"constant. Predicted slope with the spring the vessel sees, k_r = "
         f"(1 - {_n(d['uncertainty'], 'g')}) T/L - {_n(d['gamma_gain'], 'g')} = "
@@ -563,6 +584,8 @@ def _render_claims(add, data):
         f"{_n(dn['slope'], '.3g')} /s at {P0}. The same law predicts settling into the "
         f"band at {_n(d['pred_settling'], '.3g')} s when nothing else pushes the vessel.")
     add("")
+    add(f"![The decay law]({FIGURES['decay']})")
+    add("")
     q, qn = c["qhat"]["paper"], c["qhat"]["nocur"]
     add("**4. q̂ is the loop gain** (not an estimate of 1/η = "
         f"{_n(q['inverse_eta'], 'g')}): q̂_d = "
@@ -571,7 +594,7 @@ def _render_claims(add, data):
         f"and ends at {_n(q['f_end'], '.2g')}. No parameter can hold q̂ (γ must be positive, "
         "and the unit leakage pulls q̂ to γ s Υ whatever its start), so the runs below hold "
         "it in an in-process loop of the same cores (which reproduces the co-simulation to "
-        f"{_n(c['in_process_check'], '.1e')} m). Max |tip_d| over the last 20 s and "
+        f"{_n(c['in_process_check'], '.1e')} m). Max |tip_d| over the last {W} s and "
         "settling with q̂ held:")
     add("")
     add(f"| q̂ held at | with the current: max \\|tip_d\\| (m), settling d (s) | {P0} | "
@@ -581,6 +604,11 @@ def _render_claims(add, data):
         add(f"| {_n(a['q'], 'g')} | {_n(a['max_tip'])}, {_n(a['settling'], '.1f')} | "
             f"{_n(b['max_tip'])}, {_n(b['settling'], '.1f')} | {_n(a['tau'], '.3g')}, "
             f"{_n(a['linear'], '.2g')} |")
+    add("")
+    add(f"![The estimates]({FIGURES['estimates']})")
+    add("")
+    add("The estimates over the run: q̂_d on its quasi-static value (left), θ̂ in its box "
+        "(middle; d solid, f dotted), and tip_d with q̂ held (right).")
     add("")
     add("With q̂ held the law is a linear damper, and a smaller q̂ settles sooner; the "
         f"{P0} values follow the linear-damper estimate, with the current a residual offset "
@@ -597,12 +625,12 @@ def _render_claims(add, data):
         f"{_n(st['f']['reached'], 'g')} s). The gap estimates stay on their faces "
         f"{'to the end' if all(st[j]['gaps_stay'] for j in DIRECTIONS) else 'most of the time'}"
         ": the unit leakage -θ̂ of eq. (31) outweighs Δ s ν there. ρ̂ is pushed onto its "
-        "lower face by the gradient Δ s w, since s w ≈ -2k q̂ s²/ρ̂ is never positive, but "
-        "leaves it when s w is: it sits on the face on "
+        "lower face by the gradient Δ s w, since s w ≈ -2k q̂ s²/ρ̂, which is never "
+        "positive; it leaves the face on the steps where the exact s w is: it sits on the face on "
         f"{_pct(st['d']['share_at'], '.3g')} (d) and {_pct(st['f']['share_at'], '.3g')} (f) "
         "of the steps after, with excursions up to "
         f"{_pct(st['d']['rho_excursion'], '.2g')} (d) and "
-        f"{_pct(st['f']['rho_excursion'], '.2g')} (f) of the box width. The estimated gap "
+        f"{_pct(st['f']['rho_excursion'], '.3g')} (f) of the box width. The estimated gap "
         "width at the corner "
         f"(θ̂₂ - θ̂₃)/θ̂₁ = {_n(th['width_est'], '.3g')} N differs from the true "
         f"{_n(th['width_true'], '.3g')} N, and π̇ changes sign on "
@@ -695,7 +723,7 @@ def _render_sensitivity(add, data):
     add("Keys: `step h` is the communication step; `exact adaptation` integrates the "
         "adaptive laws exactly over each step (`controller.adaptive_integration = 1`) "
         "instead of forward Euler; `r_decay` sets r(t) = e^(-r_decay t) (`r_decay = 0`: "
-        "r ≡ 1); `q0` is q̂(0) in every direction; `theta0 upper corner` starts θ̂ at the "
+        "`r ≡ 1`); `q0` is the initial q̂ in every direction; `theta0 upper corner` starts θ̂ at the "
         "upper bounds of ρ̂ and θ̂₂ and the lower bound of θ̂₃.")
     add("")
     steps = [row for row in data["sensitivity"] if row["step"] is not None]
@@ -757,6 +785,22 @@ def _render_faults(add, data):
                           ("chattering", ".3g")):
             cells.append(_ns([m[f"{key}_{j}"] for j in DIRECTIONS], spec))
         add("| " + " | ".join(cells) + " |")
+    add("")
+    add("Why the paper's AFFTC does not settle, and which gains do: a scan of k_d = k_e "
+        "(paper scenario, other gains at the paper's values) against the settling time the "
+        "cubic-damper law of claim 3 predicts, (d₀^(2/3) - band^(2/3)) / slope:")
+    add("")
+    add(f"| k_d = k_e (N s/m) | settling d / e / f (s) | predicted (s) | max \\|tip\\|, "
+        f"last {W} s, d / f (m) | chattering d (N/s) |")
+    add("|---|---|---|---|---|")
+    for row in data["k_scan"]:
+        m = row["metrics"]
+        add(f"| {_n(row['k'], '.3g')} | {_ns([m[f'settling_{j}'] for j in DIRECTIONS], '.1f')} "
+            f"| {_n(row['predicted'], '.3g')} | {_n(m['max_tip_last20_d'])} / "
+            f"{_n(m['max_tip_last20_f'])} | {_n(m['chattering_d'])} |")
+    add("")
+    add("A smaller k settles sooner, as predicted, but leaves a larger residual: the law has "
+        "no position or integral action, so the current's mean push stays.")
     add("")
     for name in ("afftc", "pd"):
         t = tuned.get(name)
