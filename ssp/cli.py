@@ -7,6 +7,7 @@ non-zero exit (2 for bad input, 1 for a run that failed); never a traceback.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import sys
@@ -21,7 +22,8 @@ from .cosim import (Settings, Simulation, check_initialization, communication_po
 from .cosim.files import write_text
 from .description import Override
 from .errors import UserError
-from .riser import builds, sweep
+from .riser import builds, paper, runs, sweep
+from .riser import tune as tuning
 from .riser.metrics import final_window
 from .riser.report import summary_lines, write_report
 from .riser.systems import default_name, load
@@ -396,8 +398,6 @@ def cmd_validate(args) -> int:
 
 
 def cmd_paper(args) -> int:
-    from .riser import paper  # the reproduction pulls in the cores; only this command
-
     if args.workers != 0:
         sweep.require_dask()
     _, system = load(None, None, warn=_warn)
@@ -413,11 +413,6 @@ def cmd_paper(args) -> int:
 
 
 def cmd_tune(args) -> int:
-    import json
-
-    from .riser import runs
-    from .riser import tune as tuning
-
     if not args.tune:
         raise UserError("tune: give at least one --tune NAME[,NAME...]=low:high")
     if args.swap:
