@@ -82,7 +82,10 @@ _SCALAR = [
      "0 = use the plant's tip_vel and tip_slope_rate", "flag"),
     ("kernel", 1.0, "1",
      "fast path of the AFFTC variants: 1 = compiled C kernel (numpy if none can be "
-     "loaded), 0 = numpy reference", "flag"),
+     "loaded, and for adaptive_integration = 1), 0 = numpy reference", "flag"),
+    ("adaptive_integration", 0.0, "1",
+     "how the adaptive laws, eqs. (28)-(39), advance over a step: 0 = forward Euler, "
+     "1 = exact solution of each linear law with its inputs held over the step", "flag"),
 ]
 
 #: (fmi_name, default, unit, description), one row per FMI parameter.
