@@ -23,6 +23,8 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from fmus import loader
+
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 REQUIREMENTS = "numpy>=1.24\nscipy>=1.10\n"
@@ -59,7 +61,7 @@ RECIPES = {
 
 def sources(recipe: Recipe) -> list[Path]:
     """Every file whose change makes the FMU stale."""
-    files = [HERE / f"{recipe.module}.py", *KIT, Path(__file__).resolve()]
+    files = [HERE / f"{recipe.module}.py", *KIT, Path(__file__).resolve(), *loader.sources()]
     files += sorted((ROOT / recipe.package).rglob("*.py"))
     return files
 
@@ -108,7 +110,28 @@ def build_one(name: str, dest: Path | None = None) -> Path:
             script.write_text(_variant_script(recipe))
             project_files.append(HERE / f"{recipe.module}.py")
         build_slave(script, target, project_files, documentation=docs)
+    add_loader(target, recipe.identifier)
     return target
+
+
+_LOADER_WARNED: list[str] = []
+
+
+def add_loader(fmu: Path, identifier: str, fmi_major: int = 2) -> bool:
+    """Give the built ``fmu`` the loader (``fmus/loader``), so that it runs in hosts
+    without Python; True when it did. Where the loader cannot be built here (no C
+    compiler, no Python headers, no shared libpython) the FMU keeps pythonfmu's own
+    binary, which needs ``riser-cosim host-env`` outside Python, and one warning
+    line says why."""
+    try:
+        loader.install_loader(fmu, identifier, fmi_major)
+    except loader.LoaderUnavailableError as error:
+        if not _LOADER_WARNED:
+            _LOADER_WARNED.append(str(error))
+            print(f"riser-cosim: warning: {error}: the FMUs run outside Python only with "
+                  "`riser-cosim host-env`", file=sys.stderr)
+        return False
+    return True
 
 
 def build_slave(script: Path, target: Path, project_files=(), documentation=None) -> Path:
