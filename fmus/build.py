@@ -29,7 +29,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 REQUIREMENTS = "numpy>=1.24\nscipy>=1.10\n"
 #: packed flat into every FMU, beside the slave script
-KIT = (HERE / "slavekit.py", HERE / "pythonfmu_compat.py")
+KIT = (HERE / "slavekit.py", HERE / "slavetable.py", HERE / "pythonfmu_compat.py")
 
 
 @dataclass(frozen=True)
