@@ -144,13 +144,13 @@ class TableSlave(TableCore, Fmi3Slave):
     # -- model description --------------------------------------------------------
 
     def to_xml(self, model_options=dict()) -> Element:  # noqa: B006 (pythonfmu3's signature)
-        """pythonfmu3's description with units and output dependencies.
+        """pythonfmu3's description with units (``s`` for time too) and output dependencies.
 
         Outputs are computed in doStep only, so at a communication point they depend
         on no input directly (``dependencies=""``); every output is an initial unknown.
         """
         root = super().to_xml(model_options)
-        units = sorted({r.unit for r in self._rows if r.unit and not r.integer})
+        units = sorted({r.unit for r in self._rows if r.unit and not r.integer} | {"s"})
         if units:
             definitions = Element("UnitDefinitions")
             for unit in units:

@@ -113,6 +113,9 @@ def _build_parser(sub):
                        description="Build every FMU (plant, actuator, each controller "
                                    "variant) and riser.ssp into DIR (default: fmus/).")
     p.add_argument("dir", nargs="?", metavar="DIR", help="destination folder (default fmus/)")
+    p.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                   help="FMI version: 2 (default) writes DIR/*.fmu, 3 writes the FMI 3.0 "
+                        "editions (pythonfmu3) and their riser.ssp into DIR/fmi3/")
 
 
 def _run_parser(sub):
@@ -241,7 +244,8 @@ def _command_line() -> str:
 # -- commands -----------------------------------------------------------------------
 
 def cmd_build(args) -> int:
-    built = builds.build(Path(args.dir) if args.dir else None, _say)
+    build = builds.build_fmi3 if args.fmi == 3 else builds.build
+    built = build(Path(args.dir) if args.dir else None, _say)
     print(f"built {len(built)} FMUs and {builds.ARCHIVE_NAME} in "
           f"{Path(next(iter(built.values()))).parent}")
     return 0

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from fmus.build import build_all
+from fmus.build import build_all, build_all_fmi3
 from fmus.host import compile_host
 from fmus.pythonfmu_compat import arm_exit_fix
 from ssp.riser import builds
@@ -21,6 +21,12 @@ def _loud_numerics():
 def built_fmus(tmp_path_factory):
     """Every FMU of the project, built once per test session: name -> path."""
     return build_all(tmp_path_factory.mktemp("fmus"))
+
+
+@pytest.fixture(scope="session")
+def built_fmus_fmi3(tmp_path_factory):
+    """The FMI 3.0 edition of every FMU, built once per test session: name -> path."""
+    return build_all_fmi3(tmp_path_factory.mktemp("fmus"))
 
 
 @pytest.fixture(scope="session")

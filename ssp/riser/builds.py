@@ -106,6 +106,26 @@ def build(dest: Path | None = None, say=print) -> dict[str, Path]:
     return built
 
 
+def build_fmi3(dest: Path | None = None, say=print) -> dict[str, Path]:
+    """Build the FMI 3.0 edition of every FMU into ``dest``/fmi3 (default fmus/fmi3) and
+    write the .ssp archive of the system with them there."""
+    dest = Path(dest) if dest is not None else fmus_folder()
+    if dest.exists() and not dest.is_dir():
+        raise UserError(f"{dest}: not a folder")
+    built = {}
+    for name in builder.RECIPES:
+        say(f"riser-cosim: building {builder.FMI3_FOLDER}/{builder.RECIPES[name].file} "
+            "(FMI 3.0)")
+        try:
+            built[name] = builder.build_one_fmi3(name, dest)
+        except Exception as error:
+            raise UserError(f"building the FMI 3.0 {builder.RECIPES[name].file} failed: "
+                            f"{' '.join(str(error).split())}") from None
+    archive = write_archive(builder.fmi3_folder(dest) / ARCHIVE_NAME, list(built.values()))
+    say(f"riser-cosim: wrote {archive}")
+    return built
+
+
 def write_archive(target: Path, fmus: list[Path]) -> Path:
     """The .ssp: SystemStructure.ssd (riser.ssd), the parameter sets, resources/*.fmu."""
     target = Path(target)
