@@ -1,8 +1,9 @@
 """The comparison report: metrics table (Markdown and CSV) and the paper-style plots.
 
-Plots need matplotlib (the ``plots`` extra); without it the tables are still written.
-Fig. 2 analogue: the deflection d, e, f over depth (the plant's stations) and time, one
-row of surfaces per variant. Fig. 3 analogue: command and force over time per direction.
+Plots need matplotlib (the ``plots`` extra); without it the tables are still written and
+one warning line names the extra. The figures are :mod:`ssp.riser.plot`'s: Fig. 2
+analogue, the deflection d, e, f over depth (the plant's stations) and time, one row of
+surfaces per variant; Fig. 3 analogue, command and force over time per direction.
 """
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ import numpy as np
 
 from ..cosim.files import write_text
 from .metrics import METRIC_COLUMNS, WINDOW, final_window, run_metrics
+from . import plot
 from .signals import DIRECTIONS, RISER, RiserSignals
 
 HEADINGS = [
@@ -86,8 +88,13 @@ def summary_lines(recorder) -> list[str]:
     return markdown_table([("this run", m)], [window_of(recorder)]).splitlines()
 
 
-def write_report(results, out_dir: Path, plots: bool = True, command: str = "") -> dict:
-    """``results``: [(label, recorder)]. Writes metrics.md, metrics.csv and the plots."""
+def write_report(results, out_dir: Path, plots: bool = True, command: str = "",
+                 csvs=(), warn=None, y_range: str = "auto") -> dict:
+    """``results``: [(label, recorder)]. Writes metrics.md, metrics.csv and, with
+    matplotlib, the plots (``y_range``: see :mod:`ssp.riser.plot`); without it ``warn``
+    gets one line naming the plots extra. ``csvs``: the variant result files already
+    written into ``out_dir``; with the report's own files they are listed in
+    :data:`MANIFEST`, so that the next report into the folder removes them first."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     rows = [(label, metrics_of(rec)) for label, rec in results]
@@ -103,15 +110,42 @@ def write_report(results, out_dir: Path, plots: bool = True, command: str = "") 
     csv = out_dir / "metrics.csv"
     _write_metrics_csv(csv, [label for label, _ in rows], table)
     paths["csv"] = csv
-    if plots:
-        try:
-            import matplotlib  # optional: the plots extra
-        except ImportError:
-            return paths
-        matplotlib.use("Agg")
-        paths["fig2"] = plot_deflection(results, out_dir / "fig2_deflection.png")
-        paths["fig3"] = plot_forces(results, out_dir / "fig3_command_force.png")
+    if plots and not plot.have_matplotlib():
+        if warn is not None:
+            warn(f"no plots: {plot.PLOTS_HINT}")
+    elif plots:
+        if plot.has_stations(results):
+            paths["fig2"] = plot.plot_deflection(results, out_dir / "fig2_deflection.png")
+        paths["fig3"] = plot.plot_forces(results, out_dir / "fig3_command_force.png",
+                                         y_range)
+    write_manifest(out_dir, [*csvs, *paths.values()])
     return paths
+
+
+#: the list of the files a comparison wrote into its folder
+MANIFEST = ".riser-cosim-compare"
+
+
+def write_manifest(out_dir: Path, files) -> Path:
+    names = [Path(f).name for f in files if Path(f).parent.resolve() == Path(out_dir).resolve()]
+    return write_text(Path(out_dir) / MANIFEST, "".join(f"{n}\n" for n in names))
+
+
+def clear_previous(out_dir: Path) -> list[Path]:
+    """Remove the files an earlier comparison listed in ``out_dir``'s manifest (and
+    nothing else: a folder without one is left alone); return them."""
+    out_dir = Path(out_dir)
+    manifest = out_dir / MANIFEST
+    if not manifest.is_file():
+        return []
+    removed = []
+    for name in manifest.read_text(encoding="utf-8").splitlines():
+        path = out_dir / name
+        if name and Path(name).name == name and path.is_file():
+            path.unlink()
+            removed.append(path)
+    manifest.unlink()
+    return removed
 
 
 def _write_metrics_csv(path: Path, labels: list[str], table: np.ndarray) -> None:
@@ -121,59 +155,4 @@ def _write_metrics_csv(path: Path, labels: list[str], table: np.ndarray) -> None
     write_text(path, "\n".join(lines) + "\n")
 
 
-def _stations(recorder, j: str, names: RiserSignals = RISER) -> np.ndarray | None:
-    found = names.stations(j, recorder.names)
-    if not found:
-        return None
-    return np.column_stack([recorder.column(n) for n in found])
-
-
-def plot_deflection(results, path: Path) -> Path:
-    """Fig. 2 analogue: surfaces of d, e, f over depth fraction z/L and time."""
-    import matplotlib.pyplot as plt  # optional (the plots extra): callers check for it
-
-    fig = plt.figure(figsize=(12, 3.6 * len(results)))
-    for row, (label, rec) in enumerate(results):
-        for col, j in enumerate(DIRECTIONS):
-            values = _stations(rec, j)
-            ax = fig.add_subplot(len(results), 3, row * 3 + col + 1, projection="3d")
-            if values is None:
-                continue
-            stride = max(1, rec.rows // 400)
-            t = rec.time[::stride]
-            z = np.linspace(0.0, 1.0, values.shape[1])
-            T, Z = np.meshgrid(t, z, indexing="ij")
-            ax.plot_surface(T, Z, values[::stride], cmap="viridis", linewidth=0)
-            ax.set_xlabel("t (s)")
-            ax.set_ylabel("z / L")
-            ax.set_zlabel(f"{j} (m)")
-            ax.set_title(f"{label}: {j}(z, t)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
-
-
-def plot_forces(results, path: Path) -> Path:
-    """Fig. 3 analogue: command w_j and force u_j over time, per direction."""
-    import matplotlib.pyplot as plt  # optional (the plots extra): callers check for it
-
-    fig, axes = plt.subplots(3, 1, figsize=(10, 9), sharex=True)
-    for ax, j in zip(axes, DIRECTIONS):
-        for label, rec in results:
-            if RISER.force(j) in rec:
-                ax.plot(rec.time, rec.column(RISER.force(j)), lw=0.8,
-                        label=f"{label}: force u_{j}")
-            if RISER.command(j) in rec:
-                ax.plot(rec.time, rec.column(RISER.command(j)), lw=0.6, ls="--",
-                        label=f"{label}: command w_{j}")
-        ax.set_ylabel(f"direction {j} (N)")
-        ax.legend(fontsize=7, ncol=2)
-    axes[-1].set_xlabel("t (s)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
-
-
-__all__ = ["markdown_table", "summary_lines", "write_report", "metrics_of"]
+__all__ = ["clear_previous", "markdown_table", "metrics_of", "summary_lines", "write_report"]

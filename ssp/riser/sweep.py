@@ -47,6 +47,7 @@ from ..description import Override, read_interfaces, resolve_parameters
 from ..description.interface import lookup
 from ..description.plans import coerce, settable
 from ..errors import UserError
+from . import plot
 from .metrics import METRIC_COLUMNS
 from .report import HEADINGS, format_cell, metrics_of, titles
 from .signals import DIRECTIONS
@@ -344,11 +345,12 @@ def _case_values(case: Case) -> dict[str, str]:
 
 
 def write_results(rows: list[dict], cases: list[Case], axes, out_dir: Path,
-                  plots: bool = True, command: str = "", window: float | None = None
-                  ) -> dict[str, Path]:
+                  plots: bool = True, command: str = "", window: float | None = None,
+                  warn=None) -> dict[str, Path]:
     """sweep.csv (every column), sweep.md (the report's headings; ``window``: the
     length of the final window of the runs, s) and, with matplotlib,
-    sweep_settling.png. Every file is written atomically."""
+    sweep_settling.png (without it ``warn`` gets one line naming the plots extra).
+    Every file is written atomically."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     by_case = {c.number: c for c in cases}
@@ -362,12 +364,10 @@ def write_results(rows: list[dict], cases: list[Case], axes, out_dir: Path,
     paths = {"csv": out_dir / "sweep.csv", "markdown": out_dir / "sweep.md"}
     write_text(paths["csv"], buffer.getvalue())
     write_text(paths["markdown"], markdown_table(rows, cases, axes, command, window))
-    if plots:
-        try:
-            import matplotlib  # optional: the plots extra
-        except ImportError:
-            return paths
-        matplotlib.use("Agg")
+    if plots and not plot.have_matplotlib():
+        if warn is not None:
+            warn(f"no plot: {plot.PLOTS_HINT}")
+    elif plots:
         plotted = plot_settling(rows, cases, axes, out_dir / "sweep_settling.png")
         if plotted is not None:
             paths["plot"] = plotted
@@ -413,10 +413,24 @@ def _number(text: str) -> float:
         return math.nan
 
 
+def _axis_positions(values: list[str]) -> tuple[list[float], list[str] | None]:
+    """Positions on the x axis: the numbers, or (values that are not all numbers) the
+    index of each distinct value, with the values as tick labels."""
+    numbers = [_number(v) for v in values]
+    if all(math.isfinite(x) for x in numbers):
+        return numbers, None
+    distinct = list(dict.fromkeys(values))
+    return [float(distinct.index(v)) for v in values], distinct
+
+
 def plot_settling(rows, cases, axes, path: Path) -> Path | None:
-    """Settling time into 0.5 m per direction against the first swept parameter, coloured
-    by the second (if any); a case that never settles is drawn as x at the top."""
-    import matplotlib.pyplot as plt  # optional (the plots extra): write_results checks
+    """Settling time into 0.5 m per direction against the first swept parameter,
+    coloured by the second (if any). A case that never settles (inside the run) is not a
+    time: it is drawn as x in a strip of its own above the settling-time axis, in the
+    colour of its second parameter, so the colour scale is there even when no case
+    settles."""
+    plt = plot._pyplot()
+    from matplotlib.colors import Normalize  # optional (the plots extra), as plot._pyplot
 
     if not axes:
         return None
@@ -426,36 +440,65 @@ def plot_settling(rows, cases, axes, path: Path) -> Path | None:
         return None
     x_key = axes[0].key
     c_key = axes[1].key if len(axes) > 1 else None
-    fig, panels = plt.subplots(1, len(DIRECTIONS), figsize=(13, 4), sharey=True,
-                               layout="constrained")
-    finite = [r[f"settling_{j}"] for r in ok for j in DIRECTIONS
-              if math.isfinite(r[f"settling_{j}"])]
-    top = max(finite) * 1.1 if finite else 1.0
-    colour_values = ([_number(_case_values(by_case[r["case"]]).get(c_key, "nan")) for r in ok]
-                     if c_key else None)
-    scatter = None
-    for ax, j in zip(panels, DIRECTIONS):
-        xs = [_number(_case_values(by_case[r["case"]]).get(x_key, "nan")) for r in ok]
+    values = [_case_values(by_case[r["case"]]) for r in ok]
+    xs, ticks = _axis_positions([v.get(x_key, "") for v in values])
+    colour_of = None
+    norm = None
+    if c_key:
+        cs, c_ticks = _axis_positions([v.get(c_key, "") for v in values])
+        finite = [c for c in cs if math.isfinite(c)]
+        lo, hi = (min(finite), max(finite)) if finite else (0.0, 1.0)
+        norm = Normalize(lo, hi if hi > lo else lo + 1.0)
+        cmap = plt.get_cmap("viridis")
+        colour_of = [cmap(norm(c)) for c in cs]
+        # never-settling cases at one x stand apart in the strip, one level per colour
+        levels = sorted({c for c in cs if math.isfinite(c)})
+        level_of = [levels.index(c) if math.isfinite(c) else 0 for c in cs]
+    else:
+        levels, level_of = [0.0], [0] * len(ok)
+    fig, grid = plt.subplots(2, len(DIRECTIONS), figsize=(13, 4.6), sharex="col",
+                             sharey="row", squeeze=False, layout="constrained",
+                             gridspec_kw={"height_ratios": [1, 5]})
+    settled_any = False
+    for col, j in enumerate(DIRECTIONS):
+        strip, ax = grid[0, col], grid[1, col]
         ys = [r[f"settling_{j}"] for r in ok]
         settled = [i for i, y in enumerate(ys) if math.isfinite(y)]
         never = [i for i, y in enumerate(ys) if not math.isfinite(y)]
-        kwargs = {}
-        if colour_values is not None:
-            kwargs = dict(c=[colour_values[i] for i in settled], cmap="viridis")
-        scatter = ax.scatter([xs[i] for i in settled], [ys[i] for i in settled], **kwargs) \
-            if settled else scatter
+        settled_any = settled_any or bool(settled)
+        default = "tab:blue"
+        if settled:
+            ax.scatter([xs[i] for i in settled], [ys[i] for i in settled],
+                       c=[colour_of[i] for i in settled] if colour_of else default,
+                       edgecolors="0.2", linewidths=0.4, zorder=3)
         if never:
-            ax.scatter([xs[i] for i in never], [top] * len(never), marker="x", color="red",
-                       label="never settles")
-            ax.legend(fontsize=7)
+            strip.scatter([xs[i] for i in never], [level_of[i] for i in never], marker="x",
+                          c=[colour_of[i] for i in never] if colour_of else "tab:red",
+                          zorder=3)
+        strip.set_title(f"direction {j}", fontsize=9)
+        strip.set_yticks([])
+        strip.set_ylim(-0.8, len(levels) - 0.2)
+        strip.grid(True, axis="x", lw=0.3, alpha=0.5)
+        ax.grid(True, lw=0.3, alpha=0.5)
         ax.set_xlabel(x_key)
-        ax.set_title(f"direction {j}")
-    panels[0].set_ylabel("settling into 0.5 m (s)")
-    if c_key and scatter is not None and colour_values is not None:
-        fig.colorbar(scatter, ax=list(panels), label=c_key)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+        if ticks is not None:
+            ax.set_xticks(range(len(ticks)), ticks, rotation=30, fontsize=8)
+    grid[0, 0].set_ylabel("never\nsettles", rotation=0, ha="right", va="center", fontsize=8)
+    grid[1, 0].set_ylabel("settling into 0.5 m (s)")
+    if not settled_any:
+        for ax in grid[1]:
+            ax.set_ylim(0.0, 1.0)
+            ax.text(0.5, 0.5, "no case settles", transform=ax.transAxes, ha="center",
+                    va="center", fontsize=9, color="0.4")
+            ax.set_yticks([])
+    else:
+        grid[1, 0].set_ylim(bottom=0.0)
+    if c_key:
+        mappable = plt.cm.ScalarMappable(norm=norm, cmap="viridis")
+        bar = fig.colorbar(mappable, ax=list(grid.ravel()), label=c_key)
+        if c_ticks is not None:
+            bar.set_ticks(range(len(c_ticks)), labels=c_ticks)
+    return plot.save(fig, path)
 
 
 def summary(rows: list[dict]) -> str:
