@@ -1,4 +1,5 @@
-"""The ``riser-cosim`` command line: build, run, compare, sweep, validate, host-env.
+"""The ``riser-cosim`` command line: build, run, compare, sweep, validate, plot,
+new-controller, build-controller, host-env.
 
 One small parser per subcommand. Every bad input ends with one line on stderr,
 ``riser-cosim: error: ...``, naming the file, component, variable or value, and a
@@ -19,9 +20,9 @@ from .cosim import (Settings, Simulation, check_initialization, communication_po
                     experiment_times, read_scenario, run_to_csv)
 from .description import Override
 from .errors import UserError
-from .riser import builds, sweep
+from .riser import builds, newcontroller, plot, sweep
 from .riser.metrics import final_window
-from .riser.report import summary_lines, write_report
+from .riser.report import clear_previous, summary_lines, write_report
 from .riser.systems import default_name, load
 from .riser.variants import apply_swaps, parse_swap, safe_name, variant_labels
 
@@ -135,6 +136,7 @@ def _compare_parser(sub):
     _run_arguments(p)
     p.add_argument("--out", metavar="DIR", help="report folder (default: results/compare)")
     p.add_argument("--no-plots", action="store_true", help="skip the plots")
+    _y_range_argument(p)
 
 
 def _sweep_parser(sub):
@@ -173,6 +175,51 @@ def _validate_parser(sub):
     _system_arguments(p, "check with this component FMU instead (repeatable)")
 
 
+def _y_range_argument(p):
+    p.add_argument("--y-range", choices=plot.Y_RANGES, default="auto",
+                   help="time-series figures: one y-range shared by every variant (one "
+                        "panel per signal), or each variant on its own (a row of panels "
+                        "each); auto: per variant when the peaks differ by more than "
+                        f"{plot.SPREAD:g}x (default)")
+
+
+def _plot_parser(sub):
+    p = sub.add_parser("plot", help="draw the figures of a run or compare result",
+                       description="Draw the tip offsets, the deflection surface (Fig. 2) "
+                                   "and the command and force (Fig. 3) of result CSVs of "
+                                   "'run' or 'compare' (a compare folder: every variant), "
+                                   "or the columns chosen with --vars. Needs matplotlib "
+                                   "(the plots extra).")
+    p.add_argument("results", nargs="+", metavar="RESULT",
+                   help="a result CSV, or a compare folder (each CSV is one variant)")
+    p.add_argument("--out", metavar="DIR",
+                   help="folder of the figures (default: the folder of the first result)")
+    p.add_argument("--vars", metavar="COLUMN,...",
+                   help="plot only these columns (component.variable, comma-separated), "
+                        "one panel each")
+    _y_range_argument(p)
+
+
+def _new_controller_parser(sub):
+    p = sub.add_parser("new-controller", help="write a pythonfmu controller to fill in",
+                       description="Write NAME.py, a pythonfmu 0.7.0 controller script with "
+                                   "the riser system's controller interface and a compute() "
+                                   "to fill in (as written: a damper), beside "
+                                   "pythonfmu_compat.py, test_NAME.py and README.md.")
+    p.add_argument("name", metavar="NAME", help="the model identifier (a Python name)")
+    p.add_argument("--dir", metavar="DIR", help="folder for the files (default: ./NAME)")
+
+
+def _build_controller_parser(sub):
+    p = sub.add_parser("build-controller", help="build a controller script into an FMU",
+                       description="Build a pythonfmu slave script (e.g. from new-controller) "
+                                   "into an FMU, with the pythonfmu 0.7.0 workarounds packed "
+                                   "beside it.")
+    p.add_argument("script", metavar="SCRIPT.py", help="the slave script")
+    p.add_argument("--out", metavar="FILE.fmu",
+                   help="the FMU to write (default: SCRIPT.fmu beside the script)")
+
+
 def _host_env_parser(sub):
     sub.add_parser("host-env", help="print the environment for running our FMUs in "
                                     "non-Python hosts (fmus.hostenv)", add_help=False)
@@ -184,7 +231,8 @@ def make_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for add in (_build_parser, _run_parser, _compare_parser, _sweep_parser,
-                _validate_parser, _host_env_parser):
+                _validate_parser, _plot_parser, _new_controller_parser,
+                _build_controller_parser, _host_env_parser):
         add(sub)
     return parser
 
@@ -274,11 +322,13 @@ def cmd_compare(args) -> int:
     sims = [Simulation(system, _settings(args, swap.overrides())) for swap, system in variants]
     for sim in sims:
         check_initialization(sim.system, sim.settings)
-    results = []
-    for label, sim in zip(labels, sims):
+    clear_previous(out_dir)  # the files of an earlier comparison in this folder
+    results, csvs = [], [out_dir / f"{safe_name(label)}.csv" for label in labels]
+    for label, sim, csv in zip(labels, sims, csvs):
         _say(f"riser-cosim: running {label}")
-        results.append((label, run_to_csv(sim, out_dir / f"{safe_name(label)}.csv")))
-    paths = write_report(results, out_dir, plots=not args.no_plots, command=_command_line())
+        results.append((label, run_to_csv(sim, csv)))
+    paths = write_report(results, out_dir, plots=not args.no_plots, command=_command_line(),
+                         csvs=csvs, warn=_warn, y_range=args.y_range)
     for line in Path(paths["markdown"]).read_text().splitlines():
         print(line)
     print(f"report: {out_dir} ({', '.join(Path(p).name for p in paths.values())})")
@@ -321,7 +371,8 @@ def cmd_sweep(args) -> int:
     t0, _, h, n = experiment_times(system, settings)
     paths = sweep.write_results(rows, cases, axes, out_dir, plots=not args.no_plots,
                                 command=_command_line(),
-                                window=final_window(communication_points(t0, h, n)))
+                                window=final_window(communication_points(t0, h, n)),
+                                warn=_warn)
     for line in Path(paths["markdown"]).read_text().splitlines():
         print(line)
     print(f"{sweep.summary(rows)}; results: {out_dir} "
@@ -347,12 +398,45 @@ def cmd_validate(args) -> int:
     return 0
 
 
+def cmd_plot(args) -> int:
+    plot.require_matplotlib("plot")
+    results = plot.read_results(args.results)
+    first = Path(args.results[0])
+    out_dir = Path(args.out) if args.out else (first if first.is_dir() else first.parent)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UserError(f"--out {out_dir}: not a folder")
+    # figures of one CSV are named after it; a compare folder's keep the report's names
+    prefix = "" if first.is_dir() or len(results) > 1 else f"{first.stem}_"
+    columns = [c.strip() for c in args.vars.split(",") if c.strip()] if args.vars else None
+    if args.vars is not None and not columns:
+        raise UserError("plot --vars: give one or more columns, comma-separated")
+    paths = plot.plot_results(results, out_dir, prefix, columns, args.y_range)
+    print(f"figures: {', '.join(str(p) for p in paths.values())}")
+    return 0
+
+
+def cmd_new_controller(args) -> int:
+    files = newcontroller.write_controller(args.name, args.dir)
+    script = files["script"]
+    print(f"wrote {', '.join(str(p) for p in files.values())}")
+    print(f"next: riser-cosim build-controller {script} && riser-cosim run --swap "
+          f"controller={script.with_suffix('.fmu')} --stop 60")
+    return 0
+
+
+def cmd_build_controller(args) -> int:
+    fmu = newcontroller.build_controller(args.script, args.out)
+    print(f"built {fmu}")
+    return 0
+
+
 def cmd_host_env(argv) -> int:
     return int(hostenv.main(list(argv)) or 0)
 
 
 COMMANDS = {"build": cmd_build, "run": cmd_run, "compare": cmd_compare,
-            "sweep": cmd_sweep, "validate": cmd_validate}
+            "sweep": cmd_sweep, "validate": cmd_validate, "plot": cmd_plot,
+            "new-controller": cmd_new_controller, "build-controller": cmd_build_controller}
 
 
 def main(argv: list[str] | None = None) -> int:
