@@ -7,7 +7,8 @@ import pytest
 
 from ssp.errors import UserError
 from ssp.description.interface import FmuInterface, Variable
-from ssp.cosim.scenario import parse_scenario, read_scenario, schedule
+from ssp.cosim.scenario import (late_changes, late_warning, parse_scenario, read_scenario,
+                                schedule)
 from ssp.cosim.timeline import step_index
 from ssp.riser import shipped_scenarios
 
@@ -71,13 +72,25 @@ def test_first_communication_point_at_or_after_the_time():
     assert step_index(49.98, 0.0, 0.06, 3334, "w") == 833
 
 
-@pytest.mark.parametrize("time, message", [
-    (6.0, r"t = 6 s lies outside the run \(the last step starts at 5.94 s"),
-    (9.0, "outside the run"),
-])
-def test_times_outside_the_run(time, message):
-    with pytest.raises(UserError, match=message):
-        _schedule([{"time": time, "variable": "stuck_d", "value": 1}])
+@pytest.mark.parametrize("time", [6.0, 9.0])
+def test_changes_after_the_run_are_skipped_and_named_once(time):
+    events = [{"time": 1.2, "variable": "stuck_d", "value": 1},
+              {"time": time, "variable": "stuck_d", "value": 0},
+              {"time": time, "variable": "effectiveness_d", "value": 0.3}]
+    assert list(_schedule(events)) == [20]  # 100 steps of 0.06 s: the last starts at 5.94 s
+    scenario = _scenario(events)
+    assert [c.number for c in late_changes(scenario, 0.06, 100)] == [2, 3]
+    assert late_warning(scenario, 0.06, 100) == (
+        f"s.json: 2 events at t = {time:g} s lie after the last step of the run (it starts "
+        f"at 5.94 s); skipped")
+    assert late_warning(_scenario(events[:1]), 0.06, 100) is None
+    assert list(_schedule(events[:1] + [{"time": 5.94, "variable": "stuck_d", "value": 0}])
+                ) == [20, 99]
+
+
+def test_a_change_after_the_run_is_still_checked():
+    with pytest.raises(UserError, match="has no variable 'stuk_d'"):
+        _schedule([{"time": 9.0, "variable": "stuk_d", "value": 1}])
 
 
 @pytest.mark.parametrize("event, message", [

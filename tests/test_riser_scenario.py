@@ -143,7 +143,6 @@ def test_run_and_compare_take_a_scenario(tmp_path, riser, fmus, capsys):
 
 
 @pytest.mark.parametrize("entry, message", [
-    ({"time": 3.0, "variable": "stuck_d", "value": 1}, "t = 3 s lies outside the run"),
     ({"time": 0.6, "variable": "stuck_x", "value": 1}, "has no variable 'stuck_x'"),
     ({"time": 0.6, "model": "plant", "variable": "EA", "value": 1e9},
      "'EA' is a fixed parameter of riser_plant.fmu"),
@@ -173,6 +172,6 @@ def test_schedule_errors_come_before_instantiation(system, monkeypatch):
     def no_instantiation(self):
         raise AssertionError("instantiated")
     monkeypatch.setattr(ssp.cosim.master.Simulation, "instantiate", no_instantiation)
-    scenario = _scenario([{"time": 60.0, "variable": "stuck_d", "value": 1.0}])
-    with pytest.raises(UserError, match="outside the run"):
+    scenario = _scenario([{"time": 60.0, "variable": "stuk_d", "value": 1.0}])
+    with pytest.raises(UserError, match="has no variable 'stuk_d'"):
         Simulation(system, Settings(stop=STOP, scenario=scenario))

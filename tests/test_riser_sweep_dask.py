@@ -115,7 +115,6 @@ def test_random_samples_from_the_command_line(riser, tmp_path, capsys):
     (["--grid", "plant.tip_d=1"], "'tip_d' is an output"),
     (["--range", "actuator.effectiveness_d=0.2:1"], "--range needs --samples"),
     (["--samples", "2", "--range", "plant.n_segments=10:20"], "ranges are for Real"),
-    (["--grid", "actuator.stuck_d=1", "--scenario", "SCENARIO"], "t = 30 s lies outside"),
     (["--grid", "actuator.stuck_d=1", "--workers", "two"], "'two' is not a whole number"),
     (["--grid", "actuator.stuck_d=1", "--workers", "1", "--scheduler", "tcp://x:1"],
      "exclude each other"),

@@ -28,7 +28,9 @@ otherwise). Only what both masters do the same way is accepted:
 - a change takes effect at the first communication point t0 + k h at or after its time
   (exact decimal arithmetic, as the master counts its points), as in libcosim: with
   h = 0.06 s a change at 50 s is applied at 50.04 s (step 834), one at 51 s at 51 s;
-  a time whose point is not before the stop time is refused;
+  a change whose point is not before the stop time lies after the run and is skipped
+  (:func:`late_changes` lists them, so that a command can warn once: a shipped
+  scenario then runs with a shorter stop time);
 - ``end`` (optional) must come after every event. libcosim reverts every changed
   variable when the scenario ends, and without ``end`` already one step after the last
   event; here too, if ``end`` falls inside the run, every changed variable returns at
@@ -52,7 +54,7 @@ from pathlib import Path
 from ..description.interface import lookup
 from ..description.plans import coerce
 from ..errors import UserError
-from .timeline import step_index, steps_before
+from .timeline import decimal, step_index, steps_before
 
 ACTIONS = ("override",)
 _EVENT_KEYS = ("time", "model", "variable", "action", "value")
@@ -216,6 +218,8 @@ def schedule(scenario: Scenario, interfaces: dict, plan: dict, t0: float, h: flo
             raise UserError(f"{where}: '{c.variable}' is {kind} of {fmu.path.name}; only "
                             f"tunable parameters can change during a run")
         value = _checked_value(c.value, var, where)
+        if _after_run(c.time, h, n_steps):
+            continue  # checked like the others, but the run is over before it applies
         k = step_index(c.time, t0, h, n_steps, where)
         key = (k, c.component, c.variable)
         if key in seen:
@@ -230,6 +234,30 @@ def schedule(scenario: Scenario, interfaces: dict, plan: dict, t0: float, h: flo
             for (comp, _), var in changed.items():
                 events.setdefault(k, []).append((comp, var, _value_before(plan, comp, var)))
     return {k: tuple(v) for k, v in sorted(events.items())}
+
+
+def _after_run(time: float, h: float, n_steps: int) -> bool:
+    """True when the first communication point at or after ``time`` is not before the
+    stop: the change would apply after the last step."""
+    return math.ceil(steps_before(time, h)) >= n_steps
+
+
+def late_changes(scenario: Scenario, h: float, n_steps: int) -> list[Change]:
+    """The changes of ``scenario`` that :func:`schedule` skips: they lie after the last
+    step of a run of ``n_steps`` steps of ``h``."""
+    return [c for c in scenario.changes if _after_run(c.time, h, n_steps)]
+
+
+def late_warning(scenario: Scenario, h: float, n_steps: int) -> str | None:
+    """One line about the skipped changes, or None when every change lies in the run."""
+    late = late_changes(scenario, h, n_steps)
+    if not late:
+        return None
+    times = ", ".join(f"{t:g}" for t in dict.fromkeys(c.time for c in late))
+    last = float(decimal(h) * (n_steps - 1))
+    events = "event" if len(late) == 1 else "events"
+    return (f"{scenario.origin}: {len(late)} {events} at t = {times} s lie after the last "
+            f"step of the run (it starts at {last:g} s); skipped")
 
 
 def _checked_value(value, var, where: str):
