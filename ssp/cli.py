@@ -18,6 +18,7 @@ from fmus.pythonfmu_compat import arm_exit_fix
 
 from .cosim import (Settings, Simulation, check_initialization, communication_points,
                     experiment_times, read_scenario, run_to_csv)
+from .cosim.scenario import late_warning
 from .description import Override
 from .errors import UserError
 from .riser import builds, newcontroller, plot, sweep
@@ -252,8 +253,17 @@ def _load(args, build: bool, settings: Settings | None = None):
     is built."""
     system_path, system = load(args.system, args.ssv, warn=_warn)
     if settings is not None:
-        experiment_times(system, settings)
+        _warn_late_events(system, settings)
     return system_path, (builds.ensure_built(system, _say) if build else system)
+
+
+def _warn_late_events(system, settings: Settings) -> None:
+    """Check the times; one warning line for the scenario changes after the run."""
+    _, _, h, n = experiment_times(system, settings)
+    if settings.scenario is not None:
+        message = late_warning(settings.scenario, h, n)
+        if message:
+            _warn(message)
 
 
 def _swapped(system, swaps, build: bool):
