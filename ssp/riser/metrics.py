@@ -30,14 +30,16 @@ def final_window(t: np.ndarray, window: float = WINDOW) -> float:
 
 
 def settling_time(t: np.ndarray, x: np.ndarray, band: float = BAND) -> float:
-    """The first time after which |x| stays within ``band`` to the end; inf if it never
-    does (it is outside the band at the last sample). A NaN sample is outside."""
+    """The first time after which |x| stays within ``band`` to the end; inf ("never")
+    if it does not settle within the run: outside the band at the last sample, or
+    inside only at the last sample (one sample in the band says nothing of staying
+    there). A NaN sample is outside."""
     t, x = np.asarray(t), np.asarray(x)
     outside = np.flatnonzero(~(np.abs(x) <= band))
     if outside.size == 0:
         return float(t[0])
     last = outside[-1]
-    if last == len(t) - 1:
+    if last >= len(t) - 2:
         return math.inf
     return float(t[last + 1])
 
