@@ -11,6 +11,8 @@ import os
 import tempfile
 from pathlib import Path
 
+from ..errors import UserError
+
 
 def _umask() -> int:
     """The process umask, read without changing it where the system allows."""
@@ -31,12 +33,28 @@ def default_mode() -> int:
     return 0o666 & ~_umask()
 
 
+def ensure_folder(folder: Path | str) -> Path:
+    """Make ``folder`` and its parents; a UserError naming the path when a file stands
+    where a folder should be (``--out README.md/x.csv``) or it cannot be made."""
+    folder = Path(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):
+        blocking = next((p for p in [folder, *folder.parents] if p.exists() and not p.is_dir()),
+                        folder)
+        raise UserError(f"cannot write into {folder}: {blocking} is a file, not a folder"
+                        ) from None
+    except OSError as error:
+        raise UserError(f"cannot make the folder {folder}: {error.strerror}") from None
+    return folder
+
+
 @contextlib.contextmanager
 def atomic_path(target: Path | str, suffix: str = ".tmp"):
     """Yield a temporary path next to ``target``; on success give it the ordinary file
     mode and rename it to ``target``; on any error remove it."""
     target = Path(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
+    ensure_folder(target.parent)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix, dir=target.parent)
     os.close(fd)
     try:

@@ -23,7 +23,7 @@ import numpy as np
 
 from controller.interface import MONITOR_UNITS
 
-from ..cosim.files import atomic_path
+from ..cosim.files import atomic_path, ensure_folder
 from ..cosim.observers import read_csv
 from ..errors import UserError
 from .signals import DIRECTIONS, RISER, RiserSignals
@@ -315,7 +315,7 @@ def plot_results(results, out_dir: Path, prefix: str = "", columns=None,
     (with the plant's stations), fig3_command_force.png (with the forces or commands),
     and with ``columns`` (``--vars``) only columns.png."""
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    ensure_folder(out_dir)
     paths: dict[str, Path] = {}
 
     def has(column):

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..cosim.files import write_text
+from ..cosim.files import ensure_folder, write_text
 from .metrics import METRIC_COLUMNS, WINDOW, final_window, run_metrics
 from . import plot
 from .signals import DIRECTIONS, RISER, RiserSignals
@@ -96,7 +96,7 @@ def write_report(results, out_dir: Path, plots: bool = True, command: str = "",
     written into ``out_dir``; with the report's own files they are listed in
     :data:`MANIFEST`, so that the next report into the folder removes them first."""
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    ensure_folder(out_dir)
     rows = [(label, metrics_of(rec)) for label, rec in results]
     rows = [(label, m) for label, m in rows if m is not None]
     paths = {}

@@ -41,7 +41,7 @@ import numpy as np
 from tqdm import tqdm
 
 from ..cosim import Simulation, experiment_times
-from ..cosim.files import write_text
+from ..cosim.files import ensure_folder, write_text
 from ..cosim.scenario import schedule
 from ..description import Override, read_interfaces, resolve_parameters
 from ..description.interface import lookup
@@ -352,7 +352,7 @@ def write_results(rows: list[dict], cases: list[Case], axes, out_dir: Path,
     sweep_settling.png (without it ``warn`` gets one line naming the plots extra).
     Every file is written atomically."""
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    ensure_folder(out_dir)
     by_case = {c.number: c for c in cases}
     columns = table_columns(axes)
     buffer = io.StringIO()
