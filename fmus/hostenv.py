@@ -22,8 +22,11 @@ process needs, for the interpreter that has those packages:
     the interpreter's ``bin`` folder first, for tools that look up ``python3``.
 
 ``python -m fmus.hostenv`` (or ``riser-cosim host-env``) prints these as shell
-``export`` lines; ``--json`` prints them as JSON; ``-- COMMAND ...`` runs a
-command in that environment.  This module imports nothing from pythonfmu.
+``export`` lines; ``--json`` prints the values those lines give in this shell as
+JSON (``PATH`` with the current ``PATH`` after the interpreter's folder, as the
+export line has it); ``-- COMMAND ...`` runs a command in that environment (status
+127 when it is not found, 126 when it cannot run, as env(1)). This module imports
+nothing from pythonfmu.
 """
 from __future__ import annotations
 
@@ -162,6 +165,22 @@ def create_command_parser(parser: argparse.ArgumentParser) -> argparse.ArgumentP
     return parser
 
 
+def json_environment(env: dict[str, str] | None = None,
+                     base: dict[str, str] | None = None) -> dict[str, str]:
+    """The values the export lines give in a shell whose environment is ``base``
+    (default: this process's): the same, with ``PATH`` resolved as the interpreter's
+    folder followed by the ``PATH`` of ``base``."""
+    env = dict(host_environment() if env is None else env)
+    base = os.environ if base is None else base
+    if base.get("PATH"):
+        env["PATH"] = env["PATH"] + os.pathsep + base["PATH"]
+    return env
+
+
+def _error(message: str) -> None:
+    print(f"riser-cosim: error: host-env: {message}", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = create_command_parser(argparse.ArgumentParser(prog="riser-cosim host-env"))
     args = parser.parse_args(argv)
@@ -172,17 +191,20 @@ def main(argv: list[str] | None = None) -> int:
         else:
             env = host_environment()
     except HostEnvError as error:
-        print(f"host-env: {error}", file=sys.stderr)
+        _error(str(error))
         return 1
     if command:
         sys.stdout.flush()
         try:
             os.execvpe(command[0], command, env)
-        except OSError as error:
-            print(f"host-env: cannot run {command[0]}: {error}", file=sys.stderr)
+        except FileNotFoundError:
+            _error(f"cannot run {command[0]!r}: command not found")
             return 127
+        except OSError as error:  # e.g. not executable; strerror, not the bytes path
+            _error(f"cannot run {command[0]!r}: {error.strerror or type(error).__name__}")
+            return 126
     if args.json:
-        print(json.dumps(env, indent=2))
+        print(json.dumps(json_environment(env), indent=2))
     else:
         sys.stdout.write(export_lines(env))
     return 0

@@ -57,7 +57,11 @@ def test_export_lines_give_the_same_values_in_a_shell(tmp_path):
 
 def test_main_prints_json_and_export_lines(capsys):
     assert hostenv.main(["--json"]) == 0
-    assert json.loads(capsys.readouterr().out) == hostenv.host_environment()
+    printed = json.loads(capsys.readouterr().out)
+    expected = hostenv.host_environment()
+    assert printed["PATH"] == expected["PATH"] + os.pathsep + os.environ["PATH"]
+    assert {k: v for k, v in printed.items() if k != "PATH"} == {
+        k: v for k, v in expected.items() if k != "PATH"}
     assert hostenv.main([]) == 0
     out = capsys.readouterr().out
     assert out.count("export ") == 4 and f"export PYTHONHOME={sys.base_prefix}" in out
