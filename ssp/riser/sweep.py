@@ -278,15 +278,52 @@ def require_dask() -> None:
         raise UserError(f"sweep: Dask distributed is not installed; {INSTALL_HINT}") from None
 
 
+class OneLineLog(logging.Filter):
+    """Turns a log record into one line: its traceback becomes ``: Type: message`` at the
+    end (a worker that loses the scheduler while the cluster closes logs a whole
+    traceback per missed heartbeat)."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if record.exc_info:
+            error = record.exc_info[1]
+            if error is not None:
+                detail = " ".join(str(error).split())
+                record.msg = f"{record.getMessage()}: {type(error).__name__}" + (
+                    f": {detail}" if detail else "")
+                record.args = ()
+            record.exc_info = None
+            record.exc_text = None
+        record.stack_info = None
+        if isinstance(record.msg, str) and "\n" in record.msg:
+            record.msg = " ".join(record.getMessage().split())
+            record.args = ()
+        return True
+
+
+def quiet_dask_logs(level: int = logging.WARNING) -> None:
+    """Dask's log at ``level`` (warnings by default), one line per record, in this
+    process: on the ``distributed`` logger and every handler it writes through."""
+    logger = logging.getLogger("distributed")
+    logger.setLevel(level)
+    for handler in [*logger.handlers, *logging.getLogger().handlers]:
+        if not any(isinstance(f, OneLineLog) for f in handler.filters):
+            handler.addFilter(OneLineLog())
+
+
 def local_cluster(workers: int):
-    """A LocalCluster of ``workers`` single-threaded worker processes, and its client."""
+    """A LocalCluster of ``workers`` single-threaded worker processes, and its client;
+    Dask's log at warnings, on one line, here and in every worker."""
     try:  # optional: the sweeps extra
         from dask.distributed import Client, LocalCluster
     except ImportError:
         raise UserError(f"sweep: Dask distributed is not installed; {INSTALL_HINT}") from None
+    quiet_dask_logs()
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=":0", silence_logs=logging.ERROR)
-    return cluster, Client(cluster)
+                           dashboard_address=":0", silence_logs=logging.WARNING)
+    quiet_dask_logs()  # the cluster's handlers, if it made new ones
+    client = Client(cluster)
+    client.run(quiet_dask_logs)
+    return cluster, client
 
 
 def run_sweep(system, settings, cases: list[Case], workers: int | None = None,
