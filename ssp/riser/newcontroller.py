@@ -63,7 +63,7 @@ def contract_rows() -> list[tuple[str, str, str, str]]:
             for base, (unit, meaning) in INPUTS.items()]
     rows.append(("`command_d`, `command_e`, `command_f`", "output", "N",
                  "command w_j to the actuator, held over the next step"))
-    rows += [(f"`{base}_j`", "output, optional", unit or "1", text.replace("|", "\\|"))
+    rows += [(f"`{base}_j`", "output, optional", unit or "(none)", text.replace("|", "\\|"))
              for base, unit, text in MONITOR_TABLE]
     return rows
 
@@ -293,7 +293,7 @@ def _interface_text() -> str:
              for base, (unit, meaning) in INPUTS.items()]
     lines.append("    command_j (N): command to the actuator, output")
     lines.append("    monitors (optional outputs): " + ", ".join(
-        f"{base}_j ({unit or '1'})" for base, unit, _ in MONITOR_TABLE))
+        f"{base}_j ({unit or 'no unit'})" for base, unit, _ in MONITOR_TABLE))
     return "\n".join(lines)
 
 
