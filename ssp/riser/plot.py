@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import csv
 import re
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -102,7 +103,9 @@ class ResultTable:
                 first = f.readline()
             if not first.startswith("time,"):
                 raise ValueError("the first column is not 'time'")
-            self.names, data = read_csv(path)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)  # numpy: "no data"; see below
+                self.names, data = read_csv(path)
         except (ValueError, UnicodeDecodeError, OSError) as error:
             message = " ".join(str(error).split())
             raise UserError(f"plot {path}: not a result CSV of riser-cosim run or "
