@@ -1,0 +1,169 @@
+"""Every `riser-cosim` command of the README, as written, runs (shortened) and leaves
+nothing outside results/.
+
+The rule the README follows, so that this test finds its commands:
+
+- a command is a line of a code block (fenced with ``` or indented by four spaces) that
+  starts with ``riser-cosim `` (an optional ``$ `` prompt is dropped); a line ending in
+  ``\\`` continues on the next; a trailing ``# comment`` is not part of it;
+- other lines (``python``, ``pip``, ``eval``, ``gcc``, a C host) are not run here;
+- a command with a placeholder (an upper-case word such as FILE, SYSTEM, DIR or NAME, or
+  ``[``/``...``) is a synopsis and is not run, nor is one whose comment says
+  ``# test: skip`` (say why in the comment), nor ``riser-cosim build`` (the test session
+  builds the FMUs) and ``host-env --`` (it replaces the process);
+- run, compare and sweep are shortened: ``--stop`` is set to :data:`STOP` s (added if the
+  command has none), and a sweep runs with ``--workers 0``. Everything else runs as
+  written, in README order, from one fresh folder that has the repository's ``ssp/``
+  and the built FMUs under ``fmus/``, so a command may use the files an earlier one wrote.
+"""
+import re
+import shlex
+from pathlib import Path
+
+import pytest
+
+from ssp.cli import main
+from ssp.riser import builds
+
+pytestmark = pytest.mark.integration
+
+ROOT = Path(__file__).resolve().parents[1]
+STOP = "1.2"
+SHORTENED = {"run", "compare", "sweep"}
+NOT_RUN = {"build"}
+_PLACEHOLDER = re.compile(r"(?<![A-Za-z0-9_])[A-Z]{1,}(?![a-z0-9_(])")
+
+
+def readme_commands(text: str) -> list[tuple[int, str, str]]:
+    """(line number, command, comment) of every riser-cosim line in a code block."""
+    found, fenced, pending = [], False, None
+    lines = text.splitlines()
+    for number, line in enumerate(lines, start=1):
+        if line.lstrip().startswith("```"):
+            fenced = not fenced
+            continue
+        in_block = fenced or line.startswith("    ")
+        if pending is not None:
+            start, parts = pending
+            parts.append(line.strip())
+            if not line.rstrip().endswith("\\"):
+                found.append((start, *_split_comment(" ".join(p.rstrip("\\").strip()
+                                                              for p in parts))))
+                pending = None
+            continue
+        if not in_block:
+            continue
+        stripped = line.strip().removeprefix("$ ")
+        if not stripped.startswith("riser-cosim "):
+            continue
+        if stripped.rstrip().endswith("\\"):
+            pending = (number, [stripped])
+        else:
+            found.append((number, *_split_comment(stripped)))
+    return found
+
+
+def _split_comment(command: str) -> tuple[str, str]:
+    tokens = shlex.split(command, comments=False)
+    if "#" in tokens:
+        i = tokens.index("#")
+        return shlex.join(tokens[:i]), " ".join(tokens[i + 1:])
+    for i, token in enumerate(tokens):
+        if token.startswith("#"):
+            return shlex.join(tokens[:i]), " ".join(tokens[i:]).lstrip("# ")
+    return shlex.join(tokens), ""
+
+
+def skip_reason(command: str, comment: str) -> str | None:
+    argv = shlex.split(command)[1:]
+    if "test: skip" in comment:
+        return comment
+    if not argv or argv[0] in NOT_RUN:
+        return f"'riser-cosim {argv[0] if argv else ''}' is not run by this test"
+    if argv[0] == "host-env" and "--" in argv:
+        return "host-env -- replaces the process"
+    if "[" in command or "..." in command:
+        return "a synopsis"
+    for token in argv:
+        if _PLACEHOLDER.search(token) and not token.startswith("-"):
+            return f"placeholder {token!r}"
+    return None
+
+
+def shortened(argv: list[str]) -> list[str]:
+    argv = list(argv)
+    if argv[0] in SHORTENED:
+        if "--stop" in argv:
+            argv[argv.index("--stop") + 1] = STOP
+        else:
+            argv += ["--stop", STOP]
+    if argv[0] == "sweep":
+        if "--workers" in argv:
+            argv[argv.index("--workers") + 1] = "0"
+        else:
+            argv += ["--workers", "0"]
+    return argv
+
+
+COMMANDS = readme_commands((ROOT / "README.md").read_text(encoding="utf-8"))
+
+
+def test_the_extractor_follows_the_rule():
+    text = "\n".join([
+        "Text riser-cosim run is not a command.",
+        "",
+        "    riser-cosim run --stop 60     # the paper scenario",
+        "    python -m pytest",
+        "```sh",
+        "$ riser-cosim compare --swap controller=pd.fmu \\",
+        "    --swap controller=none.fmu",
+        "riser-cosim run --swap controller=FILE.fmu",
+        "```",
+        "    riser-cosim sweep --grid a.b=1 --workers 2   # test: skip (ten minutes)",
+    ])
+    found = readme_commands(text)
+    assert [(n, c) for n, c, _ in found] == [
+        (3, "riser-cosim run --stop 60"),
+        (6, "riser-cosim compare --swap controller=pd.fmu --swap controller=none.fmu"),
+        (8, "riser-cosim run --swap controller=FILE.fmu"),
+        (10, "riser-cosim sweep --grid a.b=1 --workers 2")]
+    reasons = [skip_reason(c, comment) for _, c, comment in found]
+    assert reasons[:2] == [None, None]
+    assert "placeholder" in reasons[2] and "test: skip" in reasons[3]
+    assert shortened(["run", "--stop", "60"]) == ["run", "--stop", STOP]
+    assert shortened(["sweep", "--workers", "2"]) == ["sweep", "--workers", "0", "--stop", STOP]
+
+
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory, built_fmus):
+    """A fresh folder like a clone after `riser-cosim build`: ssp/ and fmus/."""
+    folder = tmp_path_factory.mktemp("readme")
+    (folder / "ssp").symlink_to(ROOT / "ssp", target_is_directory=True)
+    fmus = folder / "fmus"
+    fmus.mkdir()
+    for path in built_fmus.values():
+        (fmus / Path(path).name).symlink_to(path)
+    builds.write_archive(fmus / builds.ARCHIVE_NAME, list(built_fmus.values()))
+    return folder
+
+
+def test_readme_has_commands():
+    assert len([c for c in COMMANDS if skip_reason(c[1], c[2]) is None]) >= 5
+
+
+@pytest.mark.parametrize("number, command, comment", COMMANDS,
+                         ids=[f"line{n}" for n, _, _ in COMMANDS])
+def test_readme_command_runs(number, command, comment, workdir, monkeypatch, capsys):
+    reason = skip_reason(command, comment)
+    if reason:
+        pytest.skip(reason)
+    monkeypatch.chdir(workdir)
+    monkeypatch.setattr(builds, "fmus_folder", lambda: workdir / "fmus")
+    before = {p.name for p in workdir.iterdir()}
+    argv = shortened(shlex.split(command)[1:])
+    status = main(argv)
+    captured = capsys.readouterr()
+    assert status == 0, f"README line {number}: {command}\n{captured.err}"
+    assert "Traceback" not in captured.err
+    new = {p.name for p in workdir.iterdir()} - before - {"results"}
+    assert not new, f"README line {number} wrote {sorted(new)} outside results/"
