@@ -18,7 +18,7 @@ from fmus.pythonfmu_compat import arm_exit_fix
 
 from .cosim import (Settings, Simulation, check_initialization, communication_points,
                     experiment_times, read_scenario, run_to_csv)
-from .cosim.files import ensure_folder
+from .cosim.files import check_folder
 from .cosim.scenario import late_warning
 from .description import Override
 from .errors import UserError
@@ -290,7 +290,7 @@ def _out_folder(args, default: str) -> Path:
     out_dir = Path(args.out) if args.out else Path("results") / default
     if out_dir.exists() and not out_dir.is_dir():
         raise UserError(f"--out {out_dir}: not a folder")
-    return ensure_folder(out_dir)  # before anything runs: a file in the way is one line
+    return check_folder(out_dir)  # before anything runs: a file in the way is one line
 
 
 def _command_line() -> str:

@@ -33,6 +33,18 @@ def default_mode() -> int:
     return 0o666 & ~_umask()
 
 
+def check_folder(folder: Path | str) -> Path:
+    """``folder`` if it is, or can become, a folder: the nearest existing path on the way
+    to it is a folder; else a UserError naming the file in the way. Makes nothing."""
+    folder = Path(folder)
+    for path in [folder, *folder.parents]:
+        if path.exists():
+            if not path.is_dir():
+                raise UserError(f"cannot write into {folder}: {path} is a file, not a folder")
+            break
+    return folder
+
+
 def ensure_folder(folder: Path | str) -> Path:
     """Make ``folder`` and its parents; a UserError naming the path when a file stands
     where a folder should be (``--out README.md/x.csv``) or it cannot be made."""
