@@ -1,31 +1,75 @@
 """What the FMUs of a system offer, from their model descriptions, and the checks on it.
 
 The master knows an FMU only through its modelDescription.xml, read with fmpy's
-``read_model_description``. This module checks a :class:`ssp.description.model.System` against
-those descriptions: every connection joins an output to an input of type Real, and a
-swapped-in FMU offers every connector the system connects. What to set, and the checks
-on each value, are in :mod:`ssp.description.plans`.
+``read_model_description`` (FMI 1.0, 2.0 and 3.0 co-simulation). This module checks a
+:class:`ssp.description.model.System` against those descriptions: every connection
+joins an output to an input of a compatible type (:mod:`ssp.description.types`), with
+its units convertible (:mod:`ssp.description.units`) and its transformation valid
+(:mod:`ssp.description.transforms`), and a swapped-in FMU offers every connector the
+system connects. :func:`connection_links` resolves each connection into the value
+references and the function the master applies. What to set, and the checks on each
+value, are in :mod:`ssp.description.plans`.
+
+FMI 3.0 arrays: a connector ``a`` names the whole array (connected to an array of the
+same shape), ``a[i]`` or ``a[i,j]`` one element (1-based, row-major, as FMI 3.0 numbers
+them), which connects like a scalar.
 """
 from __future__ import annotations
 
+import math
+import re
 import zipfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from fmpy import read_model_description
 
 from ..errors import UserError
-from .model import Component, System
+from . import transforms
+from .model import Component, Connection, System, Unit
+from .types import ENUMERATION, FLOAT, SSC_TYPE, family
+from .units import conversion, resolve, unit_from_fmpy
+
+VERSIONS = ("1.0", "2.0", "3.0")
 
 
 @dataclass(frozen=True)
 class Variable:
     name: str
     vr: int
-    kind: str          # "Real", "Integer", "Boolean", "String", "Enumeration"
+    kind: str          # "Real", "Integer", ... (FMI 1.0/2.0), "Float64", "Int8", ... (3.0)
     causality: str
     variability: str
     start: object
+    unit: str | None = None
+    shape: tuple[int, ...] = ()  # FMI 3.0 arrays; () for a scalar
+    items: dict[str, int] | None = field(default=None, compare=False)  # enumerations
+
+    @property
+    def size(self) -> int:
+        return math.prod(self.shape) if self.shape else 1
+
+
+@dataclass(frozen=True)
+class Endpoint:
+    """One end of a connection resolved in its FMU: ``var`` and the elements
+    ``first .. first + count - 1`` of it (0-based, flat; 0, 1 for a scalar)."""
+
+    component: str
+    var: Variable
+    first: int
+    count: int
+
+
+@dataclass(frozen=True)
+class Link:
+    """A connection resolved: its two ends and ``function`` (source value -> target
+    value; None when the value passes unchanged)."""
+
+    connection: Connection
+    source: Endpoint
+    target: Endpoint
+    function: object = None
 
 
 @dataclass(frozen=True)
@@ -37,6 +81,8 @@ class FmuInterface:
     guid: str
     variables: dict[str, Variable]
     description: object  # fmpy's ModelDescription
+    fmi_version: str = "2.0"
+    units: dict[str, Unit] = field(default_factory=dict)
 
     def outputs(self) -> list[Variable]:
         return [v for v in self.variables.values() if v.causality == "output"]
@@ -59,39 +105,180 @@ def read_interface(component: Component) -> FmuInterface:
     except Exception as error:  # fmpy reports a bad description in several ways
         message = " ".join(str(error).split()) or type(error).__name__
         raise UserError(f"{label}: {path}: unreadable model description: {message}") from None
+    version = str(md.fmiVersion)
+    version = next((v for v in VERSIONS if version.startswith(v[0] + ".")), version)
+    if version not in VERSIONS:
+        raise UserError(f"{label}: {path} is FMI {md.fmiVersion}; FMI 1.0, 2.0 or 3.0 "
+                        f"is required")
     if md.coSimulation is None:
-        raise UserError(f"{label}: {path} does not support FMI 2.0 co-simulation")
-    if not str(md.fmiVersion).startswith("2."):
-        raise UserError(f"{label}: {path} is FMI {md.fmiVersion}; FMI 2.0 is required")
-    variables = {v.name: Variable(v.name, v.valueReference, v.type, v.causality,
-                                  v.variability, v.start) for v in md.modelVariables}
-    return FmuInterface(path, md.coSimulation.modelIdentifier, md.guid, variables, md)
+        raise UserError(f"{label}: {path} does not support FMI {version} co-simulation "
+                        f"(model exchange FMUs are not supported)")
+    variables = {v.name: _variable(v, version) for v in md.modelVariables}
+    units = {u.name: unit_from_fmpy(u) for u in (md.unitDefinitions or ())}
+    return FmuInterface(path, md.coSimulation.modelIdentifier, md.guid, variables, md,
+                        version, units)
+
+
+def _variable(v, version: str) -> Variable:
+    causality, variability = v.causality, v.variability
+    if version == "1.0" and variability == "parameter":
+        # FMI 1.0 has no parameter causality: a parameter is variability="parameter"
+        causality, variability = "parameter", "fixed"
+    declared = v.declaredType
+    unit = v.unit or (declared.unit if declared is not None else None)
+    items = None
+    if v.type == "Enumeration" and declared is not None:
+        items = {i.name: int(i.value) for i in getattr(declared, "items", ())}
+    shape = tuple(int(n) for n in v.shape) if v.shape else ()
+    return Variable(v.name, v.valueReference, v.type, causality, variability, v.start,
+                    unit, shape, items)
 
 
 def read_interfaces(system: System) -> dict[str, FmuInterface]:
     return {c.name: read_interface(c) for c in system.components}
 
 
-def check_connections(system: System, interfaces: dict[str, FmuInterface]) -> None:
-    """Every connection joins a Real output to a Real input of the FMUs."""
+_ELEMENT = re.compile(r"^(?P<name>.+)\[(?P<index>\s*\d+\s*(,\s*\d+\s*)*)\]$")
+
+
+def endpoint(fmu: FmuInterface, component: str, name: str, where: str) -> Endpoint:
+    """The variable (or array element) a connector names."""
+    var = fmu.variables.get(name)
+    if var is not None:
+        return Endpoint(component, var, 0, var.size)
+    found = _ELEMENT.match(name)
+    if found:
+        var = fmu.variables.get(found.group("name"))
+        if var is not None and var.shape:
+            index = [int(i) for i in found.group("index").split(",")]
+            if len(index) != len(var.shape) or not all(1 <= i <= n for i, n
+                                                       in zip(index, var.shape)):
+                raise UserError(f"{where}: '{name}' is outside the array "
+                                f"'{var.name}' of shape {list(var.shape)} (indices are "
+                                f"1-based)")
+            flat = 0
+            for i, n in zip(index, var.shape):
+                flat = flat * n + (i - 1)
+            return Endpoint(component, var, flat, 1)
+    raise UserError(f"{where}: component '{component}': FMU {fmu.path.name} has no variable "
+                    f"'{name}'")
+
+
+def _declared(system: System, component: str, connector: str):
+    for comp in system.components:
+        if comp.name == component:
+            for c in comp.connectors:
+                if c.name == connector:
+                    return c
+    return None
+
+
+def connection_links(system: System, interfaces: dict[str, FmuInterface]) -> list[Link]:
+    """Every connection checked and resolved, in .ssd order (UserError naming the
+    connection and connector otherwise)."""
+    links = []
     for c in system.connections:
+        ends = []
         for comp, name, causality in ((c.start_element, c.start_connector, "output"),
                                       (c.end_element, c.end_connector, "input")):
             fmu = interfaces[comp]
-            var = fmu.variables.get(name)
-            if var is None:
-                raise UserError(f"component '{comp}': FMU {fmu.path.name} has no variable "
-                                f"'{name}' (connector of the connection {c})")
+            where = f"connection {c}"
+            end = endpoint(fmu, comp, name, where)
+            var = end.var
             if var.causality != causality:
                 raise UserError(f"component '{comp}': '{name}' is an {var.causality} of "
                                 f"{fmu.path.name}, the connection {c} needs an {causality}")
-            if var.kind != "Real":
-                raise UserError(f"component '{comp}': '{name}' is {var.kind}; only Real "
-                                f"connections are supported ({c})")
-    inputs = [(c.end_element, c.end_connector) for c in system.connections]
+            if family(var.kind) is None:
+                raise UserError(f"component '{comp}': '{name}' is {var.kind}; {var.kind} "
+                                f"connections are not supported ({c})")
+            declared = _declared(system, comp, name)
+            if (declared is not None and declared.type is not None
+                    and SSC_TYPE[family(var.kind)] != declared.type):
+                raise UserError(f"component '{comp}': connector '{name}' is declared "
+                                f"{declared.type} in {system.origin or 'the .ssd'} but is "
+                                f"{var.kind} in {fmu.path.name} ({c})")
+            ends.append(end)
+        source, target = ends
+        fs, ft = family(source.var.kind), family(target.var.kind)
+        if fs != ft:
+            raise UserError(f"connection {c}: the output '{c.start_element}."
+                            f"{c.start_connector}' is {source.var.kind}, the input "
+                            f"'{c.end_element}.{c.end_connector}' is {target.var.kind}: "
+                            f"incompatible types")
+        if source.count != target.count or (
+                source.count > 1 and source.var.shape != target.var.shape):
+            raise UserError(f"connection {c}: shapes differ ({_shape(source)} and "
+                            f"{_shape(target)}); connect arrays of one shape, or elements")
+        links.append(Link(c, source, target, _function(system, interfaces, c, source,
+                                                       target, fs)))
+    inputs = [(lk.target.component, lk.target.var.name, i) for lk in links
+              for i in range(lk.target.first, lk.target.first + lk.target.count)]
     for key in inputs:
         if inputs.count(key) > 1:
             raise UserError(f"input '{key[0]}.{key[1]}' is connected more than once")
+    return links
+
+
+def _shape(end: Endpoint) -> str:
+    return "scalar" if end.count == 1 else str(list(end.var.shape))
+
+
+def _unit_of(system: System, interfaces, comp: str, connector: str, var: Variable,
+             where: str) -> Unit | None:
+    declared = _declared(system, comp, connector)
+    if declared is not None and declared.unit:
+        return resolve(declared.unit, system.units, f"{where}: connector "
+                       f"'{comp}.{connector}' (ssd:Units of {system.origin or 'the .ssd'})")
+    if var.unit:
+        # a unit the FMU names without defining it: exponents None (unknown)
+        return interfaces[comp].units.get(var.unit) or Unit(var.unit, exponents=None)
+    return None
+
+
+def _items(system: System, comp: str, connector: str, var: Variable):
+    declared = _declared(system, comp, connector)
+    if declared is not None and declared.enumeration:
+        return system.enumerations.get(declared.enumeration)
+    return var.items
+
+
+def _function(system, interfaces, c: Connection, source: Endpoint, target: Endpoint,
+              fam: str):
+    where = f"connection {c}"
+    unit = None
+    if fam == FLOAT and not c.suppress_unit_conversion:
+        su = _unit_of(system, interfaces, c.start_element, c.start_connector, source.var,
+                      where)
+        tu = _unit_of(system, interfaces, c.end_element, c.end_connector, target.var, where)
+        if (su is not None and tu is not None and su.name != tu.name
+                and (su.exponents is None or tu.exponents is None)):
+            missing = su if su.exponents is None else tu
+            raise UserError(f"{where}: unit '{missing.name}' has no definition (neither "
+                            f"in ssd:Units nor in the FMU's UnitDefinitions); cannot "
+                            f"convert '{su.name}' to '{tu.name}'")
+        unit = conversion(su, tu, where)
+    if c.transformation is None:
+        if fam == ENUMERATION:
+            _same_enumeration(system, c, source, target)
+        return transforms.function(None, unit)
+    s_items = _items(system, c.start_element, c.start_connector, source.var)
+    t_items = _items(system, c.end_element, c.end_connector, target.var)
+    transforms.check(c.transformation, fam, family(target.var.kind), s_items, t_items, where)
+    return transforms.function(c.transformation, unit, s_items, t_items)
+
+
+def _same_enumeration(system, c, source, target) -> None:
+    s = _items(system, c.start_element, c.start_connector, source.var)
+    t = _items(system, c.end_element, c.end_connector, target.var)
+    if s is not None and t is not None and s != t:
+        raise UserError(f"connection {c}: the enumerations of the two connectors differ; "
+                        f"give an EnumerationMappingTransformation")
+
+
+def check_connections(system: System, interfaces: dict[str, FmuInterface]) -> None:
+    """Every connection joins an output to an input of a compatible type, with
+    convertible units and a valid transformation."""
+    connection_links(system, interfaces)
 
 
 def check_swap_offers(system: System, name: str, interface: FmuInterface) -> None:

@@ -32,8 +32,45 @@ class ParameterSet:
 
 @dataclass(frozen=True)
 class Connector:
+    """``type`` is the ssc type element (Real, Integer, Boolean, String, Enumeration;
+    None when the connector gives none), ``unit`` the ssc:Real unit attribute."""
+
     name: str
     kind: str  # "input", "output", "parameter", ...
+    type: str | None = None
+    unit: str | None = None
+    enumeration: str | None = None
+
+
+@dataclass(frozen=True)
+class Unit:
+    """An SSP or FMI unit: value in SI base units = factor * value + offset, with the
+    exponents of kg, m, s, A, K, mol, cd, rad (None: named but not defined)."""
+
+    name: str
+    exponents: tuple[int, ...] | None = (0,) * 8
+    factor: float = 1.0
+    offset: float = 0.0
+
+
+@dataclass(frozen=True)
+class LinearTransformation:
+    """target = factor * source + offset (ssc:LinearTransformation)."""
+
+    factor: float = 1.0
+    offset: float = 0.0
+
+
+@dataclass(frozen=True)
+class MappingTransformation:
+    """ssc:Boolean/Integer/EnumerationMappingTransformation: ``kind`` is "Boolean",
+    "Integer" or "Enumeration"; ``entries`` the (source, target) pairs in file order."""
+
+    kind: str
+    entries: tuple[tuple, ...]
+
+    def table(self) -> dict:
+        return dict(self.entries)
 
 
 @dataclass(frozen=True)
@@ -54,6 +91,8 @@ class Connection:
     start_connector: str
     end_element: str
     end_connector: str
+    transformation: LinearTransformation | MappingTransformation | None = None
+    suppress_unit_conversion: bool = False
 
     def __str__(self) -> str:
         return (f"{self.start_element}.{self.start_connector} -> "
@@ -76,6 +115,8 @@ class System:
     connections: tuple[Connection, ...]
     experiment: DefaultExperiment = field(default_factory=DefaultExperiment)
     origin: str = ""
+    units: dict[str, Unit] = field(default_factory=dict)  # ssd:Units, by name
+    enumerations: dict[str, dict[str, int]] = field(default_factory=dict)  # name: {item: value}
 
     def component(self, name: str) -> Component:
         for c in self.components:

@@ -13,6 +13,7 @@ from dataclasses import dataclass, replace
 from ..errors import UserError
 from .interface import FmuInterface, Variable, lookup
 from .model import System
+from .types import BOOLEAN, ENUMERATION, FLOAT, INTEGER, STRING, family, in_range
 
 SETTABLE = {"parameter", "input"}
 
@@ -43,7 +44,18 @@ class Override:
 
 def coerce(value: object, var: Variable, where: str):
     """``value`` as the FMU variable ``var`` needs it, or a UserError naming ``where``."""
-    if var.kind == "Real":
+    kind = family(var.kind)
+    if var.shape:
+        raise UserError(f"{where}: '{var.name}' is an array; setting arrays is not "
+                        f"supported")
+    if kind == INTEGER or kind == ENUMERATION:
+        result = _integer(value, where)
+        if not in_range(var.kind, result):
+            raise UserError(f"{where}: {value!r} is outside the range of {var.kind}")
+        return result
+    if kind == STRING:
+        return str(value)
+    if kind == FLOAT:
         if isinstance(value, str):
             try:
                 value = float(value)
@@ -53,19 +65,7 @@ def coerce(value: object, var: Variable, where: str):
         if not math.isfinite(value):
             raise UserError(f"{where}: {value!r} is not a finite number")
         return value
-    if var.kind in ("Integer", "Enumeration"):
-        text = value
-        if isinstance(value, str):
-            try:
-                value = float(value) if any(ch in value for ch in ".eE") else int(value)
-            except ValueError:
-                raise UserError(f"{where}: {value!r} is not an integer") from None
-        if isinstance(value, float):
-            if not (math.isfinite(value) and value == int(value)):
-                raise UserError(f"{where}: {text!r} is not an integer")
-            value = int(value)
-        return int(value)
-    if var.kind == "Boolean":
+    if kind == BOOLEAN:
         if isinstance(value, str):
             lowered = value.strip().lower()
             if lowered in ("1", "true"):
@@ -75,6 +75,20 @@ def coerce(value: object, var: Variable, where: str):
             raise UserError(f"{where}: {value!r} is not a boolean (true/false/1/0)")
         return bool(value)
     raise UserError(f"{where}: variables of type {var.kind} cannot be set")
+
+
+def _integer(value: object, where: str) -> int:
+    text = value
+    if isinstance(value, str):
+        try:
+            value = float(value) if any(ch in value for ch in ".eE") else int(value)
+        except ValueError:
+            raise UserError(f"{where}: {value!r} is not an integer") from None
+    if isinstance(value, float):
+        if not (math.isfinite(value) and value == int(value)):
+            raise UserError(f"{where}: {text!r} is not an integer")
+        value = int(value)
+    return int(value)
 
 
 def settable(var: Variable, where: str) -> None:

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import atexit
 import shutil
+import sys
 import tempfile
 import zipfile
 from pathlib import Path, PurePosixPath
@@ -31,18 +32,23 @@ from fmpy.ssp.ssd import validate_tree
 from lxml import etree
 
 from ..errors import UserError
-from .model import (Component, Connection, Connector, DefaultExperiment, Parameter,
-                    ParameterSet, System)
+from .model import (Component, Connection, Connector, DefaultExperiment,
+                    LinearTransformation, MappingTransformation, Parameter, ParameterSet,
+                    System, Unit)
+from .units import BASE_NAMES
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+    "ssm": "http://ssp-standard.org/SSP1/SystemStructureParameterMapping",
 }
 OSP_ANNOTATION = "com.opensimulationplatform"
 SSD_SCHEMA = "SystemStructureDescription.xsd"
 SSV_SCHEMA = "SystemStructureParameterValues.xsd"
+SSM_SCHEMA = "SystemStructureParameterMapping.xsd"
+MAPPING_TYPE = "application/x-ssp-parameter-mapping"
 FMU_TYPE = "application/x-fmu-sharedlibrary"
 
 
@@ -124,11 +130,15 @@ def _number(kind: str, text: str | None, name: str, origin: str):
             if text in ("false", "0"):
                 return False
             raise ValueError(text)
+        if kind == "String":
+            if text is None:
+                raise ValueError(text)
+            return text
     except (TypeError, ValueError):
         raise UserError(f"{origin}: parameter '{name}': {text!r} is not a valid "
                         f"{kind} value") from None
     raise UserError(f"{origin}: parameter '{name}': type {kind} is not supported "
-                    f"(Real, Integer, Boolean)")
+                    f"(Real, Integer, Boolean, String, Enumeration)")
 
 
 def _parameter_set(element: ET.Element, origin: str, source: str | None) -> ParameterSet:
@@ -139,8 +149,21 @@ def _parameter_set(element: ET.Element, origin: str, source: str | None) -> Para
         if value_element is None:
             raise UserError(f"{origin}: parameter '{name}' has no value")
         kind = value_element.tag.rpartition("}")[2]
+        if value_element.get("unit"):
+            raise UserError(f"{origin}: parameter '{name}': the unit attribute of a "
+                            f"parameter value is not supported (give the value in the "
+                            f"variable's own unit)")
+        if kind == "Enumeration":
+            # an ssv:Enumeration value is the item name; set by name is not known to
+            # FMI: refuse rather than guess the item's value
+            raise UserError(f"{origin}: parameter '{name}': Enumeration parameter values "
+                            f"(item names) are not supported; give the item's value as "
+                            f"an ssv:Integer")
         params.append(Parameter(name, kind, _number(kind, value_element.get("value"),
                                                     name, origin)))
+    _annotations(element, origin)
+    if element.find("ssv:Units", NS) is not None:
+        raise UserError(f"{origin}: ssv:Units in a parameter set are not supported")
     return ParameterSet(element.get("name", ""), tuple(params), origin, source)
 
 
@@ -164,23 +187,123 @@ def _bindings(parent: ET.Element, base: Path, origin: str) -> list[ParameterSet]
         where = f"{origin}: ParameterBinding {i + 1} of '{parent.get('name')}'"
         if kind != "application/x-ssp-parameter-set":
             raise UserError(f"{where}: type {kind!r} is not supported")
-        if binding.find("ssd:ParameterMapping", NS) is not None:
-            raise UserError(f"{where}: ParameterMapping is not supported")
+        mapping = binding.find("ssd:ParameterMapping", NS)
         if binding.get("prefix"):
             raise UserError(f"{where}: the prefix attribute is not supported")
         source = binding.get("source")
         if source:
             if binding.get("sourceBase", "SSD") != "SSD":
                 raise UserError(f"{where}: sourceBase='component' is not supported")
-            sets.append(read_ssv(_local_path(source, base, where)))
-            continue
-        inline = binding.find("ssd:ParameterValues/ssv:ParameterSet", NS)
-        if inline is None:
-            raise UserError(f"{where}: neither a source nor an inline ssv:ParameterSet")
-        label = f"{origin} (inline parameter set '{inline.get('name', '')}')"
-        _validate(inline, SSV_SCHEMA, label)
-        sets.append(_parameter_set(inline, label, None))
+            pset = read_ssv(_local_path(source, base, where))
+        else:
+            inline = binding.find("ssd:ParameterValues/ssv:ParameterSet", NS)
+            if inline is None:
+                raise UserError(f"{where}: neither a source nor an inline ssv:ParameterSet")
+            label = f"{origin} (inline parameter set '{inline.get('name', '')}')"
+            _validate(inline, SSV_SCHEMA, label)
+            pset = _parameter_set(inline, label, None)
+        if mapping is not None:
+            pset = _mapped(pset, _parameter_mapping(mapping, base, where))
+        sets.append(pset)
     return sets
+
+
+def _transformation(parent: ET.Element, origin: str):
+    """The ssc transformation element under ``parent`` as a model object, or None."""
+    for tag in ("LinearTransformation", "BooleanMappingTransformation",
+                "IntegerMappingTransformation", "EnumerationMappingTransformation"):
+        element = parent.find(f"ssc:{tag}", NS)
+        if element is None:
+            continue
+        if tag == "LinearTransformation":
+            return LinearTransformation(float(element.get("factor", "1")),
+                                        float(element.get("offset", "0")))
+        kind = tag[: -len("MappingTransformation")]
+        convert = {"Boolean": lambda t: t in ("true", "1"), "Integer": int,
+                   "Enumeration": str}[kind]
+        entries = []
+        for entry in element.findall("ssc:MapEntry", NS):
+            pair = (convert(entry.get("source")), convert(entry.get("target")))
+            if any(pair[0] == e[0] for e in entries):
+                raise UserError(f"{origin}: {tag} maps source value "
+                                f"{entry.get('source')!r} twice")
+            entries.append(pair)
+        return MappingTransformation(kind, tuple(entries))
+    return None
+
+
+def _parameter_mapping(element: ET.Element, base: Path, where: str):
+    """{source name: (target name, transformation)} of an ssd:ParameterMapping (inline
+    or an .ssm file)."""
+    kind = element.get("type", MAPPING_TYPE)
+    if kind != MAPPING_TYPE:
+        raise UserError(f"{where}: ParameterMapping type {kind!r} is not supported")
+    source = element.get("source")
+    if source:
+        if element.get("sourceBase", "SSD") != "SSD":
+            raise UserError(f"{where}: ParameterMapping sourceBase='component' is not "
+                            f"supported")
+        path = _local_path(source, base, where)
+        data = _read_bytes(path, "parameter mapping")
+        root = parse_xml(data, str(path))
+        if root.tag != _q("ssm", "ParameterMapping"):
+            raise UserError(f"{path}: not an SSP parameter mapping (root element "
+                            f"{root.tag.rpartition('}')[2]!r}, expected ssm:ParameterMapping)")
+        _validate(data, SSM_SCHEMA, str(path))
+        label = str(path)
+    else:
+        root = element.find("ssm:ParameterMapping", NS)
+        if root is None:
+            raise UserError(f"{where}: ParameterMapping has neither a source nor an inline "
+                            f"ssm:ParameterMapping")
+        label = f"{where} (inline parameter mapping)"
+        _validate(root, SSM_SCHEMA, label)
+    _annotations(root, label)
+    entries = {}
+    for entry in root.findall("ssm:MappingEntry", NS):
+        name = entry.get("source")
+        if name in entries:
+            raise UserError(f"{label}: parameter '{name}' is mapped twice")
+        if entry.get("suppressUnitConversion") in ("true", "1"):
+            pass  # parameter values are never unit-converted (units are refused)
+        _annotations(entry, label)
+        entries[name] = (entry.get("target"), _transformation(entry, label), label)
+    return entries
+
+
+def _mapped(pset: ParameterSet, entries: dict) -> ParameterSet:
+    """``pset`` with the names and values its mapping gives (unmapped names as they are)."""
+    present = {p.name for p in pset.parameters}
+    for name, (_, _, label) in entries.items():
+        if name not in present:
+            raise UserError(f"{label}: mapping entry source '{name}' is not a parameter "
+                            f"of {pset.origin}")
+    params = []
+    for p in pset.parameters:
+        if p.name not in entries:
+            params.append(p)
+            continue
+        target, transformation, label = entries[p.name]
+        value, kind = p.value, p.kind
+        where = f"{label}: mapping of '{p.name}' to '{target}'"
+        if isinstance(transformation, LinearTransformation):
+            if kind != "Real":
+                raise UserError(f"{where}: LinearTransformation needs a Real value, "
+                                f"not {kind}")
+            value = transformation.factor * value + transformation.offset
+        elif isinstance(transformation, MappingTransformation):
+            if transformation.kind == "Enumeration":
+                raise UserError(f"{where}: EnumerationMappingTransformation of parameter "
+                                f"values is not supported (Enumeration values are refused)")
+            if transformation.kind != kind:
+                raise UserError(f"{where}: {transformation.kind}MappingTransformation "
+                                f"needs a {transformation.kind} value, not {kind}")
+            table = transformation.table()
+            if value not in table:
+                raise UserError(f"{where}: no mapping entry for the value {value!r}")
+            value = table[value]
+        params.append(Parameter(target, kind, value))
+    return ParameterSet(pset.name, tuple(params), pset.origin, pset.source)
 
 
 # -- sources ------------------------------------------------------------------------
@@ -213,6 +336,36 @@ def resolve_source(uri: str, base: Path, fallbacks: tuple[Path, ...], where: str
 
 # -- systems ------------------------------------------------------------------------
 
+def _note(text: str) -> None:
+    """A note on stderr about something the standard lets a tool skip."""
+    print(f"riser-cosim: note: {text}", file=sys.stderr)
+
+
+def _annotations(parent: ET.Element, origin: str, known: str | None = None) -> list:
+    """The ssc:Annotation elements under ``parent`` of the type ``known``; every other
+    annotation is skipped with a note (SSP 1.0 lets a tool ignore annotations it does
+    not know)."""
+    kept = []
+    for group in (parent.find("ssd:Annotations", NS), parent.find("ssc:Annotations", NS),
+                  parent.find("ssv:Annotations", NS), parent.find("ssm:Annotations", NS)):
+        for annotation in group if group is not None else ():
+            kind = annotation.get("type")
+            if known is not None and kind == known:
+                kept.append(annotation)
+            elif kind == OSP_ANNOTATION:
+                # known to us, so not skipped: libcosim would act on it (a step size
+                # hint, another algorithm), the master does not
+                raise UserError(f"{origin}: the OSP annotation on "
+                                f"{parent.tag.rpartition('}')[2]} '{parent.get('name', '')}' "
+                                f"is not supported (only osp:FixedStepAlgorithm on "
+                                f"DefaultExperiment)")
+            else:
+                _note(f"{origin}: annotation of type '{kind}' on "
+                      f"{parent.tag.rpartition('}')[2]} '{parent.get('name', '')}' is not "
+                      f"known and is skipped")
+    return kept
+
+
 def _experiment(root: ET.Element, origin: str) -> DefaultExperiment:
     element = root.find("ssd:DefaultExperiment", NS)
     if element is None:
@@ -220,10 +373,19 @@ def _experiment(root: ET.Element, origin: str) -> DefaultExperiment:
     start = float(element.get("startTime", "0"))
     stop = element.get("stopTime")
     step = None
-    for annotation in element.findall("ssd:Annotations/ssc:Annotation", NS):
-        if annotation.get("type") != OSP_ANNOTATION:
-            continue
+    for annotation in _annotations(element, origin, OSP_ANNOTATION):
+        for child in annotation:
+            if child.tag != _q("osp", "Algorithm"):
+                raise UserError(f"{origin}: OSP annotation element "
+                                f"{child.tag.rpartition('}')[2]!r} on DefaultExperiment is "
+                                f"not supported (only osp:Algorithm)")
         fixed = annotation.find("osp:Algorithm/osp:FixedStepAlgorithm", NS)
+        if fixed is None:
+            raise UserError(f"{origin}: only the osp:FixedStepAlgorithm is supported")
+        for name in fixed.attrib:
+            if name != "baseStepSize":
+                raise UserError(f"{origin}: osp:FixedStepAlgorithm attribute {name!r} is "
+                                f"not supported (only baseStepSize)")
         if fixed is not None and fixed.get("baseStepSize") is not None:
             try:
                 step = float(fixed.get("baseStepSize"))
@@ -246,13 +408,67 @@ def read_ssd(path: Path | str, fallbacks: tuple[Path, ...] = ()) -> System:
     _validate(data, SSD_SCHEMA, origin)
     base = path.resolve().parent
     system = root.find("ssd:System", NS)
+    _refuse_system_parts(system, origin)
+    _annotations(root, origin)
+    _annotations(system, origin)
     components = _components(system, base, tuple(fallbacks), origin)
     components = _with_system_bindings(components, _bindings(system, base, origin))
     names = [c.name for c in components]
     return System(name=system.get("name", root.get("name", "")),
                   components=tuple(components),
                   connections=tuple(_connections(system, names, origin)),
-                  experiment=_experiment(root, origin), origin=origin)
+                  experiment=_experiment(root, origin), origin=origin,
+                  units=_units(root, origin), enumerations=_enumerations(root, origin))
+
+
+def _refuse_system_parts(system: ET.Element, origin: str) -> None:
+    """Refuse, by name, the parts of an ssd:System the master does not implement."""
+    name = system.get("name", "")
+    if system.find("ssd:Connectors", NS) is not None:
+        raise UserError(f"{origin}: system '{name}': system-level connectors "
+                        f"(ssd:System/ssd:Connectors) are not supported")
+    if system.find("ssd:SignalDictionaries", NS) is not None:
+        raise UserError(f"{origin}: system '{name}': signal dictionaries "
+                        f"(ssd:SignalDictionaries) are not supported")
+
+
+def _units(root: ET.Element, origin: str) -> dict[str, Unit]:
+    units = {}
+    for u in root.findall("ssd:Units/ssc:Unit", NS):
+        base = u.find("ssc:BaseUnit", NS)
+        attrs = base.attrib if base is not None else {}
+        try:
+            unit = Unit(u.get("name"), tuple(int(attrs.get(n, "0")) for n in BASE_NAMES),
+                        float(attrs.get("factor", "1")), float(attrs.get("offset", "0")))
+        except ValueError:
+            raise UserError(f"{origin}: unit '{u.get('name')}': malformed BaseUnit") from None
+        if unit.name in units:
+            raise UserError(f"{origin}: unit '{unit.name}' is defined twice")
+        _annotations(u, origin)
+        units[unit.name] = unit
+    return units
+
+
+def _enumerations(root: ET.Element, origin: str) -> dict[str, dict[str, int]]:
+    enums = {}
+    for e in root.findall("ssd:Enumerations/ssc:Enumeration", NS):
+        enums[e.get("name")] = {i.get("name"): int(i.get("value"))
+                                for i in e.findall("ssc:Item", NS)}
+        _annotations(e, origin)
+    return enums
+
+
+def _connector(c: ET.Element, where: str) -> Connector:
+    kinds = [child for child in c if child.tag.startswith("{%s}" % NS["ssc"])
+             and child.tag != _q("ssc", "Annotations")]
+    type_name = kinds[0].tag.rpartition("}")[2] if kinds else None
+    if type_name == "Binary":
+        raise UserError(f"{where}: connector '{c.get('name')}' is of type Binary; Binary "
+                        f"connectors are not supported")
+    unit = kinds[0].get("unit") if type_name == "Real" else None
+    enumeration = kinds[0].get("name") if type_name == "Enumeration" else None
+    _annotations(c, where)
+    return Connector(c.get("name"), c.get("kind"), type_name, unit, enumeration)
 
 
 def _components(system: ET.Element, base: Path, fallbacks: tuple[Path, ...],
@@ -263,9 +479,12 @@ def _components(system: ET.Element, base: Path, fallbacks: tuple[Path, ...],
     for element in elements if elements is not None else ():
         tag = element.tag.rpartition("}")[2]
         name = element.get("name")
+        if tag == "System":
+            raise UserError(f"{origin}: element '{name}' is a nested system; nested "
+                            f"systems are not supported")
         if tag != "Component":
             raise UserError(f"{origin}: element '{name}' is a {tag}; only FMU components "
-                            f"are supported (no nested systems)")
+                            f"are supported")
         kind = element.get("type", FMU_TYPE)
         if kind != FMU_TYPE:
             raise UserError(f"{origin}: component '{name}' has type {kind!r}; only FMUs "
@@ -274,8 +493,9 @@ def _components(system: ET.Element, base: Path, fallbacks: tuple[Path, ...],
             raise UserError(f"{origin}: component '{name}': only co-simulation is supported")
         where = f"{origin}: component '{name}'"
         source = element.get("source")
-        connectors = tuple(Connector(c.get("name"), c.get("kind"))
+        connectors = tuple(_connector(c, where)
                            for c in element.findall("ssd:Connectors/ssd:Connector", NS))
+        _annotations(element, where)
         components.append(Component(
             name=name, source=resolve_source(source, base, fallbacks, where),
             source_text=source, connectors=connectors,
@@ -316,7 +536,10 @@ def _connections(system: ET.Element, names: list[str], origin: str) -> list[Conn
     connections = []
     for c in system.findall("ssd:Connections/ssd:Connection", NS):
         connection = Connection(c.get("startElement", ""), c.get("startConnector"),
-                                c.get("endElement", ""), c.get("endConnector"))
+                                c.get("endElement", ""), c.get("endConnector"),
+                                _transformation(c, origin),
+                                c.get("suppressUnitConversion") in ("true", "1"))
+        _annotations(c, f"{origin}: connection {connection}")
         for element in (connection.start_element, connection.end_element):
             if element == "":
                 raise UserError(f"{origin}: connection {connection}: connections to the "
