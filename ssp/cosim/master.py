@@ -20,15 +20,21 @@ Algorithms
     snapshot of the plant at t_k, like a sampled-data controller, and the actuator and
     plant then follow with the fresh command and force.
 
-Initialisation (FMI 2.0): instantiate, setupExperiment, enterInitializationMode, set
-parameters (FMU defaults stand; then the .ssd/.ssv bindings in order; then --param),
-exchange the connected values read in initialisation mode (as libcosim does), leave
-initialisation mode, and exchange the outputs at t0 before the first step. In
-Gauss-Seidel mode the FMUs leave initialisation mode in a topological order that opens a
-loop at the component reading the fewest loop signals (ties: .ssd order; a plant, whose
-outputs at t0 are its state alone, comes first), each with inputs set from the outputs at
-t0 of those before it, so the recorded row at t0 is consistent. Jacobi mode leaves
-initialisation mode like libcosim, with the values read in initialisation mode.
+FMUs of FMI 1.0 and 3.0, connections of other types than Real, transformations and
+unit conversions run on the typed exchange of :mod:`ssp.cosim.exchange`, through the
+slaves of :mod:`ssp.cosim.slaves`; a system of FMI 2.0 Real connections only (the
+riser) keeps the ctypes Real path below.
+
+Initialisation (FMI 2.0; FMI 1.0 and 3.0 as :mod:`ssp.cosim.slaves` maps them):
+instantiate, setupExperiment, enterInitializationMode, set parameters (FMU defaults
+stand; then the .ssd/.ssv bindings in order; then --param), exchange the connected
+values read in initialisation mode (as libcosim does), leave initialisation mode, and
+exchange the outputs at t0 before the first step. In Gauss-Seidel mode the FMUs leave
+initialisation mode in a topological order that opens a loop at the component reading
+the fewest loop signals (ties: .ssd order; a plant, whose outputs at t0 are its state
+alone, comes first), each with inputs set from the outputs at t0 of those before it, so
+the recorded row at t0 is consistent. Jacobi mode leaves initialisation mode like
+libcosim, with the values read in initialisation mode.
 
 Scenario changes (:mod:`ssp.cosim.scenario`, ``Settings.scenario``): set before the step that
 starts at their communication point t_k, so row k still holds the outputs computed
@@ -59,24 +65,29 @@ from pathlib import Path
 
 import numpy as np
 from fmpy import extract
-from fmpy.fmi2 import FMU2Slave, fmi2ValueReference
+from fmpy.fmi2 import fmi2ValueReference
 from tqdm import tqdm
 
-from ..description.interface import FmuInterface, check_connections, read_interfaces
+from ..description.interface import FmuInterface, connection_links, read_interfaces
 from ..description.model import System
 from ..description.plans import resolve_parameters
 from ..errors import SimulationError, UserError
+from . import exchange
 from .fmilog import FmiLog
 from .observers import Recorder
 from .scenario import Scenario, schedule
 from .settings import ALGORITHMS, Settings, experiment_times
+from .slaves import make_slave
 from .timeline import communication_points
 
 STATUS_NAMES = {1: "fmi2Warning", 2: "fmi2Discard", 3: "fmi2Error", 4: "fmi2Fatal",
                 5: "fmi2Pending"}
 _ABANDONED: list = []  # loggers of instances left alive after a fatal error
 _WHERE = {"fmi2DoStep": "in the step", "fmi2SetReal": "in fmi2SetReal before the step",
-          "fmi2GetReal": "in fmi2GetReal after the step"}
+          "fmi2GetReal": "in fmi2GetReal after the step",
+          # the typed exchange (ssp.cosim.exchange), any FMI version
+          "doStep": "in the step", "setInputs": "in setting its inputs before the step",
+          "getOutputs": "in getting its outputs after the step"}
 
 
 def _loop_order(system: System, opener) -> list[str]:
@@ -137,6 +148,7 @@ class _Unit:
                  y: np.ndarray):
         self.name = name
         self.interface = fmu
+        self.adapter = None  # the ssp.cosim.slaves.Slave; ``slave`` is its fmpy FMU2Slave
         self.slave = None
         self.unzipdir = None
         self.status = 0  # worst FMI status seen (3 error, 4 fatal)
@@ -185,6 +197,16 @@ class _Unit:
         if status:
             self.on_status(self, "fmi2GetReal", status, t)
 
+    def read_outputs(self) -> None:
+        """fmi2GetReal of every output (initialisation; fmpy raises on failure)."""
+        self.slave.fmi2GetReal(self.slave.component, self.out_vr, self.n_out, self.out_ptr)
+
+    def write_inputs(self) -> None:
+        """fmi2SetReal of the connected inputs (initialisation; fmpy raises on failure)."""
+        if self.n_in:
+            np.take(self.y, self.in_src, out=self.u)
+            self.slave.fmi2SetReal(self.slave.component, self.in_vr, self.n_in, self.in_ptr)
+
 
 class Simulation:
     """A system instantiated and ready to initialise and step.
@@ -201,7 +223,7 @@ class Simulation:
                             f"(choose {' or '.join(ALGORITHMS)})")
         self.t0, self.stop, self.h, self.n_steps = experiment_times(system, self.settings)
         self.interfaces = read_interfaces(system)
-        check_connections(system, self.interfaces)
+        self.links = connection_links(system, self.interfaces)
         self.plan = resolve_parameters(system, self.interfaces, self.settings.params)
         self.order = (gauss_seidel_order(system) if self.settings.algorithm == "gauss-seidel"
                       else system.component_names())
@@ -220,8 +242,13 @@ class Simulation:
 
     def _lay_out_signals(self) -> None:
         """One signal vector ``y``: every output of every FMU, in .ssd then description
-        order; each unit reads its connected inputs from it by index."""
+        order; each unit reads its connected inputs from it by index. A system the
+        Real path cannot run goes to the typed exchange (:mod:`ssp.cosim.exchange`)."""
         system = self.system
+        if not exchange.fits_fast_path(self.interfaces, self.links):
+            self.columns, self.y, self.connected_inputs, self.units = exchange.lay_out(
+                system, self.interfaces, self.links)
+            return
         self.columns: list[tuple[str, str]] = []
         slices = {}
         for comp in system.components:
@@ -260,14 +287,13 @@ class Simulation:
             except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError) as error:
                 raise UserError(f"{where}: corrupt FMU archive: {_one_line(error)}") from None
             try:
-                slave = FMU2Slave(guid=fmu.guid, unzipDirectory=unit.unzipdir,
-                                  modelIdentifier=fmu.identifier, instanceName=name)
+                slave = make_slave(fmu, unit.unzipdir, name)
             except Exception as error:  # no binary for this platform, a broken library
                 raise UserError(f"{where}: cannot load the FMU's binary: "
                                 f"{_one_line(error)}") from None
-            self._call(name, "instantiate", self.t0, slave.instantiate, code=2,
-                       callbacks=self._log.callbacks, loggingOn=True)
-            unit.slave = slave
+            self._call(name, "instantiate", self.t0, slave.instantiate, self._log, code=2)
+            unit.adapter = slave
+            unit.slave = slave.raw
 
     def close(self) -> None:
         """Terminate and free every instance, as far as FMI 2.0 allows: after an error
@@ -279,17 +305,18 @@ class Simulation:
         if fatal and self._log is not None:
             _ABANDONED.append(self._log)  # the instances may still call the logger
         for unit in self.units.values():
-            slave = unit.slave
+            slave = unit.adapter
             if slave is not None and not fatal:
                 # free the instance but keep the library loaded (pythonfmu binaries
                 # cannot be unloaded cleanly)
-                calls = [] if unit.status >= 3 else [(slave.terminate, ())]
-                calls.append((slave.fmi2FreeInstance, (slave.component,)))
-                for action, args in calls:
+                calls = [] if unit.status >= 3 else [slave.terminate]
+                calls.append(slave.free)
+                for action in calls:
                     try:
-                        action(*args)
+                        action()
                     except Exception:
                         pass
+            unit.adapter = None
             unit.slave = None
             if unit.unzipdir:
                 shutil.rmtree(unit.unzipdir, ignore_errors=True)
@@ -315,30 +342,24 @@ class Simulation:
     # -- initialisation -----------------------------------------------------------
 
     def _read_outputs(self, unit: _Unit) -> None:
-        unit.slave.fmi2GetReal(unit.slave.component, unit.out_vr, unit.n_out, unit.out_ptr)
+        unit.read_outputs()
 
     def _write_inputs(self, unit: _Unit) -> None:
-        if unit.n_in:
-            np.take(self.y, unit.in_src, out=unit.u)
-            unit.slave.fmi2SetReal(unit.slave.component, unit.in_vr, unit.n_in, unit.in_ptr)
+        unit.write_inputs()
 
     def _apply_events(self, k: int) -> None:
         """Set the scenario's changes due at t_k (before the step from t_k)."""
         t = self.times[k]
         for name, var, value in self.events[k]:
-            slave = self.units[name].slave
-            setter = {"Real": slave.setReal, "Integer": slave.setInteger,
-                      "Enumeration": slave.setInteger, "Boolean": slave.setBoolean}[var.kind]
+            slave = self.units[name].adapter
             self._call(name, f"scenario change '{var.name}' = {value!r}", t,
-                       setter, [var.vr], [value], last_good=t)
+                       slave.set, var.kind, [var.vr], [value], last_good=t)
 
     def _set_parameters(self, name: str) -> None:
-        slave = self.units[name].slave
+        slave = self.units[name].adapter
         for var, value in self.plan[name]:
-            setter = {"Real": slave.setReal, "Integer": slave.setInteger,
-                      "Enumeration": slave.setInteger, "Boolean": slave.setBoolean}[var.kind]
             self._call(name, f"setting '{var.name}' = {value!r}", self.t0,
-                       setter, [var.vr], [value], code=2,
+                       slave.set, var.kind, [var.vr], [value], code=2,
                        message=f"rejected parameter '{var.name}' = {value!r}")
 
     def _init_call(self, name: str, what: str, action, *args, **kwargs) -> None:
@@ -350,7 +371,7 @@ class Simulation:
         rejected = ("rejected its parameters in exitInitializationMode" if self.plan[name]
                     else None)
         self._call(name, "exitInitializationMode", self.t0,
-                   unit.slave.exitInitializationMode, code=2, message=rejected)
+                   unit.adapter.exit_initialization, code=2, message=rejected)
 
     def initialize(self) -> None:
         """FMI 2.0 initialisation; afterwards ``self.y`` holds the outputs at t0."""
@@ -361,8 +382,8 @@ class Simulation:
             self.instantiate()
         t0 = self.t0
         for name, unit in self.units.items():
-            self._init_call(name, "setupExperiment", unit.slave.setupExperiment, startTime=t0)
-            self._init_call(name, "enterInitializationMode", unit.slave.enterInitializationMode)
+            self._init_call(name, "setupExperiment", unit.adapter.setup_experiment, t0)
+            self._init_call(name, "enterInitializationMode", unit.adapter.enter_initialization)
             self._set_parameters(name)
         # the exchange in initialisation mode, with the values the FMUs report there
         for _ in range(len(self.units)):
@@ -381,9 +402,24 @@ class Simulation:
         else:
             for name in self.units:
                 self._leave_initialization(name)
+            self._fmi1_exchange()
             for name, unit in self.units.items():
                 self._init_call(name, "getReal", self._read_outputs, unit)
                 self._check_finite(unit, t0, None, code=2)
+
+    def _fmi1_exchange(self) -> None:
+        """Jacobi only: an FMI 1.0 FMU cannot be read before fmiInitializeSlave, so it
+        took no part in the exchange in initialisation mode; repeat that exchange at t0
+        for its inputs (FMI 1.0 allows setting inputs before the first step), so the
+        outputs at t0 are consistent as libcosim's are."""
+        late = [u for u in self.units.values() if u.interface.fmi_version == "1.0"]
+        if not late:
+            return
+        for _ in range(len(self.units)):
+            for name, unit in self.units.items():
+                self._init_call(name, "get outputs (t0)", self._read_outputs, unit)
+            for unit in late:
+                self._init_call(unit.name, "set inputs (t0)", self._write_inputs, unit)
 
     def _check_finite(self, unit: _Unit, t: float, last_good, code: int = 1) -> None:
         """Stop with an error naming the first non-finite output of ``unit`` at ``t``."""
@@ -420,11 +456,8 @@ class Simulation:
         var = self.interfaces[component].variables.get(name)
         if var is None:
             raise UserError(f"component '{component}' has no variable '{name}'")
-        getter = {"Real": unit.slave.getReal, "Integer": unit.slave.getInteger,
-                  "Enumeration": unit.slave.getInteger,
-                  "Boolean": unit.slave.getBoolean}[var.kind]
-        value = getter([var.vr])[0]
-        return bool(value) if var.kind == "Boolean" else value
+        values = unit.adapter.get(var.kind, [var.vr], var.size)
+        return values if var.shape else values[0]
 
     # -- stepping -----------------------------------------------------------------
 

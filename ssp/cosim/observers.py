@@ -25,7 +25,7 @@ class Recorder:
     def __init__(self, sim):
         self.t0, self.h = sim.t0, sim.h
         self._times = sim.times
-        self.data = np.empty((sim.n_steps + 1, len(sim.columns)))
+        self.data = np.empty((sim.n_steps + 1, len(sim.y)))
         self.rows = 0
         order = []
         for comp in sim.system.component_names():

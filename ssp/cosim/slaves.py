@@ -1,0 +1,133 @@
+"""FMI 1.0, 2.0 and 3.0 co-simulation FMUs behind one small interface.
+
+fmpy's FMU1Slave, FMU2Slave and FMU3Slave differ in their life cycles and their
+getters; :class:`Slave` gives the master one of each:
+
+=====================  ===============================  ==============================
+master                 FMI 1.0 (FMU1Slave)              FMI 3.0 (FMU3Slave)
+=====================  ===============================  ==============================
+``instantiate``        fmiInstantiateSlave              fmi3InstantiateCoSimulation
+``setup_experiment``   (remembers t0)                   (remembers t0)
+``enter_initialization`` (nothing: FMI 1.0 has no mode)  fmi3EnterInitializationMode(t0)
+``exit_initialization``  fmiInitializeSlave(t0)          fmi3ExitInitializationMode
+``do_step``            fmiDoStep(t, h, newStep=true)    fmi3DoStep(t, h, true)
+``terminate``/``free`` fmiTerminateSlave/FreeSlave...   fmi3Terminate/fmi3FreeInstance
+=====================  ===============================  ==============================
+
+FMI 2.0 maps one to one (setupExperiment, enterInitializationMode, ...). In FMI 1.0 the
+values of an FMU are readable only after fmiInitializeSlave (``readable_in_init`` is
+False); parameters and inputs are set before it, as FMI 1.0 asks. FMI 3.0 runs without
+event mode; an FMU that asks to terminate in fmi3DoStep ends the run. Values of FMI 3.0
+arrays are read and set flat, row-major, as FMI 3.0 lays them out. Each library stays
+loaded after the instance is freed (the master's rule for pythonfmu binaries).
+"""
+from __future__ import annotations
+
+from fmpy.fmi1 import FMU1Slave
+from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
+
+from ..description.interface import FmuInterface
+
+# fmpy's getter/setter name of each FMI type (FMI 1.0/2.0 names, FMI 3.0 names)
+_ACCESS = {
+    "Real": "Real", "Integer": "Integer", "Boolean": "Boolean", "String": "String",
+    "Float32": "Float32", "Float64": "Float64", "Int8": "Int8", "UInt8": "UInt8",
+    "Int16": "Int16", "UInt16": "UInt16", "Int32": "Int32", "UInt32": "UInt32",
+    "Int64": "Int64", "UInt64": "UInt64",
+}
+
+
+class Slave:
+    """One FMU instance of any FMI version (see the module text)."""
+
+    def __init__(self, fmu: FmuInterface, unzipdir: str, name: str):
+        self.version = fmu.fmi_version
+        self.name = name
+        self.t0 = 0.0
+        self.initialized = False
+        cls = {"1.0": FMU1Slave, "2.0": FMU2Slave, "3.0": FMU3Slave}[self.version]
+        self.raw = cls(guid=fmu.guid, unzipDirectory=unzipdir,
+                       modelIdentifier=fmu.identifier, instanceName=name)
+        self._getters = {}
+        self._setters = {}
+
+    @property
+    def readable_in_init(self) -> bool:
+        return self.version != "1.0" or self.initialized
+
+    # -- life cycle ---------------------------------------------------------------
+
+    def instantiate(self, log) -> None:
+        raw = self.raw
+        if self.version == "2.0":
+            raw.instantiate(callbacks=log.callbacks, loggingOn=True)
+        elif self.version == "1.0":
+            raw.instantiate(loggingOn=False)
+        else:
+            name = self.name.encode("utf-8")
+
+            def message(env, status, category, text):
+                log._log(env, name, status, category, text)
+            raw.instantiate(loggingOn=True, logMessage=message)
+
+    def setup_experiment(self, t0: float) -> None:
+        self.t0 = t0
+        if self.version == "2.0":
+            self.raw.setupExperiment(startTime=t0)
+
+    def enter_initialization(self) -> None:
+        if self.version == "2.0":
+            self.raw.enterInitializationMode()
+        elif self.version == "3.0":
+            self.raw.enterInitializationMode(startTime=self.t0)
+
+    def exit_initialization(self) -> None:
+        if self.version == "1.0":
+            self.raw.initialize(tStart=self.t0)
+        else:
+            self.raw.exitInitializationMode()
+        self.initialized = True
+
+    def do_step(self, t: float, h: float) -> bool:
+        """One step; True when the FMU asks to end the simulation (FMI 3.0)."""
+        if self.version == "3.0":
+            _, terminate, _, _ = self.raw.doStep(t, h)
+            return bool(terminate)
+        self.raw.doStep(t, h)
+        return False
+
+    def terminate(self) -> None:
+        self.raw.terminate()
+
+    def free(self) -> None:
+        raw = self.raw
+        free = {"1.0": "fmi1FreeSlaveInstance", "2.0": "fmi2FreeInstance",
+                "3.0": "fmi3FreeInstance"}[self.version]
+        getattr(raw, free)(raw.component)
+
+    # -- values -------------------------------------------------------------------
+
+    def get(self, kind: str, vrs: list[int], n: int | None = None) -> list:
+        """The values of ``vrs`` (``n`` values in all for FMI 3.0 arrays) as Python
+        values: float, int, bool or str."""
+        if kind == "Enumeration":
+            kind = "Int64" if self.version == "3.0" else "Integer"
+        getter = getattr(self.raw, "get" + _ACCESS[kind])
+        values = getter(vrs, n) if self.version == "3.0" and n is not None else getter(vrs)
+        if kind == "Boolean":
+            return [bool(v) for v in values]
+        if kind == "String":
+            return [v.decode("utf-8") if isinstance(v, bytes) else ("" if v is None else v)
+                    for v in values]
+        return list(values)
+
+    def set(self, kind: str, vrs: list[int], values: list) -> None:
+        if kind == "Enumeration":
+            kind = "Int64" if self.version == "3.0" else "Integer"
+        getattr(self.raw, "set" + _ACCESS[kind])(vrs, values)
+
+
+def make_slave(fmu: FmuInterface, unzipdir: str, name: str) -> Slave:
+    """The slave of ``fmu``'s FMI version, its library loaded (not yet instantiated)."""
+    return Slave(fmu, unzipdir, name)
