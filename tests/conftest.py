@@ -7,6 +7,7 @@ from fmus.host import compile_host
 from fmus.pythonfmu_compat import arm_exit_fix
 from ssp.riser import builds
 from systems import build_test_fmus
+from typed_systems import build_typed_fmus
 
 
 @pytest.fixture(autouse=True)
@@ -36,6 +37,14 @@ def riser_folder(built_fmus, tmp_path_factory):
 def test_fmus(tmp_path_factory):
     """The tiny test FMUs of tests/fmus, built once per test session: name -> path."""
     return build_test_fmus(tmp_path_factory.mktemp("test_fmus"))
+
+
+@pytest.fixture(scope="session")
+def typed_fmus(tmp_path_factory):
+    """typed (FMI 2.0), typed3 (FMI 3.0, pythonfmu3) and identity (FMI 1.0, third-party),
+    built or copied once per test session: name -> path."""
+    pytest.importorskip("pythonfmu3")
+    return build_typed_fmus(tmp_path_factory.mktemp("typed_fmus"))
 
 
 @pytest.fixture(scope="session")
