@@ -48,13 +48,25 @@ def copy_thirdparty(relative: str, target: Path) -> Path:
     return target
 
 
-def _ssc(fmu: Path, name: str) -> str:
+def _ssc(fmu: Path, name: str) -> tuple[str, str]:
+    """(ssc type, extra attributes) of the connector ``name`` of ``fmu``."""
     md = read_model_description(str(fmu), validate=False)
     base = name.split("[")[0]
     for v in md.modelVariables:
         if v.name == base:
-            return SSC_TYPE[family(v.type)]
+            ssc = SSC_TYPE[family(v.type)]
+            return ssc, (f' name="{v.declaredType.name}"' if ssc == "Enumeration" else "")
     raise KeyError(name)
+
+
+def enumerations_xml(fmu: Path) -> str:
+    """ssd:Enumerations with the enumeration types of ``fmu``."""
+    md = read_model_description(str(fmu), validate=False)
+    enums = [t for t in md.typeDefinitions if t.type == "Enumeration"]
+    return "<ssd:Enumerations>" + "".join(
+        f'<ssc:Enumeration name="{t.name}">' + "".join(
+            f'<ssc:Item name="{i.name}" value="{i.value}"/>' for i in t.items)
+        + "</ssc:Enumeration>" for t in enums) + "</ssd:Enumerations>"
 
 
 def ssd_text(components: dict[str, Path], connections: list[tuple], stop: float = 1.0,
@@ -74,9 +86,9 @@ def ssd_text(components: dict[str, Path], connections: list[tuple], stop: float 
     for name, path in components.items():
         conns = []
         for connector, kind in used[name].items():
-            ssc = _ssc(path, connector)
+            ssc, attr = _ssc(path, connector)
             unit = connector_units.get((name, connector))
-            attr = f' unit="{unit}"' if unit else ""
+            attr += f' unit="{unit}"' if unit else ""
             conns.append(f'<ssd:Connector name="{connector}" kind="{kind}">'
                          f'<ssc:{ssc}{attr}/></ssd:Connector>')
         binding = bindings.get(name, "")

@@ -136,10 +136,16 @@ class TypedUnit:
         for name, cols in self._out_cols.items():
             for col, value in zip(cols, self.values[name]):
                 y[col] = float(value)
+        lenient = not self.adapter.initialized
         for link, unit, cols in self.outgoing:
             source, target = link.source, link.target
             values = self.values[source.var.name][source.first: source.first + source.count]
-            values = [unit._converted(link, v, t) for v in values]
+            try:
+                values = [unit._converted(link, v, t) for v in values]
+            except SimulationError:
+                if lenient:  # a value read in initialisation mode, before the FMU's own
+                    continue  # start-up: the input keeps what it had
+                raise
             unit.inputs[target.var.name][target.first: target.first + target.count] = values
             if cols is not None:
                 for col, value in zip(cols, values):

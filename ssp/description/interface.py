@@ -237,8 +237,8 @@ def _unit_of(system: System, interfaces, comp: str, connector: str, var: Variabl
 
 def _items(system: System, comp: str, connector: str, var: Variable):
     declared = _declared(system, comp, connector)
-    if declared is not None and declared.enumeration:
-        return system.enumerations.get(declared.enumeration)
+    if declared is not None and declared.enumeration in system.enumerations:
+        return system.enumerations[declared.enumeration]
     return var.items
 
 
