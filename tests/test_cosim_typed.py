@@ -71,7 +71,6 @@ class Reference:
                 slave.enterInitializationMode(startTime=0.0)
         for comp, name, value in params:
             self.set(comp, name, value)
-        readable = [n for n in self.slaves if self.version[n] != "1.0"]
         held = {}
 
         def exchange(sources, targets):
@@ -89,17 +88,13 @@ class Reference:
                     self.set(b, i, v)
             for (b, base), v in arrays.items():
                 self.set(b, base, v)
-        for _ in self.slaves:
-            exchange(readable, list(self.slaves))
+        for _ in self.slaves:  # FMI 1.0 read before fmiInitializeSlave, as libcosim does
+            exchange(list(self.slaves), list(self.slaves))
         for name, slave in self.slaves.items():
             if self.version[name] == "1.0":
                 slave.initialize(tStart=0.0)
             else:
                 slave.exitInitializationMode()
-        late = [n for n in self.slaves if self.version[n] == "1.0"]
-        if late:
-            for _ in self.slaves:
-                exchange(list(self.slaves), late)
         rows = {r: [] for r in record}
         inputs = {(b, i): f for a, o, b, i, f in connections}
 

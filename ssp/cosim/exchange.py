@@ -16,8 +16,10 @@ connection.
 Each unit pushes its outputs, converted, to the inputs they feed as soon as it has read
 them; a unit's inputs are then set from what was pushed to it. In both algorithms this
 is the value the fast path would pass (Jacobi: outputs at t_k; Gauss-Seidel: the newest).
-An FMI 1.0 FMU is read only after fmiInitializeSlave, so in the initialisation exchange
-the inputs it feeds keep their start values.
+FMI 1.0 has no initialisation mode: its outputs are read in the initialisation
+exchange as libcosim reads them (before fmiInitializeSlave); an FMI 1.0 FMU that
+refuses that is read only after fmiInitializeSlave, and the inputs it feeds keep their
+start values until then.
 
 Recording: the signal vector ``y`` holds every numeric output element (Boolean as 0/1,
 integers as doubles: exact up to 2**53), then one column per connected numeric input
@@ -115,6 +117,7 @@ class TypedUnit:
         self.inputs = {name: _start_values(var) for name, var in targets.items()}
         self._in_groups = _groups(targets.values())
         self.on_status = None
+        self.missed_init = False  # an FMI 1.0 FMU that could not be read in initialisation
 
     # -- the master's interface -----------------------------------------------------
 
@@ -122,12 +125,16 @@ class TypedUnit:
         self.on_status = on_status
 
     def read_outputs(self, t: float | None = None) -> None:
-        """Read every output (nothing from an FMI 1.0 FMU before its initialisation) and
-        push it, converted, to the inputs it feeds."""
-        if not self.adapter.readable_in_init:
-            return
+        """Read every output and push it, converted, to the inputs it feeds. An FMI 1.0
+        FMU that refuses to be read before fmiInitializeSlave is skipped until then."""
         for kind, (vrs, n, members) in self._out_groups.items():
-            values = self.adapter.get(kind, vrs, n)
+            try:
+                values = self.adapter.get(kind, vrs, n)
+            except Exception:
+                if self.adapter.readable_in_init:
+                    raise
+                self.missed_init = True  # FMI 1.0, unreadable before fmiInitializeSlave
+                return
             at = 0
             for var in members:
                 self.values[var.name] = values[at: at + var.size]

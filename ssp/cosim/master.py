@@ -408,11 +408,11 @@ class Simulation:
                 self._check_finite(unit, t0, None, code=2)
 
     def _fmi1_exchange(self) -> None:
-        """Jacobi only: an FMI 1.0 FMU cannot be read before fmiInitializeSlave, so it
+        """Jacobi only: an FMI 1.0 FMU that could not be read before fmiInitializeSlave
         took no part in the exchange in initialisation mode; repeat that exchange at t0
-        for its inputs (FMI 1.0 allows setting inputs before the first step), so the
-        outputs at t0 are consistent as libcosim's are."""
-        late = [u for u in self.units.values() if u.interface.fmi_version == "1.0"]
+        for the inputs of such FMUs (FMI 1.0 allows setting inputs before the first
+        step)."""
+        late = [u for u in self.units.values() if getattr(u, "missed_init", False)]
         if not late:
             return
         for _ in range(len(self.units)):

@@ -14,9 +14,10 @@ master                 FMI 1.0 (FMU1Slave)              FMI 3.0 (FMU3Slave)
 ``terminate``/``free`` fmiTerminateSlave/FreeSlave...   fmi3Terminate/fmi3FreeInstance
 =====================  ===============================  ==============================
 
-FMI 2.0 maps one to one (setupExperiment, enterInitializationMode, ...). In FMI 1.0 the
-values of an FMU are readable only after fmiInitializeSlave (``readable_in_init`` is
-False); parameters and inputs are set before it, as FMI 1.0 asks. FMI 3.0 runs without
+FMI 2.0 maps one to one (setupExperiment, enterInitializationMode, ...). FMI 1.0 sets
+parameters and inputs before fmiInitializeSlave, as it asks; reading an FMI 1.0 FMU
+before then is tried (libcosim does it) but a failure is not an error there
+(``readable_in_init`` is False until fmiInitializeSlave). FMI 3.0 runs without
 event mode; an FMU that asks to terminate in fmi3DoStep ends the run. Values of FMI 3.0
 arrays are read and set flat, row-major, as FMI 3.0 lays them out. Each library stays
 loaded after the instance is freed (the master's rule for pythonfmu binaries).
