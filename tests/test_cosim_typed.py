@@ -9,6 +9,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
 from ssp.cosim import Settings, Simulation
+from ssp.cosim.timeline import communication_points
 from ssp.description import load_system
 from ssp.errors import SimulationError, UserError
 from typed_systems import enumerations_xml, write_system
@@ -30,7 +31,7 @@ class Reference:
     def __init__(self, fmus: dict, tmp_path):
         self.slaves, self.vars, self.version = {}, {}, {}
         for name, path in fmus.items():
-            md = read_model_description(str(path))
+            md = read_model_description(str(path), validate=False)
             cls = {"1.0": FMU1Slave, "2.0": FMU2Slave, "3.0": FMU3Slave}[md.fmiVersion]
             slave = cls(guid=md.guid, unzipDirectory=extract(str(path),
                                                              unzipdir=tmp_path / f"ref_{name}"),
@@ -107,11 +108,11 @@ class Reference:
                 else:
                     rows[r].append(self.get(comp, name))
         sample()
+        times = communication_points(0.0, h, steps).tolist()  # the master's time points
         for k in range(steps):
-            t = k * h
             exchange(list(self.slaves), list(self.slaves))
             for slave in self.slaves.values():
-                slave.doStep(t, h)
+                slave.doStep(times[k], times[k + 1] - times[k])
             sample()
         return rows
 

@@ -1,0 +1,112 @@
+"""Every SSP element the master does not implement is refused by name: one line on
+stderr, exit status 2 (tried here once each, on the loop system of test_cli_errors)."""
+import pytest
+
+from ssp.cli import main
+from systems import write_loop_ssd
+from test_cli_errors import fails
+
+REAL_IN = '<ssd:Connector name="x" kind="input"><ssc:Real/></ssd:Connector>'
+INLINE_K = ('<ssd:ParameterValues><ssv:ParameterSet version="1.0" name="gain_values">'
+            '<ssv:Parameters><ssv:Parameter name="k"><ssv:Real value="-0.5"/></ssv:Parameter>'
+            '</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues>')
+OSP_HINT = ('<ssd:Annotations><ssc:Annotation type="com.opensimulationplatform">'
+            '<osp:StepSizeHint value="0.2"/></ssc:Annotation></ssd:Annotations>')
+
+
+@pytest.fixture
+def loop(tmp_path, test_fmus, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    return write_loop_ssd(tmp_path / "sys", test_fmus)
+
+
+def _edit(path, old, new):
+    text = path.read_text()
+    assert old in text, old
+    path.write_text(text.replace(old, new, 1))
+
+
+CASES = {
+    "nested system": ('<ssd:Elements>', '<ssd:Elements><ssd:System name="sub"/>',
+                      "element 'sub' is a nested system; nested systems are not supported"),
+    "system connectors": ('<ssd:System name="loop">',
+                          f'<ssd:System name="loop"><ssd:Connectors>{REAL_IN}</ssd:Connectors>',
+                          "system-level connectors (ssd:System/ssd:Connectors) are not "
+                          "supported"),
+    "system connection": ('startElement="integrator" startConnector="y"',
+                          'startConnector="y"', "connections to the system's own connectors "
+                          "are not supported"),
+    "signal dictionaries": ('</ssd:Connections>', '</ssd:Connections><ssd:SignalDictionaries>'
+                            '<ssd:SignalDictionary name="d"/></ssd:SignalDictionaries>',
+                            "signal dictionaries (ssd:SignalDictionaries) are not supported"),
+    "signal dictionary reference": (
+        '<ssd:Elements>', '<ssd:Elements><ssd:SignalDictionaryReference name="r" '
+        'dictionary="d"/>', "element 'r' is a SignalDictionaryReference; only FMU "
+        "components are supported"),
+    "non-local source": ('source="resources/gain.fmu"',
+                         'source="https://example.org/gain.fmu"',
+                         "source 'https://example.org/gain.fmu': only local files are "
+                         "supported"),
+    "non-FMU component": ('<ssd:Component name="gain"',
+                          '<ssd:Component type="application/x-ssp-package" name="gain"',
+                          "only FMUs (application/x-fmu-sharedlibrary) are supported"),
+    "model exchange": ('<ssd:Component name="gain"',
+                       '<ssd:Component implementation="ModelExchange" name="gain"',
+                       "component 'gain': only co-simulation is supported"),
+    "binary connector": ('<ssd:Connector name="u" kind="input"><ssc:Real/></ssd:Connector>',
+                         '<ssd:Connector name="u" kind="input"><ssc:Binary/></ssd:Connector>',
+                         "connector 'u' is of type Binary; Binary connectors are not "
+                         "supported"),
+    "OSP step size hint": ('</ssd:ParameterBindings>', f'</ssd:ParameterBindings>{OSP_HINT}',
+                           "the OSP annotation on Component 'gain' is not supported"),
+    "OSP algorithm attribute": ('baseStepSize="0.1"',
+                                'baseStepSize="0.1" startTime="0"',
+                                "osp:FixedStepAlgorithm attribute 'startTime' is not "
+                                "supported"),
+    "binding prefix": ('<ssd:ParameterBinding>', '<ssd:ParameterBinding prefix="g.">',
+                       "the prefix attribute is not supported"),
+    "binding sourceBase": ('<ssd:ParameterBinding>',
+                           '<ssd:ParameterBinding sourceBase="component" source="p.ssv">',
+                           "sourceBase='component' is not supported"),
+    "binding type": ('<ssd:ParameterBinding>',
+                     '<ssd:ParameterBinding type="application/x-other">',
+                     "type 'application/x-other' is not supported"),
+    "parameter unit": ('<ssv:Real value="-0.5"/>', '<ssv:Real value="-0.5" unit="m"/>',
+                       "the unit attribute of a parameter value is not supported"),
+    "enumeration parameter": ('<ssv:Real value="-0.5"/>', '<ssv:Enumeration value="on"/>',
+                              "Enumeration parameter values (item names) are not supported"),
+    "mapping type": (f'{INLINE_K}</ssd:ParameterBinding>',
+                     f'{INLINE_K}<ssd:ParameterMapping type="text/x-other"/>'
+                     '</ssd:ParameterBinding>',
+                     "ParameterMapping type 'text/x-other' is not supported"),
+    "mapping sourceBase": (f'{INLINE_K}</ssd:ParameterBinding>',
+                           f'{INLINE_K}<ssd:ParameterMapping sourceBase="component" '
+                           'source="m.ssm"/></ssd:ParameterBinding>',
+                           "ParameterMapping sourceBase='component' is not supported"),
+    "parameter set units": ('</ssv:Parameters></ssv:ParameterSet>',
+                            '</ssv:Parameters><ssv:Units><ssc:Unit name="m"><ssc:BaseUnit '
+                            'm="1"/></ssc:Unit></ssv:Units></ssv:ParameterSet>',
+                            "ssv:Units in a parameter set are not supported"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_refused_by_name(capsys, loop, case):
+    old, new, needle = CASES[case]
+    _edit(loop, old, new)
+    fails(capsys, ["validate", str(loop)], needle)
+
+
+def test_unknown_annotation_is_skipped_with_a_note(capsys, loop):
+    _edit(loop, '<ssd:Connections>', '<ssd:Annotations><ssc:Annotation type="org.example.x">'
+          '<thing/></ssc:Annotation></ssd:Annotations><ssd:Connections>')
+    text = loop.read_text()
+    # ssd:Annotations of a system come after its connections (SSP 1.0 schema order)
+    start = text.index('<ssd:Annotations><ssc:Annotation type="org.example.x">')
+    end = text.index('<ssd:Connections>', start)
+    block = text[start:end]
+    text = text[:start] + text[end:]
+    loop.write_text(text.replace('</ssd:Connections>', '</ssd:Connections>' + block, 1))
+    assert main(["validate", str(loop)]) == 0
+    err = capsys.readouterr().err
+    assert "riser-cosim: note:" in err and "'org.example.x'" in err and "skipped" in err

@@ -1,0 +1,80 @@
+"""ssd:ParameterMapping: names and values of a parameter set mapped onto an FMU's
+variables (inline and from an .ssm file), against a reference loop on fmpy's slaves
+(libcosim does not read parameter mappings)."""
+import numpy as np
+import pytest
+
+from ssp.cosim import Settings, Simulation
+from ssp.description import load_system
+from ssp.errors import UserError
+from systems import loop_ssd_text, write_loop_ssd
+from test_cosim_typed import Reference
+
+pytestmark = pytest.mark.integration
+
+VALUES = ('<ssd:ParameterValues><ssv:ParameterSet version="1.0" name="gain_values">'
+          '<ssv:Parameters>'
+          '<ssv:Parameter name="gain_value"><ssv:Real value="-0.25"/></ssv:Parameter>'
+          '<ssv:Parameter name="disabled"><ssv:Boolean value="false"/></ssv:Parameter>'
+          '<ssv:Parameter name="count"><ssv:Integer value="7"/></ssv:Parameter>'
+          '</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues>')
+ENTRIES = ('<ssm:MappingEntry source="gain_value" target="k">'
+           '<ssc:LinearTransformation factor="2" offset="0"/></ssm:MappingEntry>'
+           '<ssm:MappingEntry source="disabled" target="on"><ssc:BooleanMappingTransformation>'
+           '<ssc:MapEntry source="true" target="false"/>'
+           '<ssc:MapEntry source="false" target="true"/>'
+           '</ssc:BooleanMappingTransformation></ssm:MappingEntry>'
+           '<ssm:MappingEntry source="count" target="n"><ssc:IntegerMappingTransformation>'
+           '<ssc:MapEntry source="7" target="3"/></ssc:IntegerMappingTransformation>'
+           '</ssm:MappingEntry>')
+SSM = ('<?xml version="1.0" encoding="UTF-8"?>\n<ssm:ParameterMapping version="1.0" '
+       'xmlns:ssm="http://ssp-standard.org/SSP1/SystemStructureParameterMapping" '
+       f'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon">{ENTRIES}'
+       '</ssm:ParameterMapping>\n')
+INLINE = (f'<ssd:ParameterBinding>{VALUES}<ssd:ParameterMapping>'
+          f'<ssm:ParameterMapping version="1.0">{ENTRIES}</ssm:ParameterMapping>'
+          '</ssd:ParameterMapping></ssd:ParameterBinding>')
+FROM_FILE = (f'<ssd:ParameterBinding>{VALUES}<ssd:ParameterMapping source="gain.ssm"/>'
+             '</ssd:ParameterBinding>')
+
+
+def _loop(tmp_path, test_fmus, binding):
+    ssd = write_loop_ssd(tmp_path, test_fmus)
+    ssd.write_text(loop_ssd_text(gain_binding=binding).replace(
+        'xmlns:osp=', 'xmlns:ssm="http://ssp-standard.org/SSP1/SystemStructureParameterMapping" '
+        'xmlns:osp='))
+    (tmp_path / "gain.ssm").write_text(SSM)
+    return ssd
+
+
+@pytest.mark.parametrize("binding", [INLINE, FROM_FILE], ids=["inline", "ssm-file"])
+def test_parameter_mapping_against_reference_loop(tmp_path, test_fmus, binding):
+    ssd = _loop(tmp_path, test_fmus, binding)
+    system = load_system(ssd)
+    params = {p.name: p.value for p in system.component("gain").bindings[0].parameters}
+    assert params == {"k": -0.5, "on": True, "n": 3}
+    with Simulation(system, Settings(algorithm="jacobi")) as sim:
+        rec = sim.run()
+        assert sim.read("gain", "n") == 3 and sim.read("gain", "on") is True
+    ref = Reference({"integrator": test_fmus["integrator"], "gain": test_fmus["gain"]},
+                    tmp_path)
+    same = float
+    rows = ref.run([("integrator", "y", "gain", "u", same), ("gain", "y", "integrator", "u",
+                                                             same)],
+                   rec.rows - 1, 0.1, ["integrator.y", "gain.y"],
+                   params=[("gain", "k", -0.5), ("gain", "on", True), ("gain", "n", 3)])
+    for name in ("integrator.y", "gain.y"):
+        np.testing.assert_array_equal(rec.column(name), rows[name])
+    assert rec.column("integrator.y")[-1] < 0.5  # k = -0.5 made it decay
+
+
+@pytest.mark.parametrize("edit, message", [
+    (('source="7" target="3"', 'source="8" target="3"'),
+     "mapping of 'count' to 'n': no mapping entry for the value 7"),
+    (('<ssm:MappingEntry source="count"', '<ssm:MappingEntry source="counts"'),
+     "mapping entry source 'counts' is not a parameter of"),
+])
+def test_parameter_mapping_errors(tmp_path, test_fmus, edit, message):
+    ssd = _loop(tmp_path, test_fmus, INLINE.replace(*edit))
+    with pytest.raises(UserError, match=message):
+        load_system(ssd)
