@@ -83,6 +83,17 @@ CASES = {
                            f'{INLINE_K}<ssd:ParameterMapping sourceBase="component" '
                            'source="m.ssm"/></ssd:ParameterBinding>',
                            "ParameterMapping sourceBase='component' is not supported"),
+    "binary parameter": ('<ssv:Real value="-0.5"/>', '<ssv:Binary value="00"/>',
+                         "parameter 'k': type Binary is not supported"),
+    "declared type": ('<ssd:Connector name="u" kind="input"><ssc:Real/></ssd:Connector>',
+                      '<ssd:Connector name="u" kind="input"><ssc:Integer/></ssd:Connector>',
+                      "connector 'u' is declared Integer in"),
+    "undefined unit": ('<ssd:Connector name="u" kind="input"><ssc:Real/></ssd:Connector>',
+                       '<ssd:Connector name="u" kind="input"><ssc:Real unit="furlong"/>'
+                       '</ssd:Connector>', "unit 'furlong' is not defined"),
+    "other OSP algorithm": ('<osp:FixedStepAlgorithm baseStepSize="0.1"/>',
+                            '<osp:VariableStepAlgorithm baseStepSize="0.1"/>',
+                            "only the osp:FixedStepAlgorithm is supported"),
     "parameter set units": ('</ssv:Parameters></ssv:ParameterSet>',
                             '</ssv:Parameters><ssv:Units><ssc:Unit name="m"><ssc:BaseUnit '
                             'm="1"/></ssc:Unit></ssv:Units></ssv:ParameterSet>',
