@@ -114,7 +114,18 @@ class Reference:
             for slave in self.slaves.values():
                 slave.doStep(times[k], times[k + 1] - times[k])
             sample()
+        self.close()
         return rows
+
+    def close(self):
+        """Terminate and free every instance, keeping the libraries loaded (pythonfmu
+        binaries cannot be unloaded cleanly)."""
+        free = {"1.0": "fmi1FreeSlaveInstance", "2.0": "fmi2FreeInstance",
+                "3.0": "fmi3FreeInstance"}
+        for name, slave in self.slaves.items():
+            slave.terminate()
+            getattr(slave, free[self.version[name]])(slave.component)
+        self.slaves = {}
 
 
 def _ours(ssd, algorithm="jacobi", strings=()):
