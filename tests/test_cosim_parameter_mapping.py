@@ -73,6 +73,8 @@ def test_parameter_mapping_against_reference_loop(tmp_path, test_fmus, binding):
      "mapping of 'count' to 'n': no mapping entry for the value 7"),
     (('<ssm:MappingEntry source="count"', '<ssm:MappingEntry source="counts"'),
      "mapping entry source 'counts' is not a parameter of"),
+    (('IntegerMappingTransformation>', 'EnumerationMappingTransformation>'),
+     "EnumerationMappingTransformation of parameter values is not supported"),
 ])
 def test_parameter_mapping_errors(tmp_path, test_fmus, edit, message):
     ssd = _loop(tmp_path, test_fmus, INLINE.replace(*edit))

@@ -341,6 +341,16 @@ def test_enumeration_mapping_checked_at_load(typed_fmus, tmp_path, drop, message
         Simulation(load_system(ssd))
 
 
+def test_integer_mapping_of_an_enumeration_checked_at_load(typed_fmus, tmp_path):
+    inner = MODE_BY_VALUE.replace('<ssc:MapEntry source="20" target="2"/>', "")
+    ssd = write_system(tmp_path / "im", typed_fmus, {"a": "typed3", "b": "typed3"},
+                       [("a", "mode", "b", "gear_in", inner)],
+                       enumerations=enumerations_xml(typed_fmus["typed3"]))
+    with pytest.raises(UserError, match=r"IntegerMappingTransformation has no entry for "
+                                        r"source value 20 \('slow'\)"):
+        Simulation(load_system(ssd))
+
+
 def test_typed_path_equals_real_path_on_a_real_system(test_fmus, typed_fmus, tmp_path):
     """The loop of Real FMI 2.0 FMUs, once on the ctypes path and once through the
     typed exchange (forced by an identity transformation): the same numbers."""
