@@ -16,7 +16,6 @@ from fmus.build import FMI3_FOLDER, RECIPES
 from fmus.loader import REAL_SUFFIX, RUNTIME_MEMBER
 from host_runs import STEP, STOP, TIMES, _fmpy_run, _inputs, _real_outputs
 from ssp import Settings, load_system, simulate
-from ssp.errors import UserError
 from ssp.riser import builds
 
 pytestmark = pytest.mark.integration
@@ -134,18 +133,18 @@ def test_fmpy_simulate_fmu_runs_the_fmi3_plant_like_fmi2(built_fmus, built_fmus_
 
 def test_the_riser_system_with_fmi3_fmus_runs_in_our_master_like_fmi2(
         built_fmus, built_fmus_fmi3, tmp_path):
-    """Runs once ssp/cosim loads FMI 3.0; until then it is skipped, naming the error."""
+    """The riser system of FMI 3.0 FMUs in our master gives the FMI 2.0 results."""
     settings = Settings(stop=6.0)
     ssd2 = builds.write_folder(tmp_path / "fmi2", built_fmus.values())
     ssd3 = builds.write_folder(tmp_path / "fmi3", built_fmus_fmi3.values())
     reference = simulate(load_system(ssd2), settings)
-    try:
-        result = simulate(load_system(ssd3), settings)
-    except UserError as error:
-        if "FMI 3.0" in str(error) and "FMI 2.0 is required" in str(error):
-            pytest.skip(f"our master does not load FMI 3.0 yet: {error}")
-        raise
-    common = [n for n in reference.names if n in result.names]
-    assert len(common) == len(reference.names)  # the riser system has no array connector
-    for column in common:
-        np.testing.assert_array_equal(result.column(column), reference.column(column))
+    result = simulate(load_system(ssd3), settings)
+    # the master names FMI 3.0 array elements 1-based (station_d[1] .. station_d[11]); the
+    # FMI 2.0 plant names its stations by z / 100 m (station_d[0] .. station_d[10])
+    def fmi2_name(name):
+        found = re.fullmatch(r"(plant\.station_[def])\[(\d+)\]", name)
+        return f"{found.group(1)}[{int(found.group(2)) - 1}]" if found else name
+    assert sorted(fmi2_name(n) for n in result.names) == sorted(reference.names)
+    for column in result.names:
+        np.testing.assert_array_equal(result.column(column),
+                                      reference.column(fmi2_name(column)))
