@@ -8,7 +8,9 @@ with its base-class script where one subclasses another:
 - ``gain_renamed``: a gain whose output is called ``z`` (a variant missing ``y``);
 - ``integrator``: y' = u from y(t0) = x0;
 - ``failing``: an integrator whose doStep raises once t >= fail_at (default 1 s);
-- ``flaky``: an integrator that misbehaves from t >= ``at`` as its ``mode`` says.
+- ``flaky``: an integrator that misbehaves from t >= ``at`` as its ``mode`` says;
+- ``crashy``: an integrator that aborts, exits, segfaults, hangs or goes NaN from
+  t >= ``at`` as its ``mode`` says (for isolated runs).
 
 ``write_loop_ssd(folder, ...)`` writes a two-component feedback loop (integrator ->
 gain -> integrator) that uses them. Every output after doStep(t, h) is the value at
@@ -23,7 +25,7 @@ from pathlib import Path
 from fmus.build import build_slave
 
 SOURCES = Path(__file__).resolve().parent / "fmus"
-TEST_FMUS = ("gain", "gain_renamed", "integrator", "failing", "flaky")
+TEST_FMUS = ("gain", "gain_renamed", "integrator", "failing", "flaky", "crashy")
 BASES = {"gain_renamed": ("gain",), "failing": ("integrator",)}
 
 

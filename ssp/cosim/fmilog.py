@@ -14,8 +14,9 @@ from fmpy.logging import addLoggerProxy
 class FmiLog:
     """Collects the FMUs' log messages per instance, for error reports."""
 
-    def __init__(self):
+    def __init__(self, sink: list | None = None):
         self.messages: dict[str, deque] = {}
+        self._sink = sink  # also gets every message as (instance, status, text)
         self.callbacks = fmi2CallbackFunctions()
         self._logger = fmi2CallbackLoggerTYPE(self._log)
         self.callbacks.logger = self._logger
@@ -29,7 +30,13 @@ class FmiLog:
     def _log(self, env, instance, status, category, message):
         name = instance.decode("utf-8", "replace") if instance else "?"
         text = message.decode("utf-8", "replace") if message else ""
-        self.messages.setdefault(name, deque(maxlen=20)).append((int(status), text))
+        self.add(name, int(status), text)
+        if self._sink is not None:
+            self._sink.append((name, int(status), text))
+
+    def add(self, instance: str, status: int, text: str) -> None:
+        """Keep one message of ``instance`` (also one from an isolated FMU's process)."""
+        self.messages.setdefault(instance, deque(maxlen=20)).append((int(status), text))
 
     def last_error(self, instance: str) -> str | None:
         """The FMU's own last error message; pythonfmu's wrapper text as a fallback."""

@@ -67,9 +67,10 @@ from ..description.model import System
 from ..description.plans import resolve_parameters
 from ..errors import SimulationError, UserError
 from .fmilog import FmiLog
+from .isolation import IsolatedSlave
 from .observers import Recorder
 from .scenario import Scenario, schedule
-from .settings import ALGORITHMS, Settings, experiment_times
+from .settings import ALGORITHMS, Settings, check_isolation, experiment_times
 from .timeline import communication_points
 
 STATUS_NAMES = {1: "fmi2Warning", 2: "fmi2Discard", 3: "fmi2Error", 4: "fmi2Fatal",
@@ -199,6 +200,7 @@ class Simulation:
         if self.settings.algorithm not in ALGORITHMS:
             raise UserError(f"unknown algorithm {self.settings.algorithm!r} "
                             f"(choose {' or '.join(ALGORITHMS)})")
+        check_isolation(self.settings)
         self.t0, self.stop, self.h, self.n_steps = experiment_times(system, self.settings)
         self.interfaces = read_interfaces(system)
         check_connections(system, self.interfaces)
@@ -260,14 +262,23 @@ class Simulation:
             except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError) as error:
                 raise UserError(f"{where}: corrupt FMU archive: {_one_line(error)}") from None
             try:
-                slave = FMU2Slave(guid=fmu.guid, unzipDirectory=unit.unzipdir,
-                                  modelIdentifier=fmu.identifier, instanceName=name)
+                slave = self._new_slave(fmu, unit.unzipdir, name)
             except Exception as error:  # no binary for this platform, a broken library
                 raise UserError(f"{where}: cannot load the FMU's binary: "
                                 f"{_one_line(error)}") from None
             self._call(name, "instantiate", self.t0, slave.instantiate, code=2,
                        callbacks=self._log.callbacks, loggingOn=True)
             unit.slave = slave
+
+    def _new_slave(self, fmu: FmuInterface, unzipdir: str, name: str):
+        """fmpy's FMU2Slave, or with ``Settings.isolate`` a proxy of it whose FMU runs
+        in a worker process of its own (:mod:`ssp.cosim.isolation`)."""
+        if self.settings.isolate:
+            return IsolatedSlave(guid=fmu.guid, unzipDirectory=unzipdir,
+                                 modelIdentifier=fmu.identifier, instanceName=name,
+                                 log=self._log, timeout=self.settings.timeout)
+        return FMU2Slave(guid=fmu.guid, unzipDirectory=unzipdir,
+                         modelIdentifier=fmu.identifier, instanceName=name)
 
     def close(self) -> None:
         """Terminate and free every instance, as far as FMI 2.0 allows: after an error
@@ -290,6 +301,7 @@ class Simulation:
                         action(*args)
                     except Exception:
                         pass
+            _release(slave)
             unit.slave = None
             if unit.unzipdir:
                 shutil.rmtree(unit.unzipdir, ignore_errors=True)
@@ -521,6 +533,13 @@ class _Interrupts:
         if self._previous is not None:
             signal.signal(signal.SIGINT, self._previous)
             self._previous = None
+
+
+def _release(slave) -> None:
+    """End the worker process of an isolated FMU (nothing for an in-process one)."""
+    close_process = getattr(slave, "close_process", None) if slave is not None else None
+    if close_process is not None:
+        close_process()
 
 
 def _all_finite(x: np.ndarray, zeros: np.ndarray) -> bool:

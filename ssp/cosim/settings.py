@@ -23,6 +23,20 @@ class Settings:
     params: list[Override] = field(default_factory=list)  # set after the bindings, in order
     progress: bool | None = None  # None: a bar on a terminal for runs over 1000 steps
     scenario: Scenario | None = None  # time-stamped changes during the run
+    isolate: bool = False  # each FMU in a worker process of its own (ssp.cosim.isolation)
+    timeout: float | None = None  # seconds any one FMI call may take (with isolate)
+
+
+def check_isolation(settings: Settings) -> None:
+    """``timeout`` needs ``isolate`` and is a positive finite number of seconds."""
+    if settings.timeout is None:
+        return
+    if not settings.isolate:
+        raise UserError("--timeout needs --isolate (a call that hangs can only be "
+                        "stopped in a worker process)")
+    if not (math.isfinite(settings.timeout) and settings.timeout > 0):
+        raise UserError(f"--timeout {settings.timeout!r} must be a positive number of "
+                        f"seconds")
 
 
 def experiment_times(system: System, settings: Settings) -> tuple[float, float, float, int]:
