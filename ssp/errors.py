@@ -1,6 +1,8 @@
 """The one error type the command line turns into a one-line message."""
 from __future__ import annotations
 
+import signal
+
 
 class UserError(Exception):
     """A bad system, file, name or value: the message names it, on one line.
@@ -25,3 +27,20 @@ class SimulationError(UserError):
         self.component = component
         self.time = time
         self.last_good_time = last_good_time
+
+
+class Interrupted(KeyboardInterrupt):
+    """The run was stopped by a signal: SIGINT (Ctrl-C), SIGTERM or SIGHUP. The exit
+    status is 128 + the signal number, as a shell reports a process the signal ended."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = int(signum)
+
+    @property
+    def code(self) -> int:
+        return 128 + self.signum
+
+    @property
+    def name(self) -> str:
+        return signal.Signals(self.signum).name

@@ -296,7 +296,7 @@ def test_ctrl_c_inside_an_fmu_is_an_interruption(capsys, loop, test_fmus, privat
     out = loop.parent / "r.csv"
     fails(capsys, ["run", str(loop), "--swap", f"integrator={test_fmus['flaky']}",
                    "--param", "integrator.mode=4", "--out", str(out)],
-          "interrupted; results up to t = 1 s", code=130)
+          "interrupted by SIGINT; results up to t = 1 s", code=130)
     assert len(out.read_text().splitlines()) == 12
     assert list(private_tmp.iterdir()) == []
 

@@ -65,10 +65,11 @@ from tqdm import tqdm
 from ..description.interface import FmuInterface, check_connections, read_interfaces
 from ..description.model import System
 from ..description.plans import resolve_parameters
-from ..errors import SimulationError, UserError
+from ..description.ssd import check_archive_size
+from ..errors import Interrupted, SimulationError, UserError
 from .fmilog import FmiLog
 from .isolation import IsolatedSlave
-from .observers import Recorder
+from .observers import CsvStream, Recorder
 from .scenario import Scenario, schedule
 from .settings import ALGORITHMS, Settings, check_isolation, experiment_times
 from .timeline import communication_points
@@ -256,10 +257,14 @@ class Simulation:
         for name, unit in self.units.items():
             fmu = unit.interface
             where = f"component '{name}' ({fmu.path})"
-            unit.unzipdir = tempfile.mkdtemp(prefix="riser_cosim_")
             try:
+                with zipfile.ZipFile(fmu.path) as archive:  # its size, before extracting
+                    check_archive_size(archive, where)
+                unit.unzipdir = tempfile.mkdtemp(prefix="riser_cosim_",
+                                                 dir=self.settings.workdir)
                 extract(str(fmu.path), unzipdir=unit.unzipdir)
-            except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError) as error:
+            except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError, ValueError,
+                    NotImplementedError, RuntimeError) as error:
                 raise UserError(f"{where}: corrupt FMU archive: {_one_line(error)}") from None
             try:
                 slave = self._new_slave(fmu, unit.unzipdir, name)
@@ -470,8 +475,8 @@ class Simulation:
         except (_StatusError, SimulationError) as failure:
             if isinstance(failure, _StatusError):  # before anything else: close() needs it
                 failure.unit.status = max(failure.unit.status, failure.status)
-            if interrupts.seen:  # Ctrl-C inside an FMU's Python: it reports a failure
-                raise KeyboardInterrupt from None
+            if interrupts.seen:  # a signal inside an FMU's Python: it reports a failure
+                raise Interrupted(interrupts.seen) from None
             if isinstance(failure, SimulationError):
                 raise
             raise self._step_failure(failure, times[k]) from None
@@ -510,29 +515,43 @@ class Simulation:
 
 
 class _Interrupts:
-    """Notes a Ctrl-C (SIGINT) during the run. It raises KeyboardInterrupt wherever
-    Python code runs, also inside the Python of an FMU, which then merely reports a
-    failed call; ``seen`` tells the two apart. Only in the main thread, and only in
-    place of Python's default handler."""
+    """Notes SIGINT (Ctrl-C), SIGTERM and SIGHUP during the run and turns each into
+    :class:`ssp.errors.Interrupted` (a KeyboardInterrupt). It is raised wherever Python
+    code runs, also inside the Python of an FMU, which then merely reports a failed
+    call; ``seen`` (the signal number, 0 for none) tells the two apart. Only in the main
+    thread, and only in place of Python's default handlers (or of another _Interrupts,
+    such as the command line's)."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
     def __init__(self):
-        self.seen = False
-        self._previous = None
+        self.seen = 0
+        self._previous: dict = {}
 
     def __enter__(self):
-        if (threading.current_thread() is threading.main_thread()
-                and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
-            self._previous = signal.signal(signal.SIGINT, self._handle)
+        if threading.current_thread() is not threading.main_thread():
+            return self
+        for number in self.SIGNALS:
+            current = signal.getsignal(number)
+            if (current in (signal.default_int_handler, signal.SIG_DFL)
+                    or isinstance(getattr(current, "__self__", None), _Interrupts)):
+                self._previous[number] = signal.signal(number, self._handle)
         return self
 
     def _handle(self, signum, frame):
-        self.seen = True
-        raise KeyboardInterrupt
+        self.seen = signum
+        raise Interrupted(signum)
 
     def __exit__(self, *exc) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
-            self._previous = None
+        for number, previous in self._previous.items():
+            signal.signal(number, previous)
+        self._previous = {}
+
+
+def catch_signals() -> _Interrupts:
+    """A context in which SIGINT, SIGTERM and SIGHUP raise :class:`Interrupted`, so
+    every ``finally`` runs (temporary folders go, partial results are kept)."""
+    return _Interrupts()
 
 
 def _release(slave) -> None:
@@ -586,26 +605,46 @@ def check_initialization(system: System, settings: Settings) -> None:
 
 
 def run_to_csv(sim: Simulation, out: Path | None) -> Recorder:
-    """Run ``sim`` (a Simulation, not yet started) and write its CSV to ``out``; a run
-    that fails or is interrupted writes the rows up to the last good step and says so
-    in its error. Returns the recorder."""
+    """Run ``sim`` (a Simulation, not yet started) and write its CSV to ``out`` as the
+    run goes (:class:`ssp.cosim.observers.CsvStream`: ``out.partial``, renamed to
+    ``out`` at the end). A run that fails or is interrupted (SIGINT, SIGTERM, SIGHUP)
+    keeps the rows up to the last good step and says so in its error; the exit status
+    of an interrupted run is 128 + the signal number. Returns the recorder."""
     with sim:
+        recorder = Recorder(sim)
+        if out is not None:
+            recorder.stream = CsvStream(out, recorder.names)
         try:
-            recorder = sim.run()
-        except KeyboardInterrupt:
-            if out is not None and sim.result is not None and sim.result.rows > 0:
-                sim.result.write_csv(out)
-                raise UserError(f"interrupted; results up to t = {sim.result.time[-1]:.6g} s "
-                                f"written to {out}", code=130) from None
-            raise
+            sim.run(recorder)
+        except KeyboardInterrupt as stop:
+            signum = getattr(stop, "signum", signal.SIGINT)
+            name = signal.Signals(signum).name
+            if _keep(recorder):
+                raise UserError(f"interrupted by {name}; results up to t = "
+                                f"{recorder.time[-1]:.6g} s written to {out}",
+                                code=128 + signum) from None
+            raise Interrupted(signum) from None
         except SimulationError as error:
-            if out is not None and sim.result is not None and sim.result.rows > 0:
-                sim.result.write_csv(out)
-                t_last = sim.result.time[-1]
+            if _keep(recorder):
+                t_last = recorder.time[-1]
                 raise SimulationError(f"{error}; results up to t = {t_last:.6g} s written "
                                       f"to {out}", error.component, error.time, t_last,
                                       code=error.code) from None
             raise
-    if out is not None:
-        recorder.write_csv(out)
+        else:
+            if recorder.stream is not None:
+                recorder.stream.finish()
+        finally:
+            if recorder.stream is not None and recorder.stream.partial.exists():
+                recorder.stream.discard()  # nothing worth keeping
+    recorder.stream = None
     return recorder
+
+
+def _keep(recorder: Recorder) -> bool:
+    """Rename the streamed rows to their target if there are any; True if so."""
+    stream = recorder.stream
+    if stream is None or recorder.rows == 0:
+        return False
+    stream.finish()
+    return True

@@ -55,6 +55,8 @@ from ..errors import UserError
 from .timeline import step_index, steps_before
 
 ACTIONS = ("override",)
+MAX_JSON_DEPTH = 32  # arrays and objects inside each other; a scenario nests three deep
+MAX_JSON_BYTES = 16 << 20  # size of a scenario file
 _EVENT_KEYS = ("time", "model", "variable", "action", "value")
 _TOP_KEYS = ("description", "defaults", "events", "end")
 
@@ -86,6 +88,13 @@ class Scenario:
 
 # -- reading ----------------------------------------------------------------------------
 
+def _finite(value) -> bool:
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:  # an integer beyond the doubles
+        return False
+
+
 def _is_number(value) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
@@ -93,11 +102,12 @@ def _is_number(value) -> bool:
 def _time(value, where: str) -> float:
     if not _is_number(value):
         raise UserError(f"{where}: time {value!r} is not a number (seconds)")
-    value = float(value)
-    if not math.isfinite(value) or value < 0:
+    if _finite(value):
+        value = float(value)
+    if not _finite(value) or value < 0:
         raise UserError(f"{where}: time {value!r} must be a finite number >= 0 "
                         f"(seconds from the start of the run)")
-    return value
+    return float(value)
 
 
 def parse_scenario(data, origin: str = "scenario") -> Scenario:
@@ -165,28 +175,79 @@ def _change(event, number: int, defaults: dict, origin: str) -> Change:
     value = event["value"]
     if not (_is_number(value) or isinstance(value, bool)):
         raise UserError(f"{where}: value {value!r} is not a number")
-    if _is_number(value) and not math.isfinite(float(value)):
+    if _is_number(value) and not _finite(value):
         raise UserError(f"{where}: value {value!r} is not a finite number")
     return Change(time, fields["model"], fields["variable"], value, number)
 
 
 def read_scenario(path: Path | str) -> Scenario:
-    """Read and check the form of a scenario file (the FMUs are checked in :func:`schedule`)."""
+    """Read and check the form of a scenario file (the FMUs are checked in :func:`schedule`).
+
+    Limits: MAX_JSON_BYTES of text, MAX_JSON_DEPTH levels of nesting, and every number
+    must fit a double (1e400 is refused, not read as infinity)."""
     path = Path(path)
     if not path.is_file():
         raise UserError(f"scenario {path}: file not found")
     try:
+        if path.stat().st_size > MAX_JSON_BYTES:
+            raise UserError(f"scenario {path}: larger than the limit of {MAX_JSON_BYTES} "
+                            f"bytes")
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as error:
-        raise UserError(f"scenario {path}: unreadable: {error}") from None
+        raise UserError(f"scenario {path}: unreadable: {_one_line(error)}") from None
+    _check_depth(text, f"scenario {path}")
     try:
-        data = json.loads(text, parse_constant=_reject_constant)
+        data = json.loads(text, parse_constant=_reject_constant, parse_float=_float,
+                          parse_int=_int)
     except json.JSONDecodeError as error:
         raise UserError(f"scenario {path}: not valid JSON: {error.msg} at line "
                         f"{error.lineno} column {error.colno}") from None
-    except ValueError as error:
-        raise UserError(f"scenario {path}: {error}") from None
+    except (ValueError, RecursionError) as error:
+        raise UserError(f"scenario {path}: {_one_line(error)}") from None
     return parse_scenario(data, str(path))
+
+
+def _one_line(error: BaseException) -> str:
+    return " ".join(str(error).split()) or type(error).__name__
+
+
+def _check_depth(text: str, where: str) -> None:
+    """Refuse nesting deeper than MAX_JSON_DEPTH (brackets outside strings), before
+    the decoder recurses into it."""
+    depth = 0
+    in_string = escaped = False
+    for ch in text:
+        if in_string:
+            if escaped:
+                escaped = False
+            elif ch == "\\":
+                escaped = True
+            elif ch == '"':
+                in_string = False
+        elif ch == '"':
+            in_string = True
+        elif ch in "[{":
+            depth += 1
+            if depth > MAX_JSON_DEPTH:
+                raise UserError(f"{where}: JSON nests deeper than {MAX_JSON_DEPTH} levels "
+                                f"(the limit for scenario files)")
+        elif ch in "]}":
+            depth -= 1
+
+
+def _float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):
+        raise ValueError(f"the number {text} is too large for a double")
+    return value
+
+
+def _int(text: str) -> int:
+    value = int(text)
+    if abs(value) > 1.7976931348623157e308:
+        raise ValueError(f"the number {text[:40]}{'...' if len(text) > 40 else ''} is too "
+                         f"large for a double")
+    return value
 
 
 def _reject_constant(name):

@@ -10,6 +10,7 @@ from ..errors import UserError
 from .scenario import Scenario
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
+MAX_STEPS = 10_000_000  # communication steps of one run (the time points are built first)
 
 
 @dataclass
@@ -25,6 +26,7 @@ class Settings:
     scenario: Scenario | None = None  # time-stamped changes during the run
     isolate: bool = False  # each FMU in a worker process of its own (ssp.cosim.isolation)
     timeout: float | None = None  # seconds any one FMI call may take (with isolate)
+    workdir: str | None = None  # where FMUs are unzipped (None: the system's temp folder)
 
 
 def check_isolation(settings: Settings) -> None:
@@ -58,7 +60,11 @@ def experiment_times(system: System, settings: Settings) -> tuple[float, float, 
         raise UserError(f"step {h!r} must be > 0")
     if not stop > t0:
         raise UserError(f"stop {stop!r} must be > start {t0!r}")
-    n = int(math.floor((stop - t0) / h + 1e-9))
+    ratio = (stop - t0) / h
+    if not ratio <= MAX_STEPS:  # also an overflow to inf
+        raise UserError(f"the run from {t0!r} to {stop!r} s with step {h!r} s would take "
+                        f"more than {MAX_STEPS} communication steps (the limit)")
+    n = int(math.floor(ratio + 1e-9))
     if n < 1:
         raise UserError(f"step {h!r} is longer than the run from {t0!r} to {stop!r}")
     return t0, stop, h, n

@@ -15,6 +15,7 @@ from .interface import FmuInterface, Variable, lookup
 from .model import System
 
 SETTABLE = {"parameter", "input"}
+INT32 = (-(1 << 31), (1 << 31) - 1)  # an FMI 2.0 fmi2Integer is a C int
 
 
 @dataclass(frozen=True)
@@ -49,7 +50,10 @@ def coerce(value: object, var: Variable, where: str):
                 value = float(value)
             except ValueError:
                 raise UserError(f"{where}: {value!r} is not a number") from None
-        value = float(value)
+        try:
+            value = float(value)
+        except OverflowError:
+            raise UserError(f"{where}: {value!r} is too large for a Real (a double)") from None
         if not math.isfinite(value):
             raise UserError(f"{where}: {value!r} is not a finite number")
         return value
@@ -64,7 +68,11 @@ def coerce(value: object, var: Variable, where: str):
             if not (math.isfinite(value) and value == int(value)):
                 raise UserError(f"{where}: {text!r} is not an integer")
             value = int(value)
-        return int(value)
+        value = int(value)
+        if not INT32[0] <= value <= INT32[1]:
+            raise UserError(f"{where}: {text!r} is outside the 32-bit Integer range of FMI "
+                            f"2.0 ({INT32[0]} to {INT32[1]})")
+        return value
     if var.kind == "Boolean":
         if isinstance(value, str):
             lowered = value.strip().lower()

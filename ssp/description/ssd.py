@@ -26,6 +26,7 @@ import zipfile
 from pathlib import Path, PurePosixPath
 from urllib.parse import unquote, urlparse
 from xml.etree import ElementTree as ET
+from xml.parsers import expat
 
 from fmpy.ssp.ssd import validate_tree
 from lxml import etree
@@ -52,21 +53,55 @@ def _q(prefix: str, tag: str) -> str:
 
 # -- safe parsing -------------------------------------------------------------------
 
+MAX_XML_DEPTH = 64  # elements inside elements; an SSD nests about ten deep
+MAX_ARCHIVE_BYTES = 1 << 30  # total uncompressed size of an .ssp or FMU archive (1 GiB)
+
+
+class _RefusedError(Exception):
+    """A construct the first pass over an XML file refuses."""
+
+
 def _reject_declarations(data: bytes, origin: str) -> None:
-    """Refuse DOCTYPE and ENTITY declarations before any parser runs."""
-    texts = [data]
-    if data[:2] in (b"\xff\xfe", b"\xfe\xff"):
-        try:
-            texts.append(data.decode("utf-16").encode("utf-8"))
-        except UnicodeDecodeError:
-            raise UserError(f"{origin}: malformed XML: undecodable UTF-16 text") from None
-    for text in texts:
-        upper = text.upper()
-        for word in (b"<!DOCTYPE", b"<!ENTITY"):
-            if word in upper:
-                kind = word[2:].decode()
-                raise UserError(f"{origin}: XML {kind} declarations are not allowed "
-                                f"(entity expansion is refused)")
+    """Refuse DOCTYPE and ENTITY declarations, and nesting deeper than MAX_XML_DEPTH,
+    before the tree is built. The pass uses expat, the parser ElementTree uses, with
+    the same encoding handling, so the ban holds for every encoding the parser accepts
+    (UTF-16 with or without a byte-order mark, Latin-1, ...). Without a DOCTYPE no
+    entity can be declared, so no entity can be expanded (no amplification)."""
+    upper = data.upper()  # a declaration where expat would stop at malformed text
+    for word in (b"<!DOCTYPE", b"<!ENTITY"):
+        if word in upper:
+            raise UserError(f"{origin}: XML {word[2:].decode()} declarations are not "
+                            f"allowed (entity expansion is refused)")
+    parser = expat.ParserCreate()
+    depth = [0]
+
+    def declaration(*_):
+        raise _RefusedError("XML DOCTYPE declarations are not allowed (entity expansion is "
+                       "refused)")
+
+    def entity(*_):
+        raise _RefusedError("XML ENTITY declarations are not allowed (entity expansion is "
+                       "refused)")
+
+    def start(*_):
+        depth[0] += 1
+        if depth[0] > MAX_XML_DEPTH:
+            raise _RefusedError(f"XML elements nest deeper than {MAX_XML_DEPTH} levels "
+                           f"(the limit for SSP files)")
+
+    def end(*_):
+        depth[0] -= 1
+
+    parser.StartDoctypeDeclHandler = declaration
+    parser.EntityDeclHandler = entity
+    parser.StartElementHandler = start
+    parser.EndElementHandler = end
+    try:
+        parser.Parse(data, True)
+    except _RefusedError as refused:
+        raise UserError(f"{origin}: {refused}") from None
+    except (expat.ExpatError, ValueError, LookupError):
+        pass  # malformed: the parse proper reports it with its position
 
 
 def parse_xml(data: bytes, origin: str) -> ET.Element:
@@ -79,6 +114,12 @@ def parse_xml(data: bytes, origin: str) -> ET.Element:
         reason = str(error).split(":")[0]
         raise UserError(f"{origin}: malformed XML at line {line}, column {column + 1}: "
                         f"{reason}") from None
+    except (ValueError, LookupError) as error:  # an encoding the parser cannot read
+        raise UserError(f"{origin}: malformed XML: {_short(error)}") from None
+
+
+def _short(error: BaseException) -> str:
+    return " ".join(str(error).split()) or type(error).__name__
 
 
 def _validate(data: bytes | ET.Element, schema: str, origin: str) -> None:
@@ -330,7 +371,17 @@ def _connections(system: ET.Element, names: list[str], origin: str) -> list[Conn
 
 # -- archives -----------------------------------------------------------------------
 
+def check_archive_size(archive: zipfile.ZipFile, origin: str) -> None:
+    """Refuse an archive whose members add up to more than MAX_ARCHIVE_BYTES once
+    extracted, read from its central directory before anything is extracted."""
+    total = sum(info.file_size for info in archive.infolist())
+    if total > MAX_ARCHIVE_BYTES:
+        raise UserError(f"{origin}: the archive would unpack to {total} bytes, more than "
+                        f"the limit of {MAX_ARCHIVE_BYTES} bytes")
+
+
 def _safe_members(archive: zipfile.ZipFile, origin: str) -> None:
+    check_archive_size(archive, origin)
     for info in archive.infolist():
         name = info.filename
         pure = PurePosixPath(name.replace("\\", "/"))
@@ -358,7 +409,7 @@ def extract_ssp(path: Path | str) -> Path:
         raise UserError(f"{origin}: system archive not found")
     try:
         archive = zipfile.ZipFile(path)
-    except zipfile.BadZipFile:
+    except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError, ValueError):
         raise UserError(f"{origin}: not a zip archive (an .ssp is a zip file)") from None
     with archive:
         _safe_members(archive, origin)
@@ -366,7 +417,12 @@ def extract_ssp(path: Path | str) -> Path:
             raise UserError(f"{origin}: the archive has no SystemStructure.ssd at its root")
         folder = tempfile.mkdtemp(prefix="riser_ssp_")
         _EXTRACTED.append(folder)
-        archive.extractall(folder)
+        try:
+            archive.extractall(folder)
+        except (zipfile.BadZipFile, OSError, EOFError, ValueError, NotImplementedError,
+                RuntimeError) as error:  # a corrupt member, an encrypted one
+            shutil.rmtree(folder, ignore_errors=True)
+            raise UserError(f"{origin}: cannot extract the archive: {_short(error)}") from None
     return Path(folder) / "SystemStructure.ssd"
 
 
