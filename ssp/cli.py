@@ -8,17 +8,20 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
+import traceback
 import warnings
 from pathlib import Path
 
 from fmus import hostenv
 from fmus.pythonfmu_compat import arm_exit_fix
 
-from .cosim import (Settings, Simulation, check_initialization, communication_points,
-                    experiment_times, read_scenario, run_to_csv)
+from .cosim import (Settings, Simulation, catch_signals, check_initialization,
+                    communication_points, experiment_times, read_scenario, run_to_csv)
+from .cosim.files import check_writable
 from .description import Override
-from .errors import UserError
+from .errors import Interrupted, UserError
 from .riser import builds, sweep
 from .riser.metrics import final_window
 from .riser.report import summary_lines, write_report
@@ -26,6 +29,7 @@ from .riser.systems import default_name, load
 from .riser.variants import apply_swaps, parse_swap, safe_name, variant_labels
 
 PROG = "riser-cosim"
+TRACEBACK_VARIABLE = "RISER_COSIM_TRACEBACK"  # set to 1: the catch-all prints a traceback
 
 
 class _Parser(argparse.ArgumentParser):
@@ -106,6 +110,11 @@ def _run_arguments(p):
     p.add_argument("--scenario", metavar="FILE.json",
                    help="apply the time-stamped changes of this scenario (libcosim's JSON "
                         "scenario format; examples in ssp/riser/scenarios/) during the run")
+    p.add_argument("--isolate", action="store_true",
+                   help="run each FMU in a worker process of its own, so an FMU that "
+                        "crashes or hangs cannot take the run down (for third-party FMUs)")
+    p.add_argument("--timeout", type=_float("--timeout"), metavar="SECONDS",
+                   help="with --isolate: the longest any one FMI call may take")
 
 
 def _build_parser(sub):
@@ -181,6 +190,9 @@ def _host_env_parser(sub):
 def make_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog=PROG, description="Co-simulate the riser-vessel system (FMI 2.0, "
                                             "SSP 1.0).")
+    parser.add_argument("--traceback", action="store_true",
+                        help=f"for developers: an unexpected error prints its traceback "
+                             f"(also with {TRACEBACK_VARIABLE}=1)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for add in (_build_parser, _run_parser, _compare_parser, _sweep_parser,
@@ -215,7 +227,22 @@ def _swapped(system, swaps, build: bool):
 def _settings(args, extra_params=()) -> Settings:
     return Settings(start=args.start, stop=args.stop, step=args.step,
                     algorithm=args.algorithm, params=[*args.param, *extra_params],
-                    progress=args.progress, scenario=_scenario(args))
+                    progress=args.progress, scenario=_scenario(args),
+                    isolate=args.isolate, timeout=args.timeout)
+
+
+def _inputs(args, system_path: Path | None = None, systems=()) -> list[Path]:
+    """The files a run reads: system, parameter sets, scenario, FMUs (never outputs)."""
+    paths = [Path(p) for p in (args.system, args.ssv, getattr(args, "scenario", None)) if p]
+    paths += [Path(swap.file) for swap in args.swap]
+    if system_path is not None:
+        paths.append(system_path)
+    for system in systems:
+        paths.append(Path(system.origin))
+        for comp in system.components:
+            paths.append(Path(comp.source))
+            paths += [Path(b.source) for b in comp.bindings if b.source]
+    return paths
 
 
 def _scenario(args):
@@ -227,10 +254,14 @@ def _scenario(args):
     return args._scenario_read
 
 
-def _out_folder(args, default: str) -> Path:
+def _out_folder(args, default: str, inputs=()) -> Path:
     out_dir = Path(args.out) if args.out else Path("results") / default
-    if out_dir.exists() and not out_dir.is_dir():
-        raise UserError(f"--out {out_dir}: not a folder")
+    check_writable(out_dir, "--out", folder=True)
+    for path in inputs:  # a file the report would write over
+        if Path(path).resolve().parent == out_dir.resolve() and Path(path).suffix in (
+                ".csv", ".md", ".png"):
+            raise UserError(f"--out {out_dir}: the report would overwrite {path}, one of "
+                            f"the run's own inputs")
     return out_dir
 
 
@@ -253,8 +284,7 @@ def cmd_run(args) -> int:
     extra = [o for swap in args.swap for o in swap.overrides()]
     name = default_name(system_path, args.ssv, args.scenario)
     out = Path(args.out) if args.out else Path("results") / f"{name}.csv"
-    if out.is_dir():
-        raise UserError(f"--out {out}: is a folder; give a file name")
+    check_writable(out, "--out", _inputs(args, system_path, [system]))
     recorder = run_to_csv(Simulation(system, _settings(args, extra)), out)
     for line in summary_lines(recorder):
         print(line)
@@ -265,8 +295,8 @@ def cmd_run(args) -> int:
 def cmd_compare(args) -> int:
     if not args.swap:
         raise UserError("compare: give each variant with --swap component=FILE.fmu")
-    _, base = _load(args, build=not args.no_build, settings=_settings(args))
-    out_dir = _out_folder(args, "compare")
+    base_path, base = _load(args, build=not args.no_build, settings=_settings(args))
+    out_dir = _out_folder(args, "compare", _inputs(args, base_path, [base]))
     # every variant is checked (interfaces, connections, parameters, scenario, and the
     # FMUs' own initialisation) before any runs
     variants = [(swap, _swapped(base, [swap], build=not args.no_build)) for swap in args.swap]
@@ -302,26 +332,42 @@ def cmd_sweep(args) -> int:
     if args.workers != 0:
         sweep.require_dask()
     settings = _settings(args)
-    _, system = _load(args, build=not args.no_build, settings=settings)
+    system_path, system = _load(args, build=not args.no_build, settings=settings)
     system = _swapped(system, args.swap, build=not args.no_build)
     for swap in args.swap:
         settings.params.extend(swap.overrides())
-    out_dir = _out_folder(args, "sweep")
+    out_dir = _out_folder(args, "sweep", _inputs(args, system_path, [system]))
     sweep.check_cases(system, settings, axes, cases)  # every name and value, before any run
     where = (f"the cluster at {args.scheduler}" if args.scheduler else
              "this process" if args.workers == 0 else "a local Dask cluster")
     _say(f"riser-cosim: sweep of {len(cases)} cases on {where}")
     on_done, bar = sweep.progress_printer(len(cases), args.progress)
+    finished: list[dict] = []
+
+    def done(row):
+        finished.append(row)
+        if on_done is not None:
+            on_done(row)
+    t0, _, h, n = experiment_times(system, settings)
+    window = final_window(communication_points(t0, h, n))
     try:
         rows = sweep.run_sweep(system, settings, cases, workers=args.workers,
-                               scheduler=args.scheduler, on_done=on_done)
+                               scheduler=args.scheduler, on_done=done)
+    except KeyboardInterrupt as stop:  # keep the cases that finished
+        signum = getattr(stop, "signum", 2)
+        kept = sorted(finished, key=lambda row: row["case"])
+        if not kept:
+            raise
+        sweep.write_results(kept, cases, axes, out_dir, plots=False,
+                            command=_command_line(), window=window)
+        raise UserError(f"interrupted by {Interrupted(signum).name}; the {len(kept)} of "
+                        f"{len(cases)} cases that finished are in {out_dir / 'sweep.csv'}",
+                        code=128 + signum) from None
     finally:
         if bar is not None:
             bar.close()
-    t0, _, h, n = experiment_times(system, settings)
     paths = sweep.write_results(rows, cases, axes, out_dir, plots=not args.no_plots,
-                                command=_command_line(),
-                                window=final_window(communication_points(t0, h, n)))
+                                command=_command_line(), window=window)
     for line in Path(paths["markdown"]).read_text().splitlines():
         print(line)
     print(f"{sweep.summary(rows)}; results: {out_dir} "
@@ -356,26 +402,35 @@ COMMANDS = {"build": cmd_build, "run": cmd_run, "compare": cmd_compare,
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the console script; returns the exit status."""
+    """Entry point of the console script; returns the exit status.
+
+    SIGTERM and SIGHUP end a command like Ctrl-C (temporary folders removed, results so
+    far kept, a message naming the signal, exit status 128 + its number)."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    wants_traceback = ("--traceback" in argv[:1]
+                       or os.environ.get(TRACEBACK_VARIABLE, "") not in ("", "0"))
     try:
-        if argv and argv[0] == "host-env":
-            return cmd_host_env(argv[1:])
-        args = make_parser().parse_args(argv)
-        with warnings.catch_warnings():
-            # numpy inside a failing FMU warns before the FMU reports its error: the
-            # error line says it all
-            warnings.simplefilter("ignore", RuntimeWarning)
-            return COMMANDS[args.command](args)
+        with catch_signals():
+            if argv and argv[0] == "host-env":
+                return cmd_host_env(argv[1:])
+            args = make_parser().parse_args(argv)
+            with warnings.catch_warnings():
+                # numpy inside a failing FMU warns before the FMU reports its error: the
+                # error line says it all
+                warnings.simplefilter("ignore", RuntimeWarning)
+                return COMMANDS[args.command](args)
     except SystemExit as done:  # --help
         return int(done.code or 0) if not isinstance(done.code, str) else 2
     except UserError as error:
         print(f"{PROG}: error: {error}", file=sys.stderr)
         return error.code
-    except KeyboardInterrupt:
-        print(f"{PROG}: error: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as stop:
+        signum = getattr(stop, "signum", 2)
+        print(f"{PROG}: error: interrupted by {Interrupted(signum).name}", file=sys.stderr)
+        return 128 + signum
     except Exception as error:  # never a traceback; keep the message informative
+        if wants_traceback:
+            traceback.print_exc()
         message = " ".join(str(error).split()) or "no message"
         print(f"{PROG}: error: unexpected {type(error).__name__}: {message}", file=sys.stderr)
         return 1

@@ -11,6 +11,8 @@ import os
 import tempfile
 from pathlib import Path
 
+from ..errors import UserError
+
 
 def _umask() -> int:
     """The process umask, read without changing it where the system allows."""
@@ -55,3 +57,34 @@ def write_text(target: Path | str, text: str) -> Path:
         with open(tmp, "w", encoding="utf-8", newline="\n") as f:
             f.write(text)
     return Path(target)
+
+
+def check_writable(target: Path | str, label: str, inputs=(), folder: bool = False) -> Path:
+    """Check, before a run, that ``target`` (a file, or with ``folder`` a folder) can be
+    written: no regular file in its path, a writable folder, and none of ``inputs`` (the
+    run's own files: system, parameter sets, scenario, FMUs) at that path. Returns it."""
+    target = Path(target)
+    resolved = target.resolve()
+    for path in inputs:
+        with contextlib.suppress(OSError):
+            if Path(path).resolve() == resolved:
+                raise UserError(f"{label} {target}: is one of the run's own inputs; "
+                                f"give another file name")
+    if target.exists() and not folder and target.is_dir():
+        raise UserError(f"{label} {target}: is a folder; give a file name")
+    if target.exists() and folder and not target.is_dir():
+        raise UserError(f"{label} {target}: not a folder")
+    existing = target if folder and target.is_dir() else target.parent
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise UserError(f"{label} {target}: {existing} is a file, not a folder")
+    try:
+        with tempfile.TemporaryFile(dir=existing):
+            pass
+    except OSError as error:
+        raise UserError(f"{label} {target}: cannot write in {existing}: "
+                        f"{error.strerror or error}") from None
+    if target.is_file() and not os.access(target, os.W_OK):
+        raise UserError(f"{label} {target}: the file is not writable")
+    return target
