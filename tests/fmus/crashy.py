@@ -1,7 +1,8 @@
 """Test FMU: an integrator that kills or blocks its own process from t >= ``at``
 (default 1 s) as its Integer parameter ``mode`` says: 0 never, 1 os.abort() (SIGABRT),
 2 os._exit(3), 3 a segmentation fault in native code (a read of address 0 through
-ctypes), 4 hangs (sleeps an hour in doStep), 5 its output becomes NaN. With
+ctypes), 4 hangs (sleeps an hour in doStep), 5 its output becomes NaN,
+6 it is slow (each doStep sleeps 2 ms). With
 ``hang_in_init`` = 1 it hangs in exitInitializationMode instead."""
 import ctypes
 import os
@@ -48,5 +49,7 @@ class crashy(Fmi2Slave):  # noqa: N801 (the class name is the FMI model identifi
             if self.mode == 5:
                 self.y = float("nan")
                 return True
+            if self.mode == 6:
+                time.sleep(0.002)
         self.y = self.y + step_size * self.u
         return True
