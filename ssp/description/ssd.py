@@ -128,7 +128,10 @@ def _validate(data: bytes | ET.Element, schema: str, origin: str) -> None:
         data = ET.tostring(data)
     # the text has no DOCTYPE (checked above): nothing to resolve, nothing to fetch
     parser = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False)
-    root = etree.fromstring(data, parser)
+    try:
+        root = etree.fromstring(data, parser)
+    except (etree.XMLSyntaxError, ValueError) as error:  # stricter than ElementTree
+        raise UserError(f"{origin}: malformed XML: {_short(error)}") from None
     try:
         validate_tree(root, schema)
     except Exception as error:  # fmpy raises a bare Exception with one line per problem
