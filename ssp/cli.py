@@ -265,6 +265,10 @@ def _out_folder(args, default: str, inputs=()) -> Path:
     return out_dir
 
 
+def _one_line(error: BaseException) -> str:
+    return " ".join(str(error).split()) or type(error).__name__
+
+
 def _command_line() -> str:
     return " ".join([PROG, *sys.argv[1:]]) if sys.argv and sys.argv[0] else PROG
 
@@ -424,6 +428,12 @@ def main(argv: list[str] | None = None) -> int:
     except UserError as error:
         print(f"{PROG}: error: {error}", file=sys.stderr)
         return error.code
+    except OSError as error:  # a file the system refuses: bad input, not a fault of ours
+        if wants_traceback:
+            traceback.print_exc()
+        where = f"{error.filename}: " if error.filename else ""
+        print(f"{PROG}: error: {where}{error.strerror or _one_line(error)}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt as stop:
         signum = getattr(stop, "signum", 2)
         print(f"{PROG}: error: interrupted by {Interrupted(signum).name}", file=sys.stderr)

@@ -49,7 +49,11 @@ def read_interface(component: Component) -> FmuInterface:
     """Read the model description of a component's FMU; errors name the component."""
     path = Path(component.source)
     label = f"component '{component.name}'"
-    if not path.is_file():
+    try:
+        found = path.is_file()
+    except (OSError, ValueError):  # a name the system refuses (too long, a NUL byte)
+        found = False
+    if not found:
         raise UserError(f"{label}: FMU not found: {path} (source '{component.source_text}'); "
                         f"run 'riser-cosim build' or fix the source")
     try:

@@ -239,6 +239,14 @@ def _local_path(uri: str, base: Path, where: str) -> Path:
     return path if path.is_absolute() else base / path
 
 
+def _is_file(path: Path) -> bool:
+    """Path.is_file, False also for a name the system refuses (too long, a NUL byte)."""
+    try:
+        return path.is_file()
+    except (OSError, ValueError):
+        return False
+
+
 def resolve_source(uri: str, base: Path, fallbacks: tuple[Path, ...], where: str) -> Path:
     """The FMU a component source names: relative to the .ssd, then by name in fallbacks.
 
@@ -246,11 +254,11 @@ def resolve_source(uri: str, base: Path, fallbacks: tuple[Path, ...], where: str
     missing, or builds it).
     """
     primary = _local_path(uri, base, where)
-    if primary.is_file():
+    if _is_file(primary):
         return primary
     for folder in fallbacks:
         candidate = Path(folder) / primary.name
-        if candidate.is_file():
+        if _is_file(candidate):
             return candidate
     return primary
 
