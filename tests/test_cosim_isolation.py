@@ -127,3 +127,18 @@ def test_compare_and_sweep_take_isolate(capsys, loop, test_fmus, tmp_path):
     assert status == 0, capsys.readouterr().err
     rows = (tmp_path / "sw" / "sweep.csv").read_text().splitlines()
     assert len(rows) == 3 and all(",ok," in r for r in rows[1:])
+
+
+def test_a_dead_dask_worker_leaves_no_unzipped_fmus(loop, test_fmus, private_tmp,
+                                                    monkeypatch):
+    pytest.importorskip("dask.distributed")
+    monkeypatch.setenv("TMPDIR", str(private_tmp))  # the workers' temporary folder too
+    from ssp.riser.sweep import grid_cases, parse_grid, run_sweep
+
+    # case 2 kills its Dask worker (crashy mode 2: os._exit in the FMU, not isolated)
+    system = load_system(loop).with_source("integrator", test_fmus["crashy"])
+    cases = grid_cases([parse_grid("integrator.mode=0,2")])
+    rows = run_sweep(system, Settings(), cases, workers=1)
+    assert [r["status"] for r in rows] == ["ok", "error"]
+    assert "task failed" in rows[1]["error"]
+    assert [p.name for p in private_tmp.iterdir() if p.name.startswith("riser_")] == []

@@ -32,7 +32,9 @@ import itertools
 import logging
 import math
 import os
+import shutil
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -316,12 +318,16 @@ def run_sweep(system, settings, cases: list[Case], workers: int | None = None,
             return run_on_client(own, system, settings, cases, on_done)
     n = workers if workers is not None else (os.cpu_count() or 1)
     n = max(1, min(n, len(cases)))
+    # the workers unzip their FMUs into a folder of this process, removed at the end:
+    # a worker that dies (killed, out of memory) leaves nothing in the temporary folder
+    workdir = tempfile.mkdtemp(prefix="riser_sweep_")
     cluster, own = local_cluster(n)
     try:
-        return run_on_client(own, system, settings, cases, on_done)
+        return run_on_client(own, system, replace(settings, workdir=workdir), cases, on_done)
     finally:
         own.close()
         cluster.close()
+        shutil.rmtree(workdir, ignore_errors=True)
 
 
 def absolute_sources(system):
