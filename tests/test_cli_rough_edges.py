@@ -89,7 +89,7 @@ def test_out_below_a_file_is_one_line(capsys, loop, test_fmus, command):
     argv = [str(loop) if a == "SYS" else a for a in command]
     argv = [f"gain={test_fmus['gain']}" if a == "gain=GAIN" else a for a in argv]
     assert main(argv) == 2
-    one_line(capsys, "error: cannot write into README.md", "README.md is a file, not a folder")
+    one_line(capsys, "error: --out README.md/", "README.md is a file, not a folder")
     assert Path("README.md").read_text() == "# a file\n"
     assert not list(Path(".").glob("*.tmp")) and not list(Path(".").glob(".*.tmp"))
 

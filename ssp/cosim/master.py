@@ -54,6 +54,7 @@ simulation closes, whatever happened.
 from __future__ import annotations
 
 import ctypes
+import functools
 import re
 import shutil
 import signal
@@ -71,12 +72,14 @@ from tqdm import tqdm
 from ..description.interface import FmuInterface, connection_links, read_interfaces
 from ..description.model import System
 from ..description.plans import resolve_parameters
-from ..errors import SimulationError, UserError
+from ..description.ssd import check_archive_size
+from ..errors import Interrupted, SimulationError, UserError
 from . import exchange
 from .fmilog import FmiLog
-from .observers import Recorder
+from .isolation import IsolatedSlave
+from .observers import CsvStream, Recorder
 from .scenario import Scenario, schedule
-from .settings import ALGORITHMS, Settings, experiment_times
+from .settings import ALGORITHMS, Settings, check_isolation, experiment_times
 from .slaves import make_slave
 from .timeline import communication_points
 
@@ -221,6 +224,7 @@ class Simulation:
         if self.settings.algorithm not in ALGORITHMS:
             raise UserError(f"unknown algorithm {self.settings.algorithm!r} "
                             f"(choose {' or '.join(ALGORITHMS)})")
+        check_isolation(self.settings)
         self.t0, self.stop, self.h, self.n_steps = experiment_times(system, self.settings)
         self.interfaces = read_interfaces(system)
         self.links = connection_links(system, self.interfaces)
@@ -281,19 +285,34 @@ class Simulation:
         for name, unit in self.units.items():
             fmu = unit.interface
             where = f"component '{name}' ({fmu.path})"
-            unit.unzipdir = tempfile.mkdtemp(prefix="riser_cosim_")
             try:
+                with zipfile.ZipFile(fmu.path) as archive:  # its size, before extracting
+                    check_archive_size(archive, where)
+                unit.unzipdir = tempfile.mkdtemp(prefix="riser_cosim_",
+                                                 dir=self.settings.workdir)
                 extract(str(fmu.path), unzipdir=unit.unzipdir)
-            except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError) as error:
+            except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError, ValueError,
+                    NotImplementedError, RuntimeError) as error:
                 raise UserError(f"{where}: corrupt FMU archive: {_one_line(error)}") from None
             try:
-                slave = make_slave(fmu, unit.unzipdir, name)
+                slave = make_slave(fmu, unit.unzipdir, name, self._isolated(fmu, name))
             except Exception as error:  # no binary for this platform, a broken library
                 raise UserError(f"{where}: cannot load the FMU's binary: "
                                 f"{_one_line(error)}") from None
             self._call(name, "instantiate", self.t0, slave.instantiate, self._log, code=2)
             unit.adapter = slave
             unit.slave = slave.raw
+
+    def _isolated(self, fmu: FmuInterface, name: str):
+        """With ``Settings.isolate``: the class of an FMI 2.0 FMU's slave, a proxy of
+        fmpy's FMU2Slave whose FMU runs in a worker process of its own
+        (:mod:`ssp.cosim.isolation`); None runs it in this process."""
+        if not self.settings.isolate:
+            return None
+        if fmu.fmi_version != "2.0":
+            raise UserError(f"component '{name}' ({fmu.path.name}) is FMI {fmu.fmi_version}; "
+                            f"--isolate runs FMI 2.0 FMUs only")
+        return functools.partial(IsolatedSlave, log=self._log, timeout=self.settings.timeout)
 
     def close(self) -> None:
         """Terminate and free every instance, as far as FMI 2.0 allows: after an error
@@ -316,6 +335,7 @@ class Simulation:
                         action()
                     except Exception:
                         pass
+            _release(slave)
             unit.adapter = None
             unit.slave = None
             if unit.unzipdir:
@@ -491,8 +511,8 @@ class Simulation:
         except (_StatusError, SimulationError) as failure:
             if isinstance(failure, _StatusError):  # before anything else: close() needs it
                 failure.unit.status = max(failure.unit.status, failure.status)
-            if interrupts.seen:  # Ctrl-C inside an FMU's Python: it reports a failure
-                raise KeyboardInterrupt from None
+            if interrupts.seen:  # a signal inside an FMU's Python: it reports a failure
+                raise Interrupted(interrupts.seen) from None
             if isinstance(failure, SimulationError):
                 raise
             raise self._step_failure(failure, times[k]) from None
@@ -531,29 +551,50 @@ class Simulation:
 
 
 class _Interrupts:
-    """Notes a Ctrl-C (SIGINT) during the run. It raises KeyboardInterrupt wherever
-    Python code runs, also inside the Python of an FMU, which then merely reports a
-    failed call; ``seen`` tells the two apart. Only in the main thread, and only in
-    place of Python's default handler."""
+    """Notes SIGINT (Ctrl-C), SIGTERM and SIGHUP during the run and turns each into
+    :class:`ssp.errors.Interrupted` (a KeyboardInterrupt). It is raised wherever Python
+    code runs, also inside the Python of an FMU, which then merely reports a failed
+    call; ``seen`` (the signal number, 0 for none) tells the two apart. Only in the main
+    thread, and only in place of Python's default handlers (or of another _Interrupts,
+    such as the command line's)."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
     def __init__(self):
-        self.seen = False
-        self._previous = None
+        self.seen = 0
+        self._previous: dict = {}
 
     def __enter__(self):
-        if (threading.current_thread() is threading.main_thread()
-                and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
-            self._previous = signal.signal(signal.SIGINT, self._handle)
+        if threading.current_thread() is not threading.main_thread():
+            return self
+        for number in self.SIGNALS:
+            current = signal.getsignal(number)
+            if (current in (signal.default_int_handler, signal.SIG_DFL)
+                    or isinstance(getattr(current, "__self__", None), _Interrupts)):
+                self._previous[number] = signal.signal(number, self._handle)
         return self
 
     def _handle(self, signum, frame):
-        self.seen = True
-        raise KeyboardInterrupt
+        self.seen = signum
+        raise Interrupted(signum)
 
     def __exit__(self, *exc) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
-            self._previous = None
+        for number, previous in self._previous.items():
+            signal.signal(number, previous)
+        self._previous = {}
+
+
+def catch_signals() -> _Interrupts:
+    """A context in which SIGINT, SIGTERM and SIGHUP raise :class:`Interrupted`, so
+    every ``finally`` runs (temporary folders go, partial results are kept)."""
+    return _Interrupts()
+
+
+def _release(slave) -> None:
+    """End the worker process of an isolated FMU (nothing for an in-process one)."""
+    close_process = getattr(slave, "close_process", None) if slave is not None else None
+    if close_process is not None:
+        close_process()
 
 
 def _all_finite(x: np.ndarray, zeros: np.ndarray) -> bool:
@@ -600,26 +641,46 @@ def check_initialization(system: System, settings: Settings) -> None:
 
 
 def run_to_csv(sim: Simulation, out: Path | None) -> Recorder:
-    """Run ``sim`` (a Simulation, not yet started) and write its CSV to ``out``; a run
-    that fails or is interrupted writes the rows up to the last good step and says so
-    in its error. Returns the recorder."""
+    """Run ``sim`` (a Simulation, not yet started) and write its CSV to ``out`` as the
+    run goes (:class:`ssp.cosim.observers.CsvStream`: ``out.partial``, renamed to
+    ``out`` at the end). A run that fails or is interrupted (SIGINT, SIGTERM, SIGHUP)
+    keeps the rows up to the last good step and says so in its error; the exit status
+    of an interrupted run is 128 + the signal number. Returns the recorder."""
     with sim:
+        recorder = Recorder(sim)
+        if out is not None:
+            recorder.stream = CsvStream(out, recorder.names)
         try:
-            recorder = sim.run()
-        except KeyboardInterrupt:
-            if out is not None and sim.result is not None and sim.result.rows > 0:
-                sim.result.write_csv(out)
-                raise UserError(f"interrupted; results up to t = {sim.result.time[-1]:.6g} s "
-                                f"written to {out}", code=130) from None
-            raise
+            sim.run(recorder)
+        except KeyboardInterrupt as stop:
+            signum = getattr(stop, "signum", signal.SIGINT)
+            name = signal.Signals(signum).name
+            if _keep(recorder):
+                raise UserError(f"interrupted by {name}; results up to t = "
+                                f"{recorder.time[-1]:.6g} s written to {out}",
+                                code=128 + signum) from None
+            raise Interrupted(signum) from None
         except SimulationError as error:
-            if out is not None and sim.result is not None and sim.result.rows > 0:
-                sim.result.write_csv(out)
-                t_last = sim.result.time[-1]
+            if _keep(recorder):
+                t_last = recorder.time[-1]
                 raise SimulationError(f"{error}; results up to t = {t_last:.6g} s written "
                                       f"to {out}", error.component, error.time, t_last,
                                       code=error.code) from None
             raise
-    if out is not None:
-        recorder.write_csv(out)
+        else:
+            if recorder.stream is not None:
+                recorder.stream.finish()
+        finally:
+            if recorder.stream is not None and recorder.stream.partial.exists():
+                recorder.stream.discard()  # nothing worth keeping
+    recorder.stream = None
     return recorder
+
+
+def _keep(recorder: Recorder) -> bool:
+    """Rename the streamed rows to their target if there are any; True if so."""
+    stream = recorder.stream
+    if stream is None or recorder.rows == 0:
+        return False
+    stream.finish()
+    return True

@@ -42,12 +42,12 @@ _ACCESS = {
 class Slave:
     """One FMU instance of any FMI version (see the module text)."""
 
-    def __init__(self, fmu: FmuInterface, unzipdir: str, name: str):
+    def __init__(self, fmu: FmuInterface, unzipdir: str, name: str, raw_class=None):
         self.version = fmu.fmi_version
         self.name = name
         self.t0 = 0.0
         self.initialized = False
-        cls = {"1.0": FMU1Slave, "2.0": FMU2Slave, "3.0": FMU3Slave}[self.version]
+        cls = raw_class or {"1.0": FMU1Slave, "2.0": FMU2Slave, "3.0": FMU3Slave}[self.version]
         self.raw = cls(guid=fmu.guid, unzipDirectory=unzipdir,
                        modelIdentifier=fmu.identifier, instanceName=name)
         self._getters = {}
@@ -129,6 +129,7 @@ class Slave:
         getattr(self.raw, "set" + _ACCESS[kind])(vrs, values)
 
 
-def make_slave(fmu: FmuInterface, unzipdir: str, name: str) -> Slave:
-    """The slave of ``fmu``'s FMI version, its library loaded (not yet instantiated)."""
-    return Slave(fmu, unzipdir, name)
+def make_slave(fmu: FmuInterface, unzipdir: str, name: str, raw_class=None) -> Slave:
+    """The slave of ``fmu``'s FMI version, its library loaded (not yet instantiated);
+    ``raw_class`` replaces fmpy's class (the isolation proxy of an FMU2Slave)."""
+    return Slave(fmu, unzipdir, name, raw_class)

@@ -13,7 +13,7 @@ from dataclasses import dataclass, replace
 from ..errors import UserError
 from .interface import FmuInterface, Variable, lookup
 from .model import System
-from .types import BOOLEAN, ENUMERATION, FLOAT, INTEGER, STRING, family, in_range
+from .types import BOOLEAN, ENUMERATION, FLOAT, INTEGER, RANGES, STRING, family, in_range
 
 SETTABLE = {"parameter", "input"}
 
@@ -51,7 +51,10 @@ def coerce(value: object, var: Variable, where: str):
     if kind == INTEGER or kind == ENUMERATION:
         result = _integer(value, where)
         if not in_range(var.kind, result):
-            raise UserError(f"{where}: {value!r} is outside the range of {var.kind}")
+            low, high = RANGES[var.kind]
+            bits = (high - low).bit_length()
+            raise UserError(f"{where}: {value!r} is outside the {bits}-bit {var.kind} range "
+                            f"({low} to {high})")
         return result
     if kind == STRING:
         return str(value)
@@ -61,7 +64,10 @@ def coerce(value: object, var: Variable, where: str):
                 value = float(value)
             except ValueError:
                 raise UserError(f"{where}: {value!r} is not a number") from None
-        value = float(value)
+        try:
+            value = float(value)
+        except OverflowError:
+            raise UserError(f"{where}: {value!r} is too large for a Real (a double)") from None
         if not math.isfinite(value):
             raise UserError(f"{where}: {value!r} is not a finite number")
         return value
