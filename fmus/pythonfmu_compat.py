@@ -130,8 +130,16 @@ FINALIZE_SYMBOL = "finalizePythonInterpreter"
 _armed: set[str] = set()
 
 
+_DELETED = " (deleted)"
+
+
 def _candidate_libraries(maps: str = "/proc/self/maps") -> list[str]:
-    """Mapped files ``.../linux64/<name>.so`` (where FMU binaries live), in map order."""
+    """Mapped files ``.../linux64/<name>.so`` (where FMU binaries live), in map order.
+
+    A master removes an FMU's unzipped folder when it closes the FMU, but the library
+    stays loaded: the kernel then lists it as ``<path> (deleted)``. It is still found
+    by its path (dlopen with RTLD_NOLOAD matches the loaded library's name and does not
+    touch the file), so the exit fix also reaches FMUs whose files are gone."""
     try:
         with open(maps, "rb") as f:
             data = f.read()
@@ -144,6 +152,8 @@ def _candidate_libraries(maps: str = "/proc/self/maps") -> list[str]:
         fields = line.split(maxsplit=5)
         if len(fields) == 6:
             path = os.fsdecode(fields[5].strip())
+            if path.endswith(_DELETED):
+                path = path[: -len(_DELETED)]
             if path.startswith("/") and path.endswith(".so") and \
                     os.path.basename(os.path.dirname(path)) == "linux64":
                 found.setdefault(path, None)

@@ -98,3 +98,28 @@ def test_slavekit_goes_through_the_version_check(fresh, monkeypatch, needed):
     with pytest.raises(SlaveError):
         slave.exit_initialization_mode()
     assert len(compat._RELEASED_ON_ERROR) == 3 * int(needed)
+
+
+def test_a_library_whose_file_is_gone_is_still_a_candidate(tmp_path):
+    # a master removes the unzipped FMU when it closes it; the library stays loaded and
+    # /proc/self/maps lists it with " (deleted)"
+    maps = tmp_path / "maps"
+    maps.write_bytes(
+        b"7f00-7f01 r-xp 00000000 08:01 42   /tmp/riser_cosim_x/binaries/linux64/gain.so"
+        b" (deleted)\n"
+        b"7f02-7f03 r-xp 00000000 08:01 43   /usr/lib/libm.so.6\n")
+    assert compat._candidate_libraries(str(maps)) == [
+        "/tmp/riser_cosim_x/binaries/linux64/gain.so"]
+
+
+@pytest.mark.integration
+def test_the_exit_fix_reaches_an_fmu_closed_before_it_is_armed(test_fmus, tmp_path):
+    from ssp import Settings, load_system, simulate
+    from systems import write_loop_ssd
+
+    simulate(load_system(write_loop_ssd(tmp_path, test_fmus)), Settings(stop=0.2))
+    # the FMUs' folders are gone now; their libraries must still be armed
+    compat.arm_exit_fix()
+    armed = {p for p in compat.armed() if "/linux64/" in p}
+    assert any(p.endswith("/gain.so") for p in armed), armed
+    assert any(p.endswith("/integrator.so") for p in armed), armed
