@@ -53,6 +53,10 @@ typedef struct {
     long *st_index;     /* N_STATIONS: node i0 of station k */
     double *st_weight;  /* N_STATIONS: weight of node i0 + 1 */
     double *out;        /* 49 outputs, order of OUTPUT_NAMES */
+    /* plant_step: the step limits (RiserModel._internal_step) and its results */
+    double dt_internal, safety, rho;
+    long n_sub_last;
+    double dt_last;
 } plant_ctx;
 
 /* EA eps_k = EA/dz delta_f + EA/(2 dz^2) (delta_d^2 + delta_e^2) and its ingredients. */
@@ -366,4 +370,55 @@ void plant_outputs(plant_ctx *c)
         kin += c->mass3[i] * (v[i] * v[i]);
     out[15] = (0.5 * c->dz / c->EA) * tt + (0.5 * c->T / c->dz) * g
         + (0.5 * c->dz / c->EI) * kk + 0.5 * kin;
+}
+
+/* 2 / omega_max of the explicit nonlinear remainder at the current state
+ * (RiserModel._remainder_limit, the same operations); +inf when there is none. */
+double plant_remainder_limit(const plant_ctx *c)
+{
+    const long m = c->m;
+    double g = -INFINITY, tmax = -INFINITY, tmin = INFINITY;
+    for (long i = 0; i < m; i++) {
+        const double x = c->dl[3 * m + i], t = c->tau[i];
+        if (x > g) g = x;
+        if (t > tmax) tmax = t;
+        if (t < tmin) tmin = t;
+    }
+    g = g / (c->dz * c->dz);
+    const double h = (tmax > -tmin ? tmax : -tmin) + c->EA * (1.5 * g + sqrt(2.0 * g));
+    return h > 0.0 ? c->dz * sqrt(c->rho / h) : INFINITY;
+}
+
+/* One communication step h from t0 with the tip force (u0, u1, u2), all in one call:
+ * the internal step (RiserModel._internal_step), then, when it equals the one the cached
+ * accelerations were scaled for, plant_hold, plant_advance and plant_outputs.
+ * Returns 0 when done; k + 1 when the state became non-finite in internal step k;
+ * -1 when the internal step changed (n_sub_last and dt_last hold the new one, nothing
+ * else is done: the caller rescales and refactorises, then advances); -2 for a step or a
+ * force that is not finite (or a step that is not positive): nothing is done. */
+long plant_step(plant_ctx *c, double h, double t0, double u0, double u1, double u2)
+{
+    if (!(h > 0.0 && h <= DBL_MAX) || !(fabs(u0) <= DBL_MAX) || !(fabs(u1) <= DBL_MAX)
+        || !(fabs(u2) <= DBL_MAX))
+        return -2;
+    double dt_max = c->dt_internal;
+    if (c->imex) {
+        const double limit = c->safety * plant_remainder_limit(c);
+        if (limit < dt_max) dt_max = limit;
+    }
+    double n_sub = ceil(h / dt_max * (1.0 - 1e-9));
+    if (n_sub < 1.0) n_sub = 1.0;
+    double dt = h / n_sub;
+    if (fabs(0.5 * dt - c->half_dt) <= 1e-12 * c->half_dt)
+        dt = 2.0 * c->half_dt;
+    c->n_sub_last = (long)n_sub;
+    c->dt_last = dt;
+    if (0.5 * dt != c->half_dt)
+        return -1;
+    plant_hold(c, u0, u1, u2);
+    const long failed = plant_advance(c, (long)n_sub, dt, t0);
+    if (failed)
+        return failed;
+    plant_outputs(c);
+    return 0;
 }

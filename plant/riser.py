@@ -250,8 +250,8 @@ class RiserModel:
                                    p.stability_safety * self._imex_static_limit())
         else:
             self.dt_internal = p.stability_safety * self._stability_limit()
-        #: internal step of the last communication step (s)
-        self.dt_last = self.dt_internal
+        self._dt_last = self.dt_internal
+        self._fresh = False                     # the kernel's outputs match the state
 
         self._init_current_load()
         # tip disturbance Gamma (Assumption 2) and uncertainty factor of Theta
@@ -555,6 +555,7 @@ class RiserModel:
         conservative forces and, at the tip, the control force u (held over the step),
         Theta and the position/time part of Gamma."""
         if self._native is not None:
+            self._fresh = False
             self._native.position_acc(self.t, self._u)
             return
         ws = self._ws
@@ -654,24 +655,52 @@ class RiserModel:
     def step(self, force, h: float) -> None:
         """Advance by the communication step h with the tip force (force_d, force_e, force_f)
         held constant, in ceil(h / dt_max) equal internal steps (see ``_internal_step``)."""
+        native = self._native
+        if native is not None:
+            # the compiled path: one call that checks h and u, picks the internal step,
+            # advances and writes the outputs; Python only when the internal step changes
+            try:
+                h = float(h)
+                u0, u1, u2 = force
+                status = native.step(native.address, h, self.t, u0, u1, u2)
+            except (TypeError, ValueError, ctypes.ArgumentError):
+                status = -2
+            if status == -2:                   # the checks below name what is wrong
+                h = self._check_step(h)
+                u0, u1, u2 = _force_list(force)
+                status = native.step(native.address, h, self.t, u0, u1, u2)
+            self._fresh = status == 0
+            if status == 0:
+                self.t += h
+                self._u = [u0, u1, u2]
+            elif status > 0:
+                self.t += status * native.ctx.dt_last
+                raise DivergenceError(self.t)
+            else:
+                self._step_new_dt([u0, u1, u2], h, native.ctx.n_sub_last, native.ctx.dt_last)
+            return
+        h = self._check_step(h)
+        u = _force_list(force)
+        n_sub, dt = self._internal_step(h)
+        self._hold(u, dt)
+        self._advance(n_sub, dt, h)
+
+    @staticmethod
+    def _check_step(h) -> float:
         h = float(h)
         if not (math.isfinite(h) and h > 0.0):
             raise ValueError(f"step size 'step' = {h!r}: must be finite and positive")
-        u = _force_list(force)
-        n_sub, dt = self._internal_step(h)
-        if self._native is None:
-            self._hold(u, dt)
-            self._advance(n_sub, dt, h)
-            return
-        if 0.5 * dt != self._half_dt:
-            self._u = u
-            self._set_half_dt(0.5 * dt)
-            self._position_acc()
-        else:
-            self._native.hold(self._native.address, *u)
-            self._u = u
+        return h
+
+    def _step_new_dt(self, u: list[float], h: float, n_sub: int, dt: float) -> None:
+        """The compiled step when the internal step changed: rescale (and, for IMEX,
+        refactorise) for dt, then advance n_sub steps."""
+        native = self._native
+        self._u = u
+        self._set_half_dt(0.5 * dt)
+        self._position_acc()
         t0 = self.t
-        failed = self._native.advance(self._native.address, n_sub, dt, t0)
+        failed = native.advance(native.address, n_sub, dt, t0)
         if failed:
             self.t = t0 + failed * dt
             raise DivergenceError(self.t)
@@ -692,8 +721,25 @@ class RiserModel:
             # rounded points differ in the last bits, which would otherwise rescale the
             # cached accelerations (and refactorise for IMEX) on most steps
             dt = 2.0 * self._half_dt
-        self.dt_last = dt
+        self._dt_last = dt
         return n_sub, dt
+
+    @property
+    def dt_internal(self) -> float:
+        """Largest internal step (s): the stability limit (explicit) or the accuracy and
+        static tip limit (IMEX; the state-dependent remainder limit is applied per step)."""
+        return self._dt_internal
+
+    @dt_internal.setter
+    def dt_internal(self, value: float) -> None:
+        self._dt_internal = float(value)
+        if getattr(self, "_native", None) is not None:
+            self._native.ctx.dt_internal = self._dt_internal
+
+    @property
+    def dt_last(self) -> float:
+        """Internal step of the last communication step (s)."""
+        return self._dt_last if self._native is None else self._native.ctx.dt_last
 
     def _hold(self, u: list[float], dt: float) -> None:
         """Make the cached accelerations those of the tip force u and the step dt."""
@@ -805,7 +851,7 @@ class RiserModel:
         """All outputs in the order of OUTPUT_NAMES (49): a new float64 vector, or
         written into ``out`` and returned."""
         if self._native is not None:
-            values = self._native.outputs()
+            values = self._native.out if self._fresh else self._native.outputs()
             if out is None:
                 return values.copy()
             out[:] = values
@@ -841,7 +887,10 @@ class _PlantContext(ctypes.Structure):
            ("x", "dl", "sq", "tau", "ten", "seg", "kap", "kap_mask", "shear", "acc",
             "acc_scale", "current_mean", "drag_half", "w", "wrel", "v_pred", "speed",
             "mass3", "mid", "fac_de", "fac_d", "fac_e")] \
-        + [("st_index", ctypes.POINTER(ctypes.c_long)), ("st_weight", _P), ("out", _P)]
+        + [("st_index", ctypes.POINTER(ctypes.c_long)), ("st_weight", _P), ("out", _P),
+           ("dt_internal", ctypes.c_double), ("safety", ctypes.c_double),
+           ("rho", ctypes.c_double), ("n_sub_last", ctypes.c_long),
+           ("dt_last", ctypes.c_double)]
 
 
 def _ptr(array: np.ndarray):
@@ -860,8 +909,10 @@ class _NativePlant:
         p, ws, n = model.params, model._ws, model._n
         self.lib = lib
         for name, restype in (("plant_position_acc", None), ("plant_hold", None),
-                              ("plant_advance", ctypes.c_long), ("plant_outputs", None)):
+                              ("plant_advance", ctypes.c_long), ("plant_outputs", None),
+                              ("plant_step", ctypes.c_long)):
             getattr(lib, name).restype = restype
+        lib.plant_step.argtypes = [ctypes.c_void_p] + [ctypes.c_double] * 5
         lib.plant_position_acc.argtypes = [ctypes.c_void_p, ctypes.c_double]
         lib.plant_hold.argtypes = [ctypes.c_void_p] + [ctypes.c_double] * 3
         lib.plant_advance.argtypes = [ctypes.c_void_p, ctypes.c_long, ctypes.c_double,
@@ -893,8 +944,10 @@ class _NativePlant:
             setattr(c, name, _ptr(array))
         c.st_index = self.st_index.ctypes.data_as(ctypes.POINTER(ctypes.c_long))
         self._keep: tuple = ()
+        c.dt_internal, c.safety, c.rho = model.dt_internal, p.stability_safety, p.rho
+        c.dt_last = model.dt_internal
         self.advance = lib.plant_advance
-        self.hold = lib.plant_hold
+        self.step = lib.plant_step
         self._outputs = lib.plant_outputs
 
     def set_half_dt(self, model: "RiserModel") -> None:

@@ -80,3 +80,35 @@ def test_divergence_is_reported_with_its_time():
 def test_kernel_parameter_is_checked():
     with pytest.raises(ValueError, match="kernel"):
         RiserParameters(kernel=2).validate()
+
+
+@pytest.mark.parametrize("amplitude", [0.0, 0.01, 4.0, 40.0])
+def test_imex_step_limit_is_the_numpy_one(amplitude):
+    """The compiled step picks the IMEX internal step itself (plant_remainder_limit): it
+    is RiserModel._remainder_limit to the last bit, at rest (no limit) and far from it."""
+    import ctypes
+
+    model = RiserModel(RiserParameters(n_segments=30, integrator=IMEX,
+                                       initial_tip_offset=amplitude))
+    lib = model._native.lib
+    lib.plant_remainder_limit.restype = ctypes.c_double
+    lib.plant_remainder_limit.argtypes = [ctypes.c_void_p]
+    for _ in range(5):
+        assert lib.plant_remainder_limit(model._native.address) == model._remainder_limit()
+        model.step([1e5, -2e5, 3e5], 0.06)
+
+
+def test_compiled_step_checks_its_inputs():
+    model = RiserModel(RiserParameters(n_segments=10))
+    with pytest.raises(ValueError, match="force_e"):
+        model.step([0.0, float("nan"), 0.0], 0.06)
+    with pytest.raises(ValueError, match="shape"):
+        model.step([0.0, 0.0], 0.06)
+    with pytest.raises(ValueError, match="'step'"):
+        model.step([0.0, 0.0, 0.0], float("inf"))
+    assert model.t == 0.0
+    model.step(["1e5", 0, np.float64(2.0)], 0.06)         # converted as numpy converts them
+    twin = RiserModel(RiserParameters(n_segments=10))
+    twin.step([1e5, 0.0, 2.0], 0.06)
+    assert model.t == twin.t == 0.06
+    np.testing.assert_array_equal(model.outputs(), twin.outputs())
