@@ -104,6 +104,7 @@ class TableSlave(Fmi2Slave):
         self.outputs = self._io[n_in:]
         self.inputs[:] = [r.start for r in rows if r.causality == "input"]
         self._zeros_in, self._zeros_out = np.zeros(n_in), np.zeros(len(self.outputs))
+        self._zeros_io = np.zeros(len(self._io))
         self.parameters: dict[str, float] = {
             r.name: r.start for r in rows if r.causality == "parameter"
         }
@@ -230,7 +231,24 @@ class TableSlave(Fmi2Slave):
             self._guard("exitInitializationMode", self.start_time, self._start)
 
     def do_step(self, current_time, step_size):
-        return self._guard("doStep", current_time, self._step, current_time, step_size)
+        # the hot path: one frame, one finiteness check of the inputs and outputs together
+        # (every core of ours rejects a non-finite input itself, naming it, before it
+        # changes its state; the check here names the input first for any other core)
+        try:
+            if not step_size > 0.0:
+                raise SlaveError(f"communication step = {step_size!r}: must be positive")
+            if self.parameters_changed:
+                self._check_finite_inputs()
+                self.check_finite_parameters()
+                self.retune_core()
+                self.parameters_changed = False
+            self.step_core(float(current_time), float(step_size))
+            if not _all_finite(self._io, self._zeros_io):
+                self._check_finite_inputs()
+                self._check_finite_outputs()
+            return True
+        except Exception as error:
+            self._fail("doStep", current_time, error)
 
     def _start(self):
         self.check_finite_parameters()
@@ -238,20 +256,11 @@ class TableSlave(Fmi2Slave):
         self.parameters_changed = False
         self._check_finite_outputs()
 
-    def _step(self, current_time, step_size):
-        if not step_size > 0.0:
-            raise SlaveError(f"communication step = {step_size!r}: must be positive")
+    def _check_finite_inputs(self) -> None:
         if not _all_finite(self.inputs, self._zeros_in):
             for name, value in zip(self.input_names, self.inputs.tolist()):
                 if not math.isfinite(value):
                     raise SlaveError(f"input '{name}' = {value!r} is not finite")
-        if self.parameters_changed:
-            self.check_finite_parameters()
-            self.retune_core()
-            self.parameters_changed = False
-        self.step_core(float(current_time), float(step_size))
-        self._check_finite_outputs()
-        return True
 
     def _check_finite_outputs(self) -> None:
         if not _all_finite(self.outputs, self._zeros_out):
@@ -262,12 +271,17 @@ class TableSlave(Fmi2Slave):
         """Run ``action``; turn any error into one log line with status error, then fail."""
         try:
             return action(*args)
-        except Exception as error:  # the importer gets the message, never a traceback
-            message = getattr(error, "fmi_message", None) or str(error) or type(error).__name__
-            self.log(f"{self.instance_name}: {where} at t = {time:.6g} s: {message}",
-                     Fmi2Status.error)
-            keep_on_error(self)  # pythonfmu 0.7.0: see fmus/pythonfmu_compat.py
-            raise SlaveError(message) from None
+        except Exception as error:
+            self._fail(where, time, error)
+
+    def _fail(self, where: str, time: float, error: Exception):
+        """Log ``error`` as one line with status error and fail the call (raise)."""
+        # the importer gets the message, never a traceback
+        message = getattr(error, "fmi_message", None) or str(error) or type(error).__name__
+        self.log(f"{self.instance_name}: {where} at t = {time:.6g} s: {message}",
+                 Fmi2Status.error)
+        keep_on_error(self)  # pythonfmu 0.7.0: see fmus/pythonfmu_compat.py
+        raise SlaveError(message) from None
 
     def check_finite_parameters(self) -> None:
         for name, value in self.parameters.items():
