@@ -104,6 +104,13 @@ class Actuator:
             return self._native.b.copy()
         return self._b.copy()
 
+    def write_outputs(self, out: np.ndarray) -> None:
+        """u then b per direction (6 values, the FMU's output order) into ``out``."""
+        if self._native is not None and self._native.holds_state:
+            out[:3], out[3:] = self._native.force, self._native.b
+        else:
+            out[:3], out[3:] = self._force, self._b
+
     @property
     def t(self) -> float:
         """Time of the last communication point, s."""

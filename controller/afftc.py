@@ -192,6 +192,13 @@ class AfftcController:
         st["theta_hat"] = _clip(st["theta_hat"], g.theta_min, g.theta_max)    # eq. (40)
         self.command, self.pi, self.pi_rate, self.s = w, pi, pi_rate, s
 
+    def write_outputs(self, out: np.ndarray) -> None:
+        """The command, then the monitors (the FMU's 30 outputs, in order) into ``out``."""
+        if self._native is not None:
+            out[:] = self._native.out
+        else:
+            out[:3], out[3:] = self.command, self.monitors()
+
     def monitors(self) -> np.ndarray:
         if self._native is not None:
             return self._native.out[3:].copy()
@@ -279,6 +286,5 @@ class _NativeAfftc:
         if bad:
             raise ValueError(f"non-finite measurement at t = {t!r}: "
                              f"{MEASUREMENT_NAMES[bad - 1]}")
-        out = self.out
-        ctl.command, ctl.pi, ctl.pi_rate, ctl.s = (out[0:3].copy(), out[3:6].copy(),
-                                                   out[6:9].copy(), out[9:12].copy())
+        out = self.out[:12].copy()              # one copy, four views of it
+        ctl.command, ctl.pi, ctl.pi_rate, ctl.s = out[0:3], out[3:6], out[6:9], out[9:12]

@@ -42,5 +42,4 @@ class hydraulic_actuator(TableSlave):  # noqa: N801 (the class name is the FMI m
         self._publish()
 
     def _publish(self):
-        self.outputs[:3] = self.core.force
-        self.outputs[3:] = self.core.backlash
+        self.core.write_outputs(self.outputs)          # force_j, then backlash_j

@@ -32,6 +32,8 @@ class ControllerSlave(TableSlave):
 
     def start_core(self):
         self.core = make_controller(self.VARIANT, self.parameters)
+        # a variant that writes its outputs itself (AFFTC) saves two copies a step
+        self._write_outputs = getattr(self.core, "write_outputs", self._write_generic)
         self.note_kernel(self.core)
         self.core.reset(self.start_time)
         self._publish()
@@ -41,5 +43,8 @@ class ControllerSlave(TableSlave):
         self._publish()
 
     def _publish(self):
-        self.outputs[:3] = self.core.command
-        self.outputs[3:] = self.core.monitors()
+        self._write_outputs(self.outputs)
+
+    def _write_generic(self, out):
+        out[:3] = self.core.command
+        out[3:] = self.core.monitors()

@@ -44,3 +44,16 @@ def test_non_finite_command_is_named():
     a = Actuator(kernel=True)
     with pytest.raises(ValueError, match="command_e"):
         a.step([0.0, np.inf, 0.0], 0.06)
+
+
+@pytest.mark.parametrize("kernel", [False, True])
+def test_write_outputs_is_force_then_backlash(kernel):
+    act = Actuator(ActuatorParameters(effectiveness=0.5, fault_amplitude=100.0), kernel=kernel)
+    out = np.full(6, np.nan)
+    act.reset(0.0, [4e5, -1e5, 0.0])
+    act.write_outputs(out)
+    np.testing.assert_array_equal(out, np.r_[act.force, act.backlash])
+    act.step([6e5, -4e5, 2e5], 0.06, t_start=0.0)
+    act.write_outputs(out)
+    np.testing.assert_array_equal(out, np.r_[act.force, act.backlash])
+    assert not np.array_equal(out[:3], out[3:])           # faults make u differ from b

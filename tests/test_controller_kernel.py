@@ -56,3 +56,21 @@ def test_non_finite_measurement_is_named():
     meas[4] = np.nan
     with pytest.raises(ValueError, match="tip_vel_e"):
         c.step(0.0, 0.06, meas)
+
+
+@pytest.mark.parametrize("kernel", [0.0, 1.0])
+def test_write_outputs_is_command_then_monitors(kernel):
+    ctl = make_controller("afftc", {"kernel": kernel})
+    out = np.full(30, np.nan)
+    ctl.reset(0.0)
+    ctl.write_outputs(out)
+    np.testing.assert_array_equal(out, np.r_[ctl.command, ctl.monitors()])
+    rng = np.random.default_rng(3)
+    for k in range(3):
+        ctl.step(0.06 * k, 0.06, rng.normal(size=12) * SCALE)
+        ctl.write_outputs(out)
+        np.testing.assert_array_equal(out, np.r_[ctl.command, ctl.monitors()])
+    held, value = ctl.command, ctl.command.copy()
+    ctl.step(0.18, 0.06, rng.normal(size=12) * SCALE)
+    np.testing.assert_array_equal(held, value)            # a command read earlier stays put
+    assert not np.array_equal(ctl.command, value)
