@@ -661,7 +661,8 @@ class RiserModel:
             # advances and writes the outputs; Python only when the internal step changes
             try:
                 h = float(h)
-                u0, u1, u2 = force
+                # unpacking an array makes numpy scalars, slower to make and to pass
+                u0, u1, u2 = force.tolist() if type(force) is np.ndarray else force
                 status = native.step(native.address, h, self.t, u0, u1, u2)
             except (TypeError, ValueError, ctypes.ArgumentError):
                 status = -2
