@@ -49,10 +49,11 @@ def run(model: RiserModel, t_end: float, h: float, force=(0.0, 0.0, 0.0)):
     return times, tips, energy
 
 
-def crossing_period(t: np.ndarray, x: np.ndarray) -> float:
-    """Period from linearly interpolated zero crossings (both directions), least squares."""
+def crossing_period(t: np.ndarray, x: np.ndarray, min_crossings: int = 6) -> float:
+    """Period from linearly interpolated zero crossings (both directions), least squares
+    over at least ``min_crossings`` of them."""
     idx = np.flatnonzero(np.sign(x[:-1]) * np.sign(x[1:]) < 0)
-    if len(idx) < 6:
+    if len(idx) < max(3, min_crossings):
         raise ValueError("too few zero crossings to measure a period")
     tc = t[idx] - x[idx] * (t[idx + 1] - t[idx]) / (x[idx + 1] - x[idx])
     return 2.0 * np.polyfit(np.arange(len(tc)), tc, 1)[0]
