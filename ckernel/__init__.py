@@ -26,6 +26,7 @@ import tempfile
 from pathlib import Path
 
 FLAGS = ("-O3", "-std=c99", "-D_DEFAULT_SOURCE", "-ffp-contract=off", "-fno-fast-math",
+         "-fno-math-errno",
          "-fPIC", "-shared")
 SUFFIX = ".dll" if sys.platform == "win32" else ".dylib" if sys.platform == "darwin" else ".so"
 

@@ -15,6 +15,8 @@
 #include <float.h>
 #include <math.h>
 #include <stddef.h>
+#include <stdint.h>
+#include <string.h>
 
 #define N_STATIONS 11
 
@@ -148,13 +150,17 @@ static void drag(plant_ctx *c, double t, const double *v_de)
         for (long i = 0; i < 2 * m; i++)
             w[i] = w[i] - v_de[i];
     }
+    /* restrict locals: the stores cannot then alias the context, so the loop keeps its
+     * pointers in registers and vectorises */
+    double *restrict wd = c->w, *restrict we = c->w + m, *restrict speed = c->speed;
+    const double *restrict half = c->drag_half;
     for (long i = 0; i < m; i++) {
         /* |w| as sqrt(w_d^2 + w_e^2): a few times faster than hypot(), equal to it within
          * an ulp, and no overflow is possible for speeds below 1e150 m/s */
-        double s = sqrt(w[i] * w[i] + w[m + i] * w[m + i]) * c->drag_half[i];
-        c->speed[i] = s;
-        w[i] *= s;
-        w[m + i] *= s;
+        const double s = sqrt(wd[i] * wd[i] + we[i] * we[i]) * half[i];
+        speed[i] = s;
+        wd[i] *= s;
+        we[i] *= s;
     }
 }
 
@@ -307,6 +313,21 @@ void plant_hold(plant_ctx *c, double u0, double u1, double u2)
     }
 }
 
+/* 1 when every x[i] is finite. On the bits, so that the compiler vectorises the loop
+ * (a comparison per double does not): the exponent field is all ones exactly for inf and
+ * NaN, and adding one to it then carries into the sign bit, which it leaves clear. */
+static int all_finite(const double *x, long n)
+{
+    const uint64_t exponent = 0x7ff0000000000000u, one = 0x0010000000000000u;
+    uint64_t carry = 0;
+    for (long i = 0; i < n; i++) {
+        uint64_t bits;
+        memcpy(&bits, x + i, sizeof bits);
+        carry |= (bits & exponent) + one;
+    }
+    return !(carry >> 63);
+}
+
 /* n_sub internal steps of dt from t0 (RiserModel._advance). Returns 0, or k + 1 when the
  * state became non-finite in internal step k (0-based). */
 long plant_advance(plant_ctx *c, long n_sub, double dt, double t0)
@@ -324,10 +345,7 @@ long plant_advance(plant_ctx *c, long n_sub, double dt, double t0)
         const double t = t0 + (k + 1) * dt;
         plant_position_acc(c, t);
         kick_implicit(c, t);
-        int bad = 0;                                    /* a non-finite q or v */
-        for (long i = 0; i < 6 * m; i++)
-            bad |= !(fabs(c->x[i]) <= DBL_MAX);
-        if (bad)
+        if (!all_finite(c->x, 6 * m))                 /* a non-finite q or v */
             return k + 1;
     }
     return 0;
