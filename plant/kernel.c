@@ -328,12 +328,70 @@ static int all_finite(const double *x, long n)
     return !(carry >> 63);
 }
 
+static uint64_t exponent_carry(double x)
+{
+    uint64_t bits;
+    memcpy(&bits, &x, sizeof bits);
+    return (bits & 0x7ff0000000000000u) + 0x0010000000000000u;
+}
+
+/* The second half kick of one internal step (kick_implicit), the finiteness check of the
+ * state after it, and the first half kick and the drift of the next step (kick, drift) in
+ * one pass over the state, with the same operations in the same order as the four
+ * separate loops: the explicit scheme without velocity-dependent drag. Returns 1 when the
+ * state after the second half kick was finite. */
+static int kicks_and_drift(plant_ctx *c, double dt)
+{
+    const long m = c->m, n = c->n;
+    uint64_t carry = 0;
+    for (long r = 0; r < 3; r++) {
+        double *restrict q = c->x + r * m, *restrict v = c->x + (3 + r) * m;
+        const double *restrict a = c->acc + r * m;
+        for (long i = 0; i < n; i++) {
+            const double v1 = v[i] + a[i];                  /* kick_implicit */
+            carry |= exponent_carry(q[i]) | exponent_carry(v1);
+            const double v2 = v1 + a[i];                    /* kick */
+            v[i] = v2;
+            q[i] = q[i] + v2 * dt;                          /* drift */
+        }
+        double v1 = v[n] + a[n];                            /* the tip: Gamma's v term */
+        if (c->gamma_on)
+            v1 *= c->gamma_implicit[r];
+        carry |= exponent_carry(q[n]) | exponent_carry(v1);
+        double v2 = v1 + a[n];
+        if (c->gamma_on)
+            v2 += v1 * c->gamma_v[r];
+        v[n] = v2;
+        q[n] = q[n] + v2 * dt;
+    }
+    return !(carry >> 63);
+}
+
 /* n_sub internal steps of dt from t0 (RiserModel._advance). Returns 0, or k + 1 when the
  * state became non-finite in internal step k (0-based). */
 long plant_advance(plant_ctx *c, long n_sub, double dt, double t0)
 {
     const long m = c->m;
     double *q = c->x, *v = c->x + 3 * m;
+    if (!c->imex && !c->drag_kick && n_sub > 0) {
+        /* the same steps, the kicks and drifts between two force evaluations fused */
+        kick(c, t0);
+        for (long i = 0; i < 3 * m; i++)
+            q[i] += v[i] * dt;
+        for (long k = 0; k < n_sub; k++) {
+            const double t = t0 + (k + 1) * dt;
+            plant_position_acc(c, t);
+            if (k + 1 < n_sub) {
+                if (!kicks_and_drift(c, dt))
+                    return k + 1;
+            } else {
+                kick_implicit(c, t);
+                if (!all_finite(c->x, 6 * m))
+                    return k + 1;
+            }
+        }
+        return 0;
+    }
     for (long k = 0; k < n_sub; k++) {
         kick(c, t0 + k * dt);
         if (c->imex) {
