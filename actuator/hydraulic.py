@@ -13,6 +13,7 @@ All operations are elementwise over the directions d, e, f.
 from __future__ import annotations
 
 import ctypes
+import math
 from pathlib import Path
 
 import numpy as np
@@ -167,10 +168,10 @@ class Actuator:
         clock rather than a sum of step sizes. The state changes only if the step succeeds.
         """
         h = float(h)
-        if not (np.isfinite(h) and h > 0):
+        if not (math.isfinite(h) and h > 0):
             raise ValueError(f"step: communication step h = {h!r}: must be positive and finite")
         t = self.t if t_start is None else float(t_start)
-        if not np.isfinite(t):
+        if not math.isfinite(t):
             raise ValueError(f"step: t_start = {t!r}: must be finite")
         if self._native is not None:
             self._native.step(command, t, h)
