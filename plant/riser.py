@@ -24,7 +24,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.linalg import lapack
 
 from .parameters import COMPILED_KERNEL, IMEX, RiserParameters
 
@@ -415,6 +414,12 @@ class RiserModel:
             return found
         if len(self._factors) >= 8:
             self._factors.clear()
+        # scipy.linalg only here, for IMEX: importing it takes about 0.2 s, two thirds of
+        # the first initialisation of an FMU in a process, and the explicit default
+        # needs none of it
+        from scipy.linalg import lapack
+
+        self._lapack = lapack
         n = self._n
         transverse, axial = self.linear_stiffness()
         c = 0.25 * dt * dt
@@ -464,6 +469,7 @@ class RiserModel:
         np.add(mid, qf, out=mid)
         np.multiply(mid, self._mass3, out=mid)
         rows = mid.reshape(3, -1)
+        lapack = self._lapack                           # set by _factorisation
         lapack.dpbtrs(fac_de, rows[:2].T, overwrite_b=1)          # in place: q_mid
         lapack.dpttrs(fac_d, fac_e, rows[2], overwrite_b=1)
         np.subtract(mid, qf, out=mid)                              # q_mid - q
