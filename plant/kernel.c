@@ -15,6 +15,8 @@
 #include <float.h>
 #include <math.h>
 #include <stddef.h>
+#include <stdint.h>
+#include <string.h>
 
 #define N_STATIONS 11
 
@@ -53,6 +55,10 @@ typedef struct {
     long *st_index;     /* N_STATIONS: node i0 of station k */
     double *st_weight;  /* N_STATIONS: weight of node i0 + 1 */
     double *out;        /* 49 outputs, order of OUTPUT_NAMES */
+    /* plant_step: the step limits (RiserModel._internal_step) and its results */
+    double dt_internal, safety, rho;
+    long n_sub_last;
+    double dt_last;
 } plant_ctx;
 
 /* EA eps_k = EA/dz delta_f + EA/(2 dz^2) (delta_d^2 + delta_e^2) and its ingredients. */
@@ -144,13 +150,17 @@ static void drag(plant_ctx *c, double t, const double *v_de)
         for (long i = 0; i < 2 * m; i++)
             w[i] = w[i] - v_de[i];
     }
+    /* restrict locals: the stores cannot then alias the context, so the loop keeps its
+     * pointers in registers and vectorises */
+    double *restrict wd = c->w, *restrict we = c->w + m, *restrict speed = c->speed;
+    const double *restrict half = c->drag_half;
     for (long i = 0; i < m; i++) {
         /* |w| as sqrt(w_d^2 + w_e^2): a few times faster than hypot(), equal to it within
          * an ulp, and no overflow is possible for speeds below 1e150 m/s */
-        double s = sqrt(w[i] * w[i] + w[m + i] * w[m + i]) * c->drag_half[i];
-        c->speed[i] = s;
-        w[i] *= s;
-        w[m + i] *= s;
+        const double s = sqrt(wd[i] * wd[i] + we[i] * we[i]) * half[i];
+        speed[i] = s;
+        wd[i] *= s;
+        we[i] *= s;
     }
 }
 
@@ -303,12 +313,85 @@ void plant_hold(plant_ctx *c, double u0, double u1, double u2)
     }
 }
 
+/* 1 when every x[i] is finite. On the bits, so that the compiler vectorises the loop
+ * (a comparison per double does not): the exponent field is all ones exactly for inf and
+ * NaN, and adding one to it then carries into the sign bit, which it leaves clear. */
+static int all_finite(const double *x, long n)
+{
+    const uint64_t exponent = 0x7ff0000000000000u, one = 0x0010000000000000u;
+    uint64_t carry = 0;
+    for (long i = 0; i < n; i++) {
+        uint64_t bits;
+        memcpy(&bits, x + i, sizeof bits);
+        carry |= (bits & exponent) + one;
+    }
+    return !(carry >> 63);
+}
+
+static uint64_t exponent_carry(double x)
+{
+    uint64_t bits;
+    memcpy(&bits, &x, sizeof bits);
+    return (bits & 0x7ff0000000000000u) + 0x0010000000000000u;
+}
+
+/* The second half kick of one internal step (kick_implicit), the finiteness check of the
+ * state after it, and the first half kick and the drift of the next step (kick, drift) in
+ * one pass over the state, with the same operations in the same order as the four
+ * separate loops: the explicit scheme without velocity-dependent drag. Returns 1 when the
+ * state after the second half kick was finite. */
+static int kicks_and_drift(plant_ctx *c, double dt)
+{
+    const long m = c->m, n = c->n;
+    uint64_t carry = 0;
+    for (long r = 0; r < 3; r++) {
+        double *restrict q = c->x + r * m, *restrict v = c->x + (3 + r) * m;
+        const double *restrict a = c->acc + r * m;
+        for (long i = 0; i < n; i++) {
+            const double v1 = v[i] + a[i];                  /* kick_implicit */
+            carry |= exponent_carry(q[i]) | exponent_carry(v1);
+            const double v2 = v1 + a[i];                    /* kick */
+            v[i] = v2;
+            q[i] = q[i] + v2 * dt;                          /* drift */
+        }
+        double v1 = v[n] + a[n];                            /* the tip: Gamma's v term */
+        if (c->gamma_on)
+            v1 *= c->gamma_implicit[r];
+        carry |= exponent_carry(q[n]) | exponent_carry(v1);
+        double v2 = v1 + a[n];
+        if (c->gamma_on)
+            v2 += v1 * c->gamma_v[r];
+        v[n] = v2;
+        q[n] = q[n] + v2 * dt;
+    }
+    return !(carry >> 63);
+}
+
 /* n_sub internal steps of dt from t0 (RiserModel._advance). Returns 0, or k + 1 when the
  * state became non-finite in internal step k (0-based). */
 long plant_advance(plant_ctx *c, long n_sub, double dt, double t0)
 {
     const long m = c->m;
     double *q = c->x, *v = c->x + 3 * m;
+    if (!c->imex && !c->drag_kick && n_sub > 0) {
+        /* the same steps, the kicks and drifts between two force evaluations fused */
+        kick(c, t0);
+        for (long i = 0; i < 3 * m; i++)
+            q[i] += v[i] * dt;
+        for (long k = 0; k < n_sub; k++) {
+            const double t = t0 + (k + 1) * dt;
+            plant_position_acc(c, t);
+            if (k + 1 < n_sub) {
+                if (!kicks_and_drift(c, dt))
+                    return k + 1;
+            } else {
+                kick_implicit(c, t);
+                if (!all_finite(c->x, 6 * m))
+                    return k + 1;
+            }
+        }
+        return 0;
+    }
     for (long k = 0; k < n_sub; k++) {
         kick(c, t0 + k * dt);
         if (c->imex) {
@@ -320,10 +403,7 @@ long plant_advance(plant_ctx *c, long n_sub, double dt, double t0)
         const double t = t0 + (k + 1) * dt;
         plant_position_acc(c, t);
         kick_implicit(c, t);
-        int bad = 0;                                    /* a non-finite q or v */
-        for (long i = 0; i < 6 * m; i++)
-            bad |= !(fabs(c->x[i]) <= DBL_MAX);
-        if (bad)
+        if (!all_finite(c->x, 6 * m))                 /* a non-finite q or v */
             return k + 1;
     }
     return 0;
@@ -366,4 +446,55 @@ void plant_outputs(plant_ctx *c)
         kin += c->mass3[i] * (v[i] * v[i]);
     out[15] = (0.5 * c->dz / c->EA) * tt + (0.5 * c->T / c->dz) * g
         + (0.5 * c->dz / c->EI) * kk + 0.5 * kin;
+}
+
+/* 2 / omega_max of the explicit nonlinear remainder at the current state
+ * (RiserModel._remainder_limit, the same operations); +inf when there is none. */
+double plant_remainder_limit(const plant_ctx *c)
+{
+    const long m = c->m;
+    double g = -INFINITY, tmax = -INFINITY, tmin = INFINITY;
+    for (long i = 0; i < m; i++) {
+        const double x = c->dl[3 * m + i], t = c->tau[i];
+        if (x > g) g = x;
+        if (t > tmax) tmax = t;
+        if (t < tmin) tmin = t;
+    }
+    g = g / (c->dz * c->dz);
+    const double h = (tmax > -tmin ? tmax : -tmin) + c->EA * (1.5 * g + sqrt(2.0 * g));
+    return h > 0.0 ? c->dz * sqrt(c->rho / h) : INFINITY;
+}
+
+/* One communication step h from t0 with the tip force (u0, u1, u2), all in one call:
+ * the internal step (RiserModel._internal_step), then, when it equals the one the cached
+ * accelerations were scaled for, plant_hold, plant_advance and plant_outputs.
+ * Returns 0 when done; k + 1 when the state became non-finite in internal step k;
+ * -1 when the internal step changed (n_sub_last and dt_last hold the new one, nothing
+ * else is done: the caller rescales and refactorises, then advances); -2 for a step or a
+ * force that is not finite (or a step that is not positive): nothing is done. */
+long plant_step(plant_ctx *c, double h, double t0, double u0, double u1, double u2)
+{
+    if (!(h > 0.0 && h <= DBL_MAX) || !(fabs(u0) <= DBL_MAX) || !(fabs(u1) <= DBL_MAX)
+        || !(fabs(u2) <= DBL_MAX))
+        return -2;
+    double dt_max = c->dt_internal;
+    if (c->imex) {
+        const double limit = c->safety * plant_remainder_limit(c);
+        if (limit < dt_max) dt_max = limit;
+    }
+    double n_sub = ceil(h / dt_max * (1.0 - 1e-9));
+    if (n_sub < 1.0) n_sub = 1.0;
+    double dt = h / n_sub;
+    if (fabs(0.5 * dt - c->half_dt) <= 1e-12 * c->half_dt)
+        dt = 2.0 * c->half_dt;
+    c->n_sub_last = (long)n_sub;
+    c->dt_last = dt;
+    if (0.5 * dt != c->half_dt)
+        return -1;
+    plant_hold(c, u0, u1, u2);
+    const long failed = plant_advance(c, (long)n_sub, dt, t0);
+    if (failed)
+        return failed;
+    plant_outputs(c);
+    return 0;
 }
