@@ -24,8 +24,18 @@ def decimal(x: float) -> Fraction:
 
 
 def communication_points(t0: float, h: float, n: int) -> np.ndarray:
-    """t_k = t0 + k h for k = 0..n, each rounded once from the exact decimal value."""
+    """t_k = t0 + k h for k = 0..n, each rounded once from the exact decimal value.
+
+    With a common denominator d, t_k = (a + k b) / d in integers. Where every numerator
+    and d are below 2**53 they are exact doubles, and IEEE division rounds their quotient
+    once, correctly: the same double as the exact rational rounded, computed for all k
+    at once. Larger numbers take the exact rational arithmetic point by point."""
     f0, fh = decimal(t0), decimal(h)
+    d = f0.denominator * fh.denominator // math.gcd(f0.denominator, fh.denominator)
+    a, b = f0.numerator * (d // f0.denominator), fh.numerator * (d // fh.denominator)
+    exact = 2**53
+    if d < exact and max(abs(a), abs(a + n * b)) < exact:
+        return (a + np.arange(n + 1, dtype=np.int64) * b).astype(np.float64) / float(d)
     return np.array([float(f0 + k * fh) for k in range(n + 1)])
 
 
