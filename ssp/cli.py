@@ -139,6 +139,13 @@ def _run_parser(sub):
     _run_arguments(p)
     p.add_argument("--out", metavar="FILE.csv",
                    help="result file (default: results/<system>.csv)")
+    p.add_argument("--record", action="append", default=[], metavar="PATTERN[,PATTERN...]",
+                   help="record only the columns matching these fnmatch patterns, e.g. "
+                        "'plant.tip_*' (repeatable; default: every output and connected "
+                        "input); outputs neither recorded nor connected are not read")
+    p.add_argument("--interval", type=_float("--interval"), metavar="SECONDS",
+                   help="record every SECONDS (a whole multiple of the step) and the last "
+                        "point; between them only connected outputs are read")
 
 
 def _compare_parser(sub):
@@ -337,7 +344,10 @@ def _settings(args, extra_params=()) -> Settings:
     return Settings(start=args.start, stop=args.stop, step=args.step,
                     algorithm=args.algorithm, params=[*args.param, *extra_params],
                     progress=args.progress, scenario=_scenario(args),
-                    isolate=args.isolate, timeout=args.timeout)
+                    isolate=args.isolate, timeout=args.timeout,
+                    record=tuple(p.strip() for text in getattr(args, "record", ())
+                                 for p in text.split(",") if p.strip()),
+                    interval=getattr(args, "interval", None))
 
 
 def _inputs(args, system_path: Path | None = None, systems=()) -> list[Path]:
@@ -400,8 +410,9 @@ def cmd_run(args) -> int:
     out = Path(args.out) if args.out else Path("results") / f"{name}.csv"
     check_writable(out, "--out", _inputs(args, system_path, [system]))
     recorder = run_to_csv(Simulation(system, _settings(args, extra)), out)
-    for line in summary_lines(recorder):
-        print(line)
+    if args.interval is None:  # the metrics need every step (the chattering index)
+        for line in summary_lines(recorder):
+            print(line)
     print(f"results: {out} ({recorder.rows} rows, {len(recorder.names)} columns)")
     return 0
 

@@ -183,7 +183,7 @@ class TypedUnit:
                 f"component '{self.name}' ({self.interface.path.name}) asked to end the "
                 f"simulation in the step from t = {t:.6g} s", self.name, t, t)
 
-    def get_outputs(self, t: float) -> None:
+    def get_outputs(self, t: float, recorded: bool = True) -> None:
         try:
             self.read_outputs(t)
         except SimulationError:

@@ -54,6 +54,7 @@ simulation closes, whatever happened.
 from __future__ import annotations
 
 import ctypes
+import fnmatch
 import functools
 import re
 import shutil
@@ -77,9 +78,9 @@ from ..errors import Interrupted, SimulationError, UserError
 from . import exchange
 from .fmilog import FmiLog
 from .isolation import IsolatedSlave
-from .observers import CsvStream, Recorder
+from .observers import CsvStream, Recorder, matches
 from .scenario import Scenario, schedule
-from .settings import ALGORITHMS, Settings, check_isolation, experiment_times
+from .settings import ALGORITHMS, Settings, check_isolation, experiment_times, recorded_steps
 from .slaves import make_slave
 from .timeline import communication_points
 
@@ -148,16 +149,22 @@ class _Unit:
     Python wrapper per call, about 1-2 us)."""
 
     def __init__(self, name: str, fmu: FmuInterface, columns: slice, inputs_vr, inputs_src,
-                 y: np.ndarray):
+                 y: np.ndarray, outputs=None, n_link: int | None = None,
+                 n_record: int | None = None):
         self.name = name
         self.interface = fmu
         self.adapter = None  # the ssp.cosim.slaves.Slave; ``slave`` is its fmpy FMU2Slave
         self.slave = None
         self.unzipdir = None
         self.status = 0  # worst FMI status seen (3 error, 4 fatal)
-        self.outputs = fmu.outputs()
+        # the outputs in the order of their columns: those connected to an input first
+        # (read every step), then those only recorded (read at recorded points), then
+        # the rest (read in initialisation only)
+        self.outputs = outputs if outputs is not None else fmu.outputs()
         n_out = len(self.outputs)
         self.n_out = n_out
+        self.n_link = n_out if n_link is None else n_link
+        self.n_record = n_out if n_record is None else n_record
         self.out_vr = (fmi2ValueReference * n_out)(*[v.vr for v in self.outputs])
         self.columns = columns
         # outputs land straight in their columns of the shared signal vector
@@ -194,9 +201,11 @@ class _Unit:
         if status:
             self.on_status(self, "fmi2DoStep", status, t)
 
-    def get_outputs(self, t: float) -> None:
-        """fmi2GetReal of every output into its columns of the signal vector."""
-        status = self._get_real(self.component, self.out_vr, self.n_out, self.out_ptr)
+    def get_outputs(self, t: float, recorded: bool = True) -> None:
+        """fmi2GetReal into the unit's columns of the signal vector: of the connected
+        outputs, and at a recorded point of the recorded ones too."""
+        n = self.n_record if recorded else self.n_link
+        status = self._get_real(self.component, self.out_vr, n, self.out_ptr)
         if status:
             self.on_status(self, "fmi2GetReal", status, t)
 
@@ -232,6 +241,8 @@ class Simulation:
         self.order = (gauss_seidel_order(system) if self.settings.algorithm == "gauss-seidel"
                       else system.component_names())
         self._lay_out_signals()
+        self._check_record_patterns()
+        self.recorded = recorded_steps(self.settings, self.h, self.n_steps)
         self._log = None
         self._initialized = False
         self._warned_units: set[str] = set()
@@ -252,15 +263,28 @@ class Simulation:
         if not exchange.fits_fast_path(self.interfaces, self.links):
             self.columns, self.y, self.connected_inputs, self.units = exchange.lay_out(
                 system, self.interfaces, self.links)
+            self.column_index = list(range(len(self.columns)))
             return
-        self.columns: list[tuple[str, str]] = []
-        slices = {}
+        index: dict[tuple[str, str], int] = {}  # (component, output) -> place in y
+        laid_out = {}
         for comp in system.components:
             outs = self.interfaces[comp.name].outputs()
-            slices[comp.name] = slice(len(self.columns), len(self.columns) + len(outs))
-            self.columns += [(comp.name, v.name) for v in outs]
-        self.y = np.zeros(len(self.columns))
-        index = {col: i for i, col in enumerate(self.columns)}
+            linked = {c.start_connector for c in system.connections
+                      if c.start_element == comp.name}
+            recorded = {v.name for v in outs if self._records(f"{comp.name}.{v.name}")}
+            ordered = ([v for v in outs if v.name in linked]
+                       + [v for v in outs if v.name not in linked and v.name in recorded]
+                       + [v for v in outs if v.name not in linked | recorded])
+            start = len(index)
+            index.update({(comp.name, v.name): start + i for i, v in enumerate(ordered)})
+            n_link = len(linked)
+            laid_out[comp.name] = (slice(start, len(index)), ordered, n_link,
+                                   n_link + len(recorded - linked))
+        # the columns in .ssd then description order, each with its place in y
+        self.columns = [(comp.name, v.name) for comp in system.components
+                        for v in self.interfaces[comp.name].outputs()]
+        self.column_index = [index[col] for col in self.columns]
+        self.y = np.zeros(len(index))
         self.connected_inputs: list[tuple[str, str, int]] = []  # (comp, input, source column)
         self.units: dict[str, _Unit] = {}
         for comp in system.components:
@@ -269,7 +293,22 @@ class Simulation:
             vrs = [fmu.variables[c.end_connector].vr for c in conns]
             src = [index[(c.start_element, c.start_connector)] for c in conns]
             self.connected_inputs += [(comp.name, c.end_connector, s) for c, s in zip(conns, src)]
-            self.units[comp.name] = _Unit(comp.name, fmu, slices[comp.name], vrs, src, self.y)
+            columns, ordered, n_link, n_record = laid_out[comp.name]
+            self.units[comp.name] = _Unit(comp.name, fmu, columns, vrs, src, self.y, ordered,
+                                          n_link, n_record)
+
+    def _records(self, name: str) -> bool:
+        return not self.settings.record or matches(name, self.settings.record)
+
+    def _check_record_patterns(self) -> None:
+        """Every ``Settings.record`` pattern names at least one column (before any FMU is
+        loaded)."""
+        names = [f"{c}.{n}" for c, n in self.columns] + [
+            f"{c}.{n}" for c, n, _ in self.connected_inputs]
+        for pattern in self.settings.record:
+            if not any(fnmatch.fnmatchcase(name, pattern) for name in names):
+                raise UserError(f"--record {pattern!r}: no output or connected input of "
+                                f"{self.system.origin} matches it")
 
     # -- life cycle ---------------------------------------------------------------
 
@@ -488,6 +527,9 @@ class Simulation:
         if not self._initialized:
             self.initialize()
         recorder.record(0, self.y)
+        record_at = np.zeros(self.n_steps + 1, dtype=bool)
+        record_at[self.recorded] = True
+        record_at = record_at.tolist()
         units = [self.units[n] for n in self.order]
         for unit in units:
             unit.bind_calls(self._status)
@@ -504,8 +546,10 @@ class Simulation:
                 for k in range(self.n_steps):
                     if k in events:
                         self._apply_events(k)
-                    step(units, times[k], steps[k], times[k + 1])
-                    recorder.record(k + 1, self.y)
+                    recorded = record_at[k + 1]
+                    step(units, times[k], steps[k], times[k + 1], recorded)
+                    if recorded:
+                        recorder.record(k + 1, self.y)
                     if bar is not None and (k + 1) % chunk == 0:
                         bar.update(chunk)
         except (_StatusError, SimulationError) as failure:
@@ -521,22 +565,24 @@ class Simulation:
                 bar.close()
         return recorder
 
-    def _gauss_seidel_step(self, units: list[_Unit], t: float, h: float, t_next: float) -> None:
+    def _gauss_seidel_step(self, units: list[_Unit], t: float, h: float, t_next: float,
+                           recorded: bool) -> None:
         """Each unit in turn: inputs from the newest outputs, step, outputs."""
         for unit in units:
             unit.set_inputs(t)
             unit.do_step(t, h)
-            unit.get_outputs(t)
+            unit.get_outputs(t, recorded)
             self._check_finite(unit, t_next, t)
 
-    def _jacobi_step(self, units: list[_Unit], t: float, h: float, t_next: float) -> None:
+    def _jacobi_step(self, units: list[_Unit], t: float, h: float, t_next: float,
+                     recorded: bool) -> None:
         """Every unit's inputs from the outputs at t, then every step, then the outputs."""
         for unit in units:
             unit.set_inputs(t)
         for unit in units:
             unit.do_step(t, h)
         for unit in units:
-            unit.get_outputs(t)
+            unit.get_outputs(t, recorded)
         for unit in units:
             self._check_finite(unit, t_next, t)
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import fnmatch
 import io
 import os
 import time
@@ -29,31 +30,38 @@ FLUSH_SECONDS = 1.0  # a streamed result file is at most this far behind the run
 
 
 class Recorder:
-    """Rows of every output of a :class:`ssp.cosim.master.Simulation`, plus connected inputs.
+    """Rows of the outputs of a :class:`ssp.cosim.master.Simulation`, plus connected inputs.
 
     Columns, per component in .ssd order: its connected inputs, then its outputs, each
-    named ``component.variable``. An input column repeats the output it is connected to.
+    named ``component.variable``; an input column repeats the output it is connected to.
+    ``Settings.record`` (fnmatch patterns) keeps the columns it names, and
+    ``Settings.interval`` the rows of every m-th communication point and the last one.
     """
 
     def __init__(self, sim):
         self.t0, self.h = sim.t0, sim.h
-        self._times = sim.times
-        self.data = np.empty((sim.n_steps + 1, len(sim.y)))
-        self.rows = 0
         order = []
         for comp in sim.system.component_names():
             order += [(f"{c}.{name}", src) for c, name, src in sim.connected_inputs if c == comp]
-            order += [(f"{c}.{name}", i) for i, (c, name) in enumerate(sim.columns) if c == comp]
+            order += [(f"{c}.{name}", i) for (c, name), i in zip(sim.columns, sim.column_index)
+                      if c == comp]
+        if sim.settings.record:
+            order = [(name, i) for name, i in order if matches(name, sim.settings.record)]
         self.names = [name for name, _ in order]
         self._index = np.array([i for _, i in order], dtype=np.intp)
         self._position = {name: j for j, name in enumerate(self.names)}
+        self._times = sim.times[sim.recorded]
+        self.data = np.empty((len(self._times), len(self.names)))
+        self.rows = 0
         self.stream: CsvStream | None = None  # rows also written as the run goes
 
     def record(self, k: int, y: np.ndarray) -> None:
-        self.data[k] = y
-        self.rows = k + 1
+        """Keep the recorded columns of ``y``, the signals at the recorded point ``k``."""
+        row = self.data[self.rows]
+        y.take(self._index, out=row)
         if self.stream is not None:
-            self.stream.write(self._times[k], y[self._index])
+            self.stream.write(self._times[self.rows], row)
+        self.rows += 1
 
     @property
     def time(self) -> np.ndarray:
@@ -61,14 +69,19 @@ class Recorder:
 
     def column(self, name: str) -> np.ndarray:
         """The recorded values of ``component.variable``."""
-        return self.data[: self.rows, self._index[self._position[name]]]
+        return self.data[: self.rows, self._position[name]]
 
     def __contains__(self, name: str) -> bool:
         return name in self._position
 
     def table(self) -> np.ndarray:
         """(rows, columns) in ``names`` order, without time."""
-        return self.data[: self.rows][:, self._index]
+        return self.data[: self.rows]
+
+
+def matches(name: str, patterns) -> bool:
+    """Whether ``component.variable`` matches one of the fnmatch ``patterns``."""
+    return any(fnmatch.fnmatchcase(name, p) for p in patterns)
 
     def write_csv(self, path: Path | str) -> Path:
         return write_csv(path, self.names, self.time, self.table())

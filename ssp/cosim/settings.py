@@ -4,10 +4,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from ..description.model import System
 from ..description.plans import Override
 from ..errors import UserError
 from .scenario import Scenario
+from .timeline import steps_before
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 MAX_STEPS = 10_000_000  # communication steps of one run (the time points are built first)
@@ -27,6 +30,8 @@ class Settings:
     isolate: bool = False  # each FMU in a worker process of its own (ssp.cosim.isolation)
     timeout: float | None = None  # seconds any one FMI call may take (with isolate)
     workdir: str | None = None  # where FMUs are unzipped (None: the system's temp folder)
+    record: tuple[str, ...] = ()  # fnmatch patterns of the columns to record (empty: all)
+    interval: float | None = None  # record every this many seconds (a multiple of the step)
 
 
 def check_isolation(settings: Settings) -> None:
@@ -68,3 +73,20 @@ def experiment_times(system: System, settings: Settings) -> tuple[float, float, 
     if n < 1:
         raise UserError(f"step {h!r} is longer than the run from {t0!r} to {stop!r}")
     return t0, stop, h, n
+
+
+def recorded_steps(settings: Settings, h: float, n_steps: int) -> np.ndarray:
+    """The step indices k whose communication points are recorded: every one, or with
+    ``interval`` every m-th (m = interval / h, a whole number in exact decimal
+    arithmetic), and always the last one, so a run ends with its final state."""
+    if settings.interval is None:
+        return np.arange(n_steps + 1)
+    interval = settings.interval
+    if not (math.isfinite(interval) and interval > 0):
+        raise UserError(f"--interval {interval!r} must be a positive number of seconds")
+    ratio = steps_before(interval, h)
+    if ratio.denominator != 1:
+        raise UserError(f"--interval {interval!r} is not a whole multiple of the "
+                        f"communication step {h!r}")
+    every = np.arange(0, n_steps + 1, int(ratio))
+    return every if every[-1] == n_steps else np.append(every, n_steps)
