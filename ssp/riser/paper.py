@@ -26,6 +26,7 @@ from plant.reference import GAMMA_GAIN
 from ..cosim.files import write_text
 from . import shipped_scenarios
 from .metrics import BAND, WINDOW, chattering_index, max_abs_last
+from .plot import plot_deflection
 from .report import HEADINGS, format_cell
 from .runs import Job, run_jobs
 from .signals import DIRECTIONS, RISER
@@ -813,7 +814,7 @@ def _render_faults(add, data):
 # -- figures -----------------------------------------------------------------------------
 
 class _Series:
-    """What report.plot_deflection reads from a recorder, for a result dict."""
+    """What plot.plot_deflection reads from a recorder, for a result dict."""
 
     def __init__(self, result):
         self.time = result["time"]
@@ -833,8 +834,6 @@ def write_figures(results: dict, values: dict, out_dir: Path) -> dict[str, Path]
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from .report import plot_deflection
 
     paths = {k: out_dir / v for k, v in FIGURES.items()}
     plt.rcParams["svg.hashsalt"] = "riser"

@@ -106,7 +106,9 @@ def _run_in_process(system, job: Job) -> dict:
     values = parameter_values(sim)
     riser = plant.RiserModel(plant.RiserParameters(**values[RISER.plant]))
     riser.reset(sim.t0)
-    act = actuator.Actuator(actuator.ActuatorParameters.from_flat(values[RISER.actuator]))
+    act_values = dict(values[RISER.actuator])
+    act_kernel = act_values.pop("kernel", 1) == 1  # as the actuator FMU takes it
+    act = actuator.Actuator(actuator.ActuatorParameters.from_flat(act_values), kernel=act_kernel)
     ctl = make_controller(job.variant, values[RISER.controller])
     ctl.reset(sim.t0)
     n, h = sim.n_steps, sim.h
