@@ -118,6 +118,18 @@ def _variant_script(recipe: Recipe) -> str:
     )
 
 
+def _stage(recipe: Recipe, tmp: Path) -> Path:
+    """Write ``requirements.txt`` into ``tmp`` and the core's readme into
+    ``tmp/documentation``; return that folder (both editions pack them)."""
+    (tmp / "requirements.txt").write_text(REQUIREMENTS)
+    docs = tmp / "documentation"
+    docs.mkdir()
+    readme = ROOT / recipe.package / "README.md"
+    if readme.is_file():
+        shutil.copy2(readme, docs / "README.md")
+    return docs
+
+
 def build_one(name: str, dest: Path | None = None) -> Path:
     """Build the FMU ``name`` (a key of RECIPES) into ``dest``; return its path."""
     recipe = RECIPES[name]
@@ -126,12 +138,7 @@ def build_one(name: str, dest: Path | None = None) -> Path:
     target = dest / recipe.file
     with tempfile.TemporaryDirectory(prefix="riser_fmu_") as tmp:
         tmp = Path(tmp)
-        (tmp / "requirements.txt").write_text(REQUIREMENTS)
-        docs = tmp / "documentation"
-        docs.mkdir()
-        readme = ROOT / recipe.package / "README.md"
-        if readme.is_file():
-            shutil.copy2(readme, docs / "README.md")
+        docs = _stage(recipe, tmp)
         project_files = [ROOT / recipe.package, tmp / "requirements.txt",
                          *kernel_files(recipe)]
         if recipe.variant is None:
@@ -313,12 +320,7 @@ def build_one_fmi3(name: str, dest: Path | None = None) -> Path:
     target = folder / recipe.file
     with tempfile.TemporaryDirectory(prefix="riser_fmu3_") as tmp:
         tmp = Path(tmp)
-        (tmp / "requirements.txt").write_text(REQUIREMENTS)
-        docs = tmp / "documentation"
-        docs.mkdir()
-        readme = ROOT / recipe.package / "README.md"
-        if readme.is_file():
-            shutil.copy2(readme, docs / "README.md")
+        docs = _stage(recipe, tmp)
         kit = tmp / "kit"
         kit.mkdir()
         for source, packed in KIT3:

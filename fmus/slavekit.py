@@ -98,16 +98,10 @@ class TableSlave(TableCore, Fmi2Slave):
     # with its checks and errors.
 
     def get_real(self, vrs):
-        index = self._index(vrs, self._get_slot, self._get_index)
-        if index is None:
-            return super().get_real(vrs)
-        return self._io.take(index).tolist()
+        return self._take(vrs, super().get_real)
 
     def set_real(self, vrs, values):
-        index = self._index(vrs, self._set_slot, self._set_index)
-        if index is None or len(values) != len(index):
-            return super().set_real(vrs, values)
-        self._io.put(index, values)
+        return self._put(vrs, values, super().set_real)
 
     # -- model description --------------------------------------------------------
 

@@ -131,16 +131,10 @@ class TableSlave(TableCore, Fmi3Slave):
     # -- vectorised access (TableCore._index) -----------------------------------------
 
     def get_float64(self, vrs):
-        index = self._index(vrs, self._get_slot, self._get_index)
-        if index is None:
-            return super().get_float64(vrs)
-        return self._io.take(index).tolist()
+        return self._take(vrs, super().get_float64)
 
     def set_float64(self, vrs, values):
-        index = self._index(vrs, self._set_slot, self._set_index)
-        if index is None or len(values) != len(index):
-            return super().set_float64(vrs, values)
-        self._io.put(index, values)
+        return self._put(vrs, values, super().set_float64)
 
     # -- model description --------------------------------------------------------
 

@@ -118,6 +118,20 @@ class TableCore:
                 cache[key] = index
         return index
 
+    def _take(self, vrs, fallback):
+        """The values of a list of Real/Float64 value references with one take of
+        ``_io``; ``fallback(vrs)`` (pythonfmu's own getter) for anything else."""
+        index = self._index(vrs, self._get_slot, self._get_index)
+        return fallback(vrs) if index is None else self._io.take(index).tolist()
+
+    def _put(self, vrs, values, fallback):
+        """Set a list of Real/Float64 inputs with one put into ``_io``;
+        ``fallback(vrs, values)`` (pythonfmu's own setter) for anything else."""
+        index = self._index(vrs, self._set_slot, self._set_index)
+        if index is None or len(values) != len(index):
+            return fallback(vrs, values)
+        self._io.put(index, values)
+
     def _set_parameter(self, name: str, value) -> None:
         self.parameters[name] = value
         self.parameters_changed = True

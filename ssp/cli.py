@@ -121,6 +121,12 @@ def _run_arguments(p):
                    help="with --isolate: the longest any one FMI call may take")
 
 
+def _workers_argument(p):
+    p.add_argument("--workers", type=_count("--workers", minimum=0), metavar="N",
+                   help="worker processes of the local Dask cluster (default: one per CPU; "
+                        "0: run the cases one by one in this process, no Dask needed)")
+
+
 def _build_parser(sub):
     p = sub.add_parser("build", help="build every FMU and the .ssp archive",
                        description="Build every FMU (plant, actuator, each controller "
@@ -180,9 +186,7 @@ def _sweep_parser(sub):
                    help="run N random cases instead of the full grid")
     p.add_argument("--seed", type=_count("--seed", minimum=0), default=0, metavar="S",
                    help="seed of the random cases (default 0)")
-    p.add_argument("--workers", type=_count("--workers", minimum=0), metavar="N",
-                   help="worker processes of the local Dask cluster (default: one per CPU; "
-                        "0: run the cases one by one in this process, no Dask needed)")
+    _workers_argument(p)
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run on an existing Dask cluster (e.g. tcp://host:8786); its "
                         "workers must see the FMUs at the same paths")
@@ -205,9 +209,7 @@ def _paper_parser(sub):
     p.add_argument("--out", metavar="DIR", help="folder of the document (default: docs/); "
                                                 "tuned gains are read from "
                                                 "DIR/tune_afftc.json and DIR/tune_pd.json")
-    p.add_argument("--workers", type=_count("--workers", minimum=0), metavar="N",
-                   help="worker processes of the local Dask cluster (default: one per "
-                        "CPU; 0: one by one in this process)")
+    _workers_argument(p)
     p.add_argument("--no-build", action="store_true",
                    help="do not build missing or stale FMUs of ours first")
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
@@ -236,9 +238,7 @@ def _tune_parser(sub):
     p.add_argument("--popsize", type=_count("--popsize"), default=6,
                    help="population per tuned variable (default 6)")
     p.add_argument("--seed", type=_count("--seed", minimum=0), default=0)
-    p.add_argument("--workers", type=_count("--workers", minimum=0), metavar="N",
-                   help="worker processes of the local Dask cluster (default: one per "
-                        "CPU; 0: one by one in this process)")
+    _workers_argument(p)
     p.add_argument("--out", metavar="FILE.json",
                    help="result file (default: results/tune_<controller>.json)")
 
