@@ -1,4 +1,6 @@
 """Shared test setup: loud numerics, the built FMUs, the riser system and the test FMUs."""
+import tempfile
+
 import numpy as np
 import pytest
 
@@ -51,6 +53,16 @@ def typed_fmus(tmp_path_factory):
     built or copied once per test session: name -> path."""
     pytest.importorskip("pythonfmu3")
     return build_typed_fmus(tmp_path_factory.mktemp("typed_fmus"))
+
+
+@pytest.fixture
+def private_tmp(tmp_path, monkeypatch):
+    """A temporary folder of the test's own as the process's temp directory, so what a
+    run leaves in it (unzipped FMUs, archives) can be counted."""
+    folder = tmp_path / "private_tmp"
+    folder.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(folder))
+    return folder
 
 
 @pytest.fixture(scope="session")

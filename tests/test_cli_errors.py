@@ -256,16 +256,6 @@ def test_numpy_warnings_of_a_failing_fmu_stay_quiet(capsys, loop, test_fmus):
     assert not [w for w in seen if issubclass(w.category, RuntimeWarning)]
 
 
-@pytest.fixture
-def private_tmp(tmp_path, monkeypatch):
-    import tempfile
-
-    folder = tmp_path / "private_tmp"
-    folder.mkdir()
-    monkeypatch.setattr(tempfile, "tempdir", str(folder))
-    return folder
-
-
 def test_a_failed_run_leaves_no_unzipped_fmus(capsys, loop, test_fmus, private_tmp):
     for mode in ("1", "3"):  # discard; a python error, which pythonfmu reports as fatal
         fails(capsys, ["run", str(loop), "--swap", f"integrator={test_fmus['flaky']}",

@@ -1,7 +1,6 @@
 """Isolated FMUs (--isolate): a crashing, hanging or NaN FMU in its own process ends
 the run with one error line naming the component and the time, keeps the rows up to
 the last good step (exit status 1) and leaves nothing in the temporary folder."""
-import tempfile
 
 import numpy as np
 import pytest
@@ -19,14 +18,6 @@ pytestmark = pytest.mark.integration
 def loop(tmp_path, test_fmus, monkeypatch):
     monkeypatch.chdir(tmp_path)
     return write_loop_ssd(tmp_path / "sys", test_fmus)
-
-
-@pytest.fixture
-def private_tmp(tmp_path, monkeypatch):
-    folder = tmp_path / "private_tmp"
-    folder.mkdir()
-    monkeypatch.setattr(tempfile, "tempdir", str(folder))
-    return folder
 
 
 def one_error(capsys, argv, code):
