@@ -8,10 +8,14 @@ with its base-class script where one subclasses another:
 - ``gain_renamed``: a gain whose output is called ``z`` (a variant missing ``y``);
 - ``integrator``: y' = u from y(t0) = x0;
 - ``failing``: an integrator whose doStep raises once t >= fail_at (default 1 s);
-- ``flaky``: an integrator that misbehaves from t >= ``at`` as its ``mode`` says.
+- ``flaky``: an integrator that misbehaves from t >= ``at`` as its ``mode`` says;
+- ``settle``: a lag y' = (u + c - y) / T whose output is defined in initialisation mode
+  (y = u + c there, then it starts in that steady state); ``clock`` is the time of the
+  last doStep.
 
 ``write_loop_ssd(folder, ...)`` writes a two-component feedback loop (integrator ->
-gain -> integrator) that uses them. Every output after doStep(t, h) is the value at
+gain -> integrator) that uses them; ``write_ssd(folder, components, connections, ...)``
+any system of them. Every output after doStep(t, h) is the value at
 t + h; after exitInitializationMode it is the value at t0.
 """
 from __future__ import annotations
@@ -23,7 +27,7 @@ from pathlib import Path
 from fmus.build import build_slave
 
 SOURCES = Path(__file__).resolve().parent / "fmus"
-TEST_FMUS = ("gain", "gain_renamed", "integrator", "failing", "flaky")
+TEST_FMUS = ("gain", "gain_renamed", "integrator", "failing", "flaky", "settle")
 BASES = {"gain_renamed": ("gain",), "failing": ("integrator",)}
 
 
@@ -98,4 +102,57 @@ def write_loop_ssd(folder: Path | str, fmus: dict[str, Path], name: str = "loop.
         shutil.copy2(path, folder / "resources" / Path(path).name)
     target = folder / name
     target.write_text(loop_ssd_text(**kwargs))
+    return target
+
+
+def ssd_text(components, connections, stop: float = 2.0, step: float = 0.1,
+             start: float = 0.0) -> str:
+    """The text of a system. ``components``: (name, FMU name, {parameter: Real value}),
+    listed in this order; each FMU of tests/fmus has one input ``u`` and the outputs
+    named in OUTPUTS. ``connections``: (start component, connector, end component,
+    connector)."""
+    elements = []
+    for name, fmu, params in components:
+        connectors = '<ssd:Connector name="u" kind="input"><ssc:Real/></ssd:Connector>' + "".join(
+            f'<ssd:Connector name="{out}" kind="output"><ssc:Real/></ssd:Connector>'
+            for out in OUTPUTS[fmu])
+        values = "".join(f'<ssv:Parameter name="{key}"><ssv:Real value="{value!r}"/>'
+                         '</ssv:Parameter>' for key, value in params.items())
+        binding = ('<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>'
+                   f'<ssv:ParameterSet version="1.0" name="{name}_values"><ssv:Parameters>'
+                   f'{values}</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues>'
+                   '</ssd:ParameterBinding></ssd:ParameterBindings>') if params else ""
+        elements.append(f'<ssd:Component name="{name}" source="resources/{fmu}.fmu">'
+                        f'<ssd:Connectors>{connectors}</ssd:Connectors>{binding}'
+                        '</ssd:Component>')
+    links = "".join(f'<ssd:Connection startElement="{a}" startConnector="{x}" '
+                    f'endElement="{b}" endConnector="{y}"/>' for a, x, b, y in connections)
+    return f'''<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription {_NS} version="1.0" name="system">
+  <ssd:System name="system">
+    <ssd:Elements>{"".join(elements)}</ssd:Elements>
+    <ssd:Connections>{links}</ssd:Connections>
+  </ssd:System>
+  <ssd:DefaultExperiment startTime="{start!r}" stopTime="{stop!r}">
+    <ssd:Annotations><ssc:Annotation type="com.opensimulationplatform"><osp:Algorithm>
+      <osp:FixedStepAlgorithm baseStepSize="{step!r}"/>
+    </osp:Algorithm></ssc:Annotation></ssd:Annotations>
+  </ssd:DefaultExperiment>
+</ssd:SystemStructureDescription>
+'''
+
+
+OUTPUTS = {"gain": ("y",), "integrator": ("y",), "settle": ("y", "clock")}
+
+
+def write_ssd(folder: Path | str, fmus: dict[str, Path], components, connections,
+              name: str = "SystemStructure.ssd", **kwargs) -> Path:
+    """Write the system ``ssd_text(components, connections, **kwargs)`` into ``folder``
+    with the FMUs it uses copied under resources/."""
+    folder = Path(folder)
+    (folder / "resources").mkdir(parents=True, exist_ok=True)
+    for fmu in {fmu for _, fmu, _ in components}:
+        shutil.copy2(fmus[fmu], folder / "resources" / f"{fmu}.fmu")
+    target = folder / name
+    target.write_text(ssd_text(components, connections, **kwargs))
     return target
