@@ -35,8 +35,8 @@ def steps_before(time: float, h: float) -> Fraction:
 
 
 def step_index(time: float, t0: float, h: float, n_steps: int, where: str) -> int:
-    """The first k with t0 + k h >= t0 + ``time`` (``time`` in seconds from the start),
-    0 <= k < n_steps; else a UserError naming ``where``."""
+    """The first k with t0 + k h >= t0 + ``time`` (``time`` >= 0 in seconds from the
+    start, checked by the caller) if k < n_steps; else a UserError naming ``where``."""
     k = math.ceil(steps_before(time, h))
     if k >= n_steps:
         fh = decimal(h)
