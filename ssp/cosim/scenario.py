@@ -90,10 +90,18 @@ def _is_number(value) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
+def _as_float(value) -> float:
+    """float(value), with an integer too large for a double (JSON allows any) as inf."""
+    try:
+        return float(value)
+    except OverflowError:
+        return math.inf if value > 0 else -math.inf
+
+
 def _time(value, where: str) -> float:
     if not _is_number(value):
         raise UserError(f"{where}: time {value!r} is not a number (seconds)")
-    value = float(value)
+    value = _as_float(value)
     if not math.isfinite(value) or value < 0:
         raise UserError(f"{where}: time {value!r} must be a finite number >= 0 "
                         f"(seconds from the start of the run)")
@@ -165,8 +173,8 @@ def _change(event, number: int, defaults: dict, origin: str) -> Change:
     value = event["value"]
     if not (_is_number(value) or isinstance(value, bool)):
         raise UserError(f"{where}: value {value!r} is not a number")
-    if _is_number(value) and not math.isfinite(float(value)):
-        raise UserError(f"{where}: value {value!r} is not a finite number")
+    if _is_number(value) and not math.isfinite(_as_float(value)):
+        raise UserError(f"{where}: value {_as_float(value)!r} is not a finite number")
     return Change(time, fields["model"], fields["variable"], value, number)
 
 
