@@ -233,7 +233,9 @@ def schedule(scenario: Scenario, interfaces: dict, plan: dict, t0: float, h: flo
         events.setdefault(k, []).append((c.component, var, value))
         changed.setdefault((c.component, c.variable), var)
     if scenario.end is not None and changed:
-        if steps_before(scenario.end, h) < n_steps:
+        # the revert is due at the first point at or after 'end'; at the last point
+        # (the end of the run) or later no step follows it
+        if math.ceil(steps_before(scenario.end, h)) < n_steps:
             k = step_index(scenario.end, t0, h, n_steps, f"{scenario.origin}: 'end'")
             for (comp, _), var in changed.items():
                 events.setdefault(k, []).append((comp, var, _value_before(plan, comp, var)))
