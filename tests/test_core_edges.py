@@ -1,0 +1,83 @@
+"""Small contracts of the cores that the physics tests do not reach: the errors' fields
+and text, the tip load without the applied force, and the PD baseline's bookkeeping."""
+import numpy as np
+import pytest
+
+import controller.parameters
+import plant.parameters
+from controller.pd import PdController, ZeroController, pd_gains
+from plant import DivergenceError, RiserModel, RiserParameters
+
+
+@pytest.mark.parametrize("error_type, text", [
+    (plant.parameters.ParameterError, "parameter 'EA' = -1.0: must be positive"),
+    (controller.parameters.ParameterError, "parameter 'EA' = -1.0: must be positive"),
+])
+def test_parameter_errors_carry_name_value_and_reason(error_type, text):
+    e = error_type("EA", -1.0, "must be positive")
+    assert (e.name, e.value, e.reason) == ("EA", -1.0, "must be positive")
+    assert str(e) == text and isinstance(e, ValueError)
+
+
+def test_divergence_error_says_when_and_why():
+    e = DivergenceError(12.345678, "tip velocity")
+    assert e.time == 12.345678
+    assert str(e) == "riser state became non-finite at t = 12.3457 s (tip velocity)"
+    assert str(DivergenceError(1.0)) == "riser state became non-finite at t = 1 s"
+
+
+def test_the_tip_load_leaves_out_the_applied_force():
+    """Without Gamma and Theta the tip load is zero whatever force is applied."""
+    model = RiserModel(RiserParameters(vessel_disturbance=0.0, model_uncertainty=0.0,
+                                       current_load=0.0))
+    model.step((3e5, -2e5, 1e4), 0.06)
+    assert model.tip_load().tolist() == [0.0, 0.0, 0.0]
+
+
+def test_pd_gains_place_the_poles_and_refuse_a_frequency_too_low():
+    kp, kd = pd_gains(omega_n=2.0, zeta=0.5, mass=4.0, riser_stiffness=12.0, effectiveness=0.5)
+    assert (kp, kd) == (8.0, 16.0)           # eta Kp = m w^2 - k_r, eta Kd = 2 zeta w m
+    kp, _ = pd_gains(omega_n=1.0, zeta=0.5, mass=1.0, riser_stiffness=0.5, effectiveness=1.0)
+    assert kp == 0.5                          # small but positive: accepted
+    for omega in (1.0, 2.0):                  # below, and exactly at, sqrt(k_r / m) = 2
+        with pytest.raises(ValueError) as error:
+            pd_gains(omega_n=omega, zeta=0.5, mass=4.0, riser_stiffness=16.0, effectiveness=1.0)
+        assert str(error.value) == (f"omega_n = {omega} is below the open-loop frequency "
+                                    "sqrt(k_r/m) = 2 rad/s")
+
+
+@pytest.mark.parametrize("make", [lambda: PdController(1.0, 1.0, 0.1, 1000.0, False),
+                                  lambda: ZeroController(0.1, 1000.0, False)])
+def test_a_baseline_reports_zero_monitors_before_its_first_step(make):
+    ctrl = make()
+    assert ctrl.monitors().tolist() == [0.0] * len(ctrl.monitors())
+    assert ctrl.command.shape == ctrl.pi_rate.shape == ctrl.s.shape == (3,)
+    ctrl.reset(5.0)
+    assert ctrl.monitors().tolist() == [0.0] * len(ctrl.monitors())
+
+
+def _meas(pos, vel, slope, slope_rate=(0.0, 0.0, 0.0)):
+    return np.concatenate([pos, vel, slope, slope_rate]).astype(float)
+
+
+@pytest.mark.parametrize("differentiate", [False, True])
+def test_pd_steps_by_hand(differentiate):
+    """command = -(Kp tip + Kd tip_vel), pi_rate its backward difference, s = tip_vel +
+    c_pi L tip_slope; with ``differentiate`` the velocity is the difference of the tips
+    (0 on the first step)."""
+    kp, kd, c_pi, length = np.array([2.0, 3.0, 4.0]), np.array([1.0, 0.5, 0.25]), 0.1, 1000.0
+    ctrl = PdController(kp, kd, c_pi, length, differentiate)
+    tips = [np.array([1.0, 2.0, 3.0]), np.array([1.5, 1.0, 3.0])]
+    vels = [np.array([0.5, -1.0, 2.0]), np.array([1.0, 0.0, -2.0])]
+    slope = np.array([0.01, -0.02, 0.0])
+    commands = []
+    for k, t in enumerate((0.0, 0.25)):
+        ctrl.step(t, 0.25, _meas(tips[k], vels[k], slope))
+        vel = vels[k] if not differentiate else (
+            np.zeros(3) if k == 0 else (tips[1] - tips[0]) / 0.25)
+        commands.append(-(kp * tips[k] + kd * vel))
+        np.testing.assert_array_equal(ctrl.command, commands[-1])
+        np.testing.assert_array_equal(ctrl.s, vel + c_pi * length * slope)
+    np.testing.assert_array_equal(ctrl.pi_rate, (commands[1] - commands[0]) / 0.25)
+    np.testing.assert_array_equal(ctrl.monitors()[:9],
+                                  np.concatenate([ctrl.command, ctrl.pi_rate, ctrl.s]))
