@@ -1,16 +1,20 @@
 """The engine on the tiny loop: a scenario changing a tunable parameter mid-run (and
-check_scenario), the CSV round trip, the FMU log's messages and the Ctrl-C flag."""
+check_scenario), the CSV round trip, the FMU log's messages, warnings and the Ctrl-C
+flag; and the description's .ssp archives (unsafe members, messages)."""
 import signal
+import zipfile
 
 import numpy as np
 import pytest
 
 from ssp.cosim import Settings, Simulation, simulate
-from ssp.cosim.fmilog import _without_place
-from ssp.cosim.master import _Interrupts, check_scenario
+from ssp.cosim.fmilog import FmiLog, _without_place
+from ssp.cosim.master import _Interrupts, _one_line, check_scenario
 from ssp.cosim.observers import read_csv
 from ssp.cosim.scenario import parse_scenario
-from ssp.description.ssd import load_system
+from ssp.description import ssd
+from ssp.description.ssd import extract_ssp, load_system
+from ssp.errors import UserError
 from systems import write_loop_ssd
 
 K, X0 = -0.5, 1.0
@@ -83,3 +87,77 @@ def test_a_ctrl_c_is_noted_and_raised_and_the_handler_restored():
             interrupts._handle(signal.SIGINT, None)
         assert interrupts.seen
     assert signal.getsignal(signal.SIGINT) is before
+
+
+def test_the_log_keeps_the_last_error_and_warning_per_instance():
+    log = FmiLog()
+    for status, text in [(0, b"fine"), (1, b"plant: doStep at t = 1 s: slow"), (3, b"bad"),
+                         (2, b"discarded"), (0, b"after")]:
+        log._log(None, b"plant", status, b"", text)
+    log._log(None, b"other", 1, b"", b"other  warning\n text")
+    assert log.last_warning("plant") == "slow"
+    assert log.last_error("plant") == "bad"
+    assert log.last_warning("other") == "other warning text"
+    assert log.last_error("other") is None and log.last_warning("nobody") is None
+
+
+def test_a_warning_names_the_fmus_own_message_once(loop, capsys):
+    sim = Simulation(loop, Settings())
+    sim._log = FmiLog()
+    sim._log._log(None, b"integrator", 1, b"", b"integrator: doStep at t = 0.3 s: slow")
+    sim._warned(sim.units["integrator"], "fmi2DoStep", 0.3)
+    sim._warned(sim.units["integrator"], "fmi2DoStep", 0.4)
+    sim._warned(sim.units["gain"], "fmi2SetReal", 0.5)
+    assert capsys.readouterr().err.splitlines() == [
+        "riser-cosim: warning: component 'integrator' (integrator.fmu) returned fmi2Warning "
+        "from fmi2DoStep at t = 0.3 s: slow; further warnings of it are not reported",
+        "riser-cosim: warning: component 'gain' (gain.fmu) returned fmi2Warning from "
+        "fmi2SetReal at t = 0.5 s; further warnings of it are not reported"]
+
+
+def test_one_line_of_an_error():
+    assert _one_line(ValueError("a\n   b ")) == "a b"
+    assert _one_line(KeyError()) == "KeyError"
+
+
+def _ssp(path, members):
+    with zipfile.ZipFile(path, "w") as archive:
+        for name, mode in members:
+            info = zipfile.ZipInfo(name)
+            info.external_attr = mode << 16
+            archive.writestr(info, "x")
+    return path
+
+
+@pytest.mark.parametrize("member, mode", [("/etc/passwd", 0o100644), ("../up", 0o100644),
+                                          ("..\\up", 0o100644), ("C:evil", 0o100644),
+                                          ("resources/link", 0o120777)])
+def test_an_archive_member_that_escapes_is_refused(tmp_path, member, mode):
+    path = _ssp(tmp_path / "s.ssp", [("SystemStructure.ssd", 0o100644), (member, mode)])
+    with pytest.raises(UserError) as error:
+        extract_ssp(path)
+    assert str(error.value) == (f"{path}: archive member '{member}' escapes the extraction "
+                                "folder; refusing to extract")
+
+
+def test_a_plain_archive_extracts_into_a_private_folder(tmp_path):
+    path = _ssp(tmp_path / "s.ssp", [("SystemStructure.ssd", 0o100644),
+                                     ("resources/a.fmu", 0o100644), ("dir\\b.txt", 0o100644),
+                                     ("resources/", 0o040755)])
+    found = extract_ssp(path)
+    assert found.name == "SystemStructure.ssd" and found.read_text() == "x"
+    assert found.parent.name.startswith("riser_ssp_") and str(found.parent) in ssd._EXTRACTED
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda p: None, "system archive not found"),
+    (lambda p: p.write_text("not a zip"), "not a zip archive (an .ssp is a zip file)"),
+    (lambda p: _ssp(p, [("other.ssd", 0o100644)]),
+     "the archive has no SystemStructure.ssd at its root"),
+])
+def test_a_bad_archive_is_named(tmp_path, make, message):
+    path = tmp_path / "s.ssp"
+    make(path)
+    with pytest.raises(UserError) as error:
+        extract_ssp(path)
+    assert str(error.value) == f"{path}: {message}"
