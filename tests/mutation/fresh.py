@@ -1,0 +1,75 @@
+"""Recheck surviving mutants of functions that run at import, each in a fresh process.
+
+    python tests/mutation/fresh.py NAME...     (from the project root, after mutmut run)
+
+mutmut forks each mutant's test run from a process that imported the code already, so a
+mutant of a function called at module level (a table such as plant.riser's
+OUTPUT_NAMES = _output_table()) is never active under its tests. Of the named mutants,
+those of such functions are switched on (MUTANT_UNDER_TEST) before anything is imported,
+and the fast tests of their package's room, from [tool.mutmut]'s test selection, run with
+-x in mutants/. The names whose tests fail are added to mutants/fresh-kills.txt (one a
+line), which tests/mutation/score.py counts as detected.
+"""
+from __future__ import annotations
+
+import ast
+import os
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+ROOMS = {"plant": ("test_plant_", "test_core_edges"),
+         "actuator": ("test_actuator_",),
+         "controller": ("test_controller_", "test_core_edges"),
+         "ssp": ("test_cosim_", "test_description_", "test_cli_")}
+
+
+def room_tests(name: str, selection: list[str]) -> list[str]:
+    prefixes = ROOMS[name.split(".")[0]]
+    return [t for t in selection if Path(t).name.startswith(prefixes)]
+
+
+def called_at_import(module: str) -> set[str]:
+    """Names of the functions a module's top-level statements call."""
+    path = Path(*module.split(".")).with_suffix(".py")
+    if not path.is_file():
+        path = path.with_suffix("") / "__init__.py"
+    tree = ast.parse(path.read_text())
+    found = set()
+    for stmt in tree.body:
+        if isinstance(stmt, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            continue
+        for node in ast.walk(stmt):
+            if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
+                found.add(node.func.id)
+    return found
+
+
+def at_import(name: str) -> bool:
+    """True for a mutant (module.x_function__mutmut_N) of a function called at import."""
+    module, _, rest = name.rpartition(".x_")
+    return bool(module) and rest.split("__mutmut_")[0] in called_at_import(module)
+
+
+def main(names: list[str]) -> int:
+    config = tomllib.loads(Path("pyproject.toml").read_text())["tool"]["mutmut"]
+    args = config["pytest_add_cli_args"]
+    selection = config["pytest_add_cli_args_test_selection"]
+    killed = []
+    for name in [n for n in names if at_import(n)]:
+        env = {**os.environ, "MUTANT_UNDER_TEST": name}
+        run = subprocess.run([sys.executable, "-m", "pytest", "-x", *args,
+                              *room_tests(name, selection)],
+                             cwd="mutants", env=env, capture_output=True, text=True)
+        verdict = "killed" if run.returncode not in (0, 5) else "survived"
+        print(f"    fresh process: {verdict}: {name}", flush=True)
+        if verdict == "killed":
+            killed.append(name)
+    with open("mutants/fresh-kills.txt", "a") as out:  # xargs may call in several batches
+        out.writelines(f"{n}\n" for n in killed)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

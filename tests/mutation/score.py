@@ -1,0 +1,66 @@
+"""Mutation score from ``mutmut results --all true`` on stdin, per group of mutant globs.
+
+    python -m mutmut results --all true | python tests/mutation/score.py GLOB...
+
+score = detected / (mutants - equivalent), where detected is killed, timeout or segfault
+(a mutant that makes the tests hang or crash is caught too), or killed in a fresh
+process (mutants/fresh-kills.txt, from tests/mutation/fresh.py), and the equivalent
+mutants are those of tests/mutation/equivalent.txt (one per line: name, then its reason). Every
+other outcome (survived, no tests, suspicious, not checked) counts against the score
+and is listed. The cores are plant, actuator, controller; the engine ssp.cosim and
+ssp.description.
+"""
+from __future__ import annotations
+
+import fnmatch
+import sys
+from pathlib import Path
+
+DETECTED = {"killed", "timeout", "segfault", "killed in a fresh process"}
+GROUPS = {"cores": ("plant.*", "actuator.*", "controller.*"),
+          "engine": ("ssp.cosim.*", "ssp.description.*")}
+
+
+def equivalents(path: Path) -> dict[str, str]:
+    found = {}
+    for line in path.read_text().splitlines():
+        if line.strip() and not line.startswith("#"):
+            name, _, reason = line.partition(" ")
+            found[name] = reason.strip()
+    return found
+
+
+def main(globs: list[str]) -> int:
+    status = {}
+    for line in sys.stdin:
+        name, sep, state = line.strip().rpartition(": ")
+        if sep:
+            status[name] = state
+    equivalent = equivalents(Path(__file__).with_name("equivalent.txt"))
+    fresh = Path("mutants/fresh-kills.txt")
+    for name in (fresh.read_text().split() if fresh.is_file() else ()):
+        if status.get(name) == "survived":
+            status[name] = "killed in a fresh process"
+    wanted = [n for n in status if any(fnmatch.fnmatchcase(n, g) for g in globs)]
+    for group, patterns in GROUPS.items():
+        names = [n for n in wanted if any(fnmatch.fnmatchcase(n, p) for p in patterns)]
+        if not names:
+            continue
+        eq = [n for n in names if n in equivalent]
+        live = [n for n in names if n not in equivalent]
+        detected = [n for n in live if status[n] in DETECTED]
+        missed = sorted(n for n in live if status[n] not in DETECTED)
+        score = 100.0 * len(detected) / len(live) if live else 100.0
+        print(f"{group}: {len(names)} mutants, {len(eq)} equivalent, {len(detected)} of "
+              f"{len(live)} detected: {score:.1f} %")
+        for n in missed:
+            print(f"    {status[n]}: {n}")
+    stale = sorted(set(equivalent) - set(status))
+    if stale:
+        print(f"equivalent.txt names {len(stale)} mutants mutmut no longer makes: "
+              + ", ".join(stale[:5]))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:] or ["*"]))
