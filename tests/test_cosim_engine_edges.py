@@ -80,13 +80,19 @@ def test_the_fmus_place_prefix_is_dropped(message, expected):
 
 
 def test_a_ctrl_c_is_noted_and_raised_and_the_handler_restored():
-    before = signal.getsignal(signal.SIGINT)
-    with _Interrupts() as interrupts:
-        assert signal.getsignal(signal.SIGINT) == interrupts._handle
-        with pytest.raises(KeyboardInterrupt):
-            interrupts._handle(signal.SIGINT, None)
-        assert interrupts.seen
-    assert signal.getsignal(signal.SIGINT) is before
+    outer = signal.signal(signal.SIGINT, signal.default_int_handler)  # Python's default
+    try:
+        with _Interrupts() as interrupts:
+            assert signal.getsignal(signal.SIGINT) == interrupts._handle
+            with pytest.raises(KeyboardInterrupt):
+                interrupts._handle(signal.SIGINT, None)
+            assert interrupts.seen
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # another handler: left alone
+        with _Interrupts() as interrupts:
+            assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGINT, outer)
 
 
 def test_the_log_keeps_the_last_error_and_warning_per_instance():
