@@ -25,3 +25,30 @@ def test_afftc_steps_equal_the_reference(seed):
         np.testing.assert_allclose(ctl.command, w, rtol=1e-12, atol=0)
         for key, value in state.items():
             np.testing.assert_allclose(ctl.state[key], value, rtol=1e-12, atol=1e-300)
+
+
+def test_afftc_steps_equal_the_reference_from_a_grown_state():
+    """From adaptive states grown large (lambda_hat, sigma_hat) and theta_hat on its bounds,
+    with fast tip motion: the terms that stay below 1e-12 of the command from rest
+    (lambda_hat s / (4 iota eps^2), delta s nu with nu = (w, -G_r, -G_l)) show."""
+    rng = np.random.default_rng(7)
+    ctl = make_controller("afftc", {})
+    g, h = ctl.gains, 0.06
+    ctl.state["lambda_hat"] = np.array([1e12, 3e11, 5e11])
+    ctl.state["sigma_hat"] = np.array([2e6, 1e6, 5e5])
+    ctl.state["theta_hat"] = np.array([g.theta_max[0], g.theta_min[1],
+                                       [g.theta_min[2, 0], g.theta_max[2, 1], g.theta_min[2, 2]]])
+    state = {key: value.copy() for key, value in ctl.state.items()}
+    pi_prev = t_prev = None
+    for k in range(40):
+        t = k * h
+        meas = np.concatenate([rng.normal(0, 2, 3), rng.normal(0, 10.0, 3),
+                               rng.normal(0, 0.01, 3), rng.normal(0, 0.002, 3)])
+        ctl.step(t, h, meas)
+        w, pi, state = afftc_step(g, state, t, h, meas[3:6], meas[6:9], meas[9:12],
+                                  pi_prev, t_prev)
+        pi_prev, t_prev = pi, t
+        np.testing.assert_allclose(ctl.pi, pi, rtol=1e-12, atol=0)
+        np.testing.assert_allclose(ctl.command, w, rtol=1e-12, atol=0)
+        for key, value in state.items():
+            np.testing.assert_allclose(ctl.state[key], value, rtol=1e-12, atol=1e-300)
