@@ -5,6 +5,7 @@ import pytest
 
 import controller.parameters
 import plant.parameters
+from controller.backlash_inverse import g_left, g_right
 from controller.pd import PdController, ZeroController, pd_gains
 from plant import DivergenceError, RiserModel, RiserParameters
 
@@ -81,3 +82,12 @@ def test_pd_steps_by_hand(differentiate):
     np.testing.assert_array_equal(ctrl.pi_rate, (commands[1] - commands[0]) / 0.25)
     np.testing.assert_array_equal(ctrl.monitors()[:9],
                                   np.concatenate([ctrl.command, ctrl.pi_rate, ctrl.s]))
+
+
+def test_g_right_and_g_left_for_a_small_p_are_not_clamped_early():
+    """P = 1e-4: P x = 0.1 at x = 1000 is far from the clamp at |P x| = 40."""
+    p = np.array([1e-4, 20.0, 1e-4])
+    x = np.array([1e3, 1e3, -3e5])
+    np.testing.assert_allclose(g_right(x, p), 0.5 * (1 + np.tanh(p * x)), rtol=1e-15)
+    np.testing.assert_allclose(g_left(x, p), 0.5 * (1 - np.tanh(p * x)), rtol=1e-15)
+    assert g_right(x, p)[1] == 1.0
