@@ -6,6 +6,7 @@ import pytest
 import controller.parameters
 import plant.parameters
 from controller.backlash_inverse import g_left, g_right
+from controller.fuzzy import CENTRES, fuzzy_basis
 from controller.pd import PdController, ZeroController, pd_gains
 from plant import DivergenceError, RiserModel, RiserParameters
 
@@ -91,3 +92,11 @@ def test_g_right_and_g_left_for_a_small_p_are_not_clamped_early():
     np.testing.assert_allclose(g_right(x, p), 0.5 * (1 + np.tanh(p * x)), rtol=1e-15)
     np.testing.assert_allclose(g_left(x, p), 0.5 * (1 - np.tanh(p * x)), rtol=1e-15)
     assert g_right(x, p)[1] == 1.0
+
+
+def test_the_fuzzy_basis_of_any_number_of_inputs_is_the_normalised_product():
+    """eq. (56) with n = 3 inputs: eps_l = prod_i mu_l(a_i) / sum_l prod_i mu_l(a_i)."""
+    a = np.array([[0.5, -0.2, 1.0], [2.0, 0.0, -1.5]])
+    firing = np.exp(-((a[:, None, :] - CENTRES[None, :, None]) ** 2)).prod(axis=-1)
+    np.testing.assert_allclose(fuzzy_basis(a), firing / firing.sum(axis=-1, keepdims=True),
+                               rtol=1e-12)
