@@ -1,6 +1,7 @@
 """The engine on the tiny loop: a scenario changing a tunable parameter mid-run (and
 check_scenario), the CSV round trip, the FMU log's messages, warnings and the Ctrl-C
 flag; and the description's .ssp archives (unsafe members, messages)."""
+import math
 import signal
 import zipfile
 
@@ -14,8 +15,8 @@ from ssp.cosim.observers import read_csv
 from ssp.cosim.scenario import parse_scenario
 from ssp.description import ssd
 from ssp.description.ssd import extract_ssp, load_system
-from ssp.errors import UserError
-from systems import write_loop_ssd
+from ssp.errors import SimulationError, UserError
+from systems import write_loop_ssd, write_ssd
 
 K, X0 = -0.5, 1.0
 
@@ -167,3 +168,37 @@ def test_a_bad_archive_is_named(tmp_path, make, message):
     with pytest.raises(UserError) as error:
         extract_ssp(path)
     assert str(error.value) == f"{path}: {message}"
+
+
+def _settle_pair(tmp_path, test_fmus):
+    """s1 -> s2 of settle FMUs (c = 1, 2; T = 0.5): s2 rests at n u + c = 3."""
+    components = [("s1", "settle", {"c": 1.0, "T": 0.5}), ("s2", "settle", {"c": 2.0, "T": 0.5})]
+    return load_system(write_ssd(tmp_path, test_fmus, components, [("s1", "y", "s2", "u")]))
+
+
+def test_scenario_changes_of_an_integer_and_a_boolean_reach_the_fmu(tmp_path, test_fmus):
+    """n = 3 from 0.5 s (target 5), hold from 1.0 s: the exact lag towards 5, then held."""
+    scenario = parse_scenario({"defaults": {"model": "s2", "action": "override"}, "events": [
+        {"time": 0.5, "variable": "n", "value": 3},
+        {"time": 1.0, "variable": "hold", "value": True}]}, "s.json")
+    rec = simulate(_settle_pair(tmp_path, test_fmus),
+                   Settings(algorithm="jacobi", scenario=scenario))
+    h = np.diff(rec.time)
+    x = [3.0] * 6
+    for k in range(5, 20):
+        x.append(5.0 + (x[-1] - 5.0) * math.exp(-h[k] / 0.5) if k < 10 else x[-1])
+    assert np.array_equal(rec.column("s2.y"), x)
+
+
+def test_a_scenario_change_the_fmu_refuses_ends_the_run_at_its_time(tmp_path, test_fmus):
+    scenario = parse_scenario({"events": [{"time": 0.5, "model": "s2", "variable": "n",
+                                           "action": "override", "value": -1}]}, "s.json")
+    with Simulation(_settle_pair(tmp_path, test_fmus), Settings(scenario=scenario)) as sim:
+        with pytest.raises(SimulationError) as error:
+            sim.run()
+    assert str(error.value).startswith("component 's2' (settle.fmu) failed in scenario change "
+                                       "'n' = -1 at t = 0.5 s: ")
+    assert "must be >= 0" in str(error.value)
+    assert (error.value.component, error.value.time, error.value.last_good_time) == \
+        ("s2", 0.5, 0.5)
+    assert sim.result.rows == 6  # t = 0 .. 0.5
