@@ -64,9 +64,9 @@ def test_the_csv_reads_back_exactly(loop, tmp_path):
 
 def test_read_csv_of_one_row_is_two_dimensional(tmp_path):
     path = tmp_path / "one.csv"
-    path.write_text("time,a.y,b.y\n0.0,1.5,-2.0\n")
+    path.write_text("time,a.y,b.X\n0.0,1.5,-2.0\n")
     names, data = read_csv(path)
-    assert names == ["a.y", "b.y"] and data.tolist() == [[0.0, 1.5, -2.0]]
+    assert names == ["a.y", "b.X"] and data.tolist() == [[0.0, 1.5, -2.0]]
 
 
 @pytest.mark.parametrize("message, expected", [
