@@ -5,6 +5,7 @@ import pytest
 
 import controller.parameters
 import plant.parameters
+import plant.reference as plant_reference
 from controller.backlash_inverse import g_left, g_right
 from controller.fuzzy import CENTRES, fuzzy_basis
 from controller.pd import PdController, ZeroController, pd_gains
@@ -100,3 +101,10 @@ def test_the_fuzzy_basis_of_any_number_of_inputs_is_the_normalised_product():
     firing = np.exp(-((a[:, None, :] - CENTRES[None, :, None]) ** 2)).prod(axis=-1)
     np.testing.assert_allclose(fuzzy_basis(a), firing / firing.sum(axis=-1, keepdims=True),
                                rtol=1e-12)
+
+
+def test_the_reference_current_load_puts_nothing_on_the_clamped_seabed_node():
+    p = RiserParameters(n_segments=10, current_load=1.3, drag_relative_velocity=0.5)
+    v = np.full((3, 11), 0.2)
+    load = plant_reference.current_load(p, v, 4.2)
+    assert load[:, 0].tolist() == [0.0, 0.0] and np.all(load[:, 1:] != 0.0)
