@@ -202,3 +202,19 @@ def test_a_scenario_change_the_fmu_refuses_ends_the_run_at_its_time(tmp_path, te
     assert (error.value.component, error.value.time, error.value.last_good_time) == \
         ("s2", 0.5, 0.5)
     assert sim.result.rows == 6  # t = 0 .. 0.5
+
+
+def test_reading_an_unknown_variable_names_it(loop):
+    with Simulation(loop, Settings()) as sim:
+        sim.initialize()
+        assert sim.read("gain", "k") == K and sim.read("gain", "n") == 3
+        with pytest.raises(UserError) as error:
+            sim.read("gain", "nope")
+    assert str(error.value) == "component 'gain' has no variable 'nope'"
+
+
+def test_with_bindings_keeps_the_bindings_of_the_components_not_named(loop):
+    gain = loop.component("gain").bindings
+    system = loop.with_bindings({"integrator": ()})
+    assert system.component("gain").bindings == gain and gain
+    assert system.component("integrator").bindings == ()

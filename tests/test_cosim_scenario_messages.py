@@ -125,3 +125,9 @@ def test_errors_of_values_and_times_name_the_event():
     with pytest.raises(UserError) as error:
         _schedule([{"time": 0.5, "variable": "bad", "value": 0.2}], end=0.7)
     assert str(error.value) == "start value of a.bad: 'x' is not a number"
+
+
+def test_defaults_may_name_the_variable_too():
+    s = parse_scenario({"defaults": {"model": "g", "variable": "k", "action": "override"},
+                        "events": [{"time": 1, "value": 2}]}, "s.json")
+    assert [(c.component, c.variable, c.value) for c in s.changes] == [("g", "k", 2)]
