@@ -14,6 +14,7 @@ from ssp.cosim.master import _Interrupts, _one_line, check_scenario
 from ssp.cosim.observers import read_csv
 from ssp.cosim.scenario import parse_scenario
 from ssp.description import ssd
+from ssp.description.interface import read_interfaces
 from ssp.description.ssd import extract_ssp, load_system
 from ssp.errors import SimulationError, UserError
 from systems import write_loop_ssd, write_ssd
@@ -218,3 +219,9 @@ def test_with_bindings_keeps_the_bindings_of_the_components_not_named(loop):
     system = loop.with_bindings({"integrator": ()})
     assert system.component("gain").bindings == gain and gain
     assert system.component("integrator").bindings == ()
+
+
+def test_an_interface_lists_its_parameters_and_outputs(loop):
+    gain = read_interfaces(loop)["gain"]
+    assert [v.name for v in gain.parameters()] == ["k", "n", "on"]
+    assert [v.name for v in gain.outputs()] == ["y"]
