@@ -3,6 +3,7 @@ check_scenario), the CSV round trip, the FMU log's messages, warnings and the Ct
 flag; and the description's .ssp archives (unsafe members, messages)."""
 import math
 import signal
+import sys
 import zipfile
 
 import numpy as np
@@ -10,7 +11,8 @@ import pytest
 
 from ssp.cosim import Settings, Simulation, simulate
 from ssp.cosim.fmilog import FmiLog, _without_place
-from ssp.cosim.master import _Interrupts, _one_line, check_scenario
+from ssp.cosim import master
+from ssp.cosim.master import _Interrupts, _one_line, _progress, check_scenario, run_to_csv
 from ssp.cosim.observers import read_csv
 from ssp.cosim.scenario import parse_scenario
 from ssp.description import ssd
@@ -225,3 +227,44 @@ def test_an_interface_lists_its_parameters_and_outputs(loop):
     gain = read_interfaces(loop)["gain"]
     assert [v.name for v in gain.parameters()] == ["k", "n", "on"]
     assert [v.name for v in gain.outputs()] == ["y"]
+
+
+def test_the_progress_bar_is_wanted_on_a_terminal_for_long_runs(monkeypatch):
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: False)
+    assert _progress(5000, None) is None and _progress(5000, False) is None
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
+    assert _progress(1000, None) is None
+    bar = _progress(1001, None)
+    assert (bar.total, bar.unit, bar.desc, bar.leave) == (1001, "step", "co-simulation", False)
+    bar.close()
+
+
+def test_the_progress_bar_counts_the_steps_in_hundredths(loop, monkeypatch):
+    """301 steps: the bar moves by 3 every third step, to 300 of 301, and is closed."""
+    calls = []
+
+    class Bar:
+        def update(self, n):
+            calls.append(n)
+
+        def close(self):
+            calls.append("closed")
+
+    monkeypatch.setattr(master, "_progress", lambda n, wanted: calls.append((n, wanted)) or Bar())
+    simulate(loop, Settings(stop=30.1, step=0.1, progress=True))
+    assert calls == [(301, True)] + [3] * 100 + ["closed"]
+
+
+def test_run_to_csv_keeps_the_good_rows_of_a_failed_run(loop, test_fmus, tmp_path):
+    system = loop.with_source("integrator", test_fmus["failing"])
+    out = tmp_path / "out.csv"
+    with pytest.raises(SimulationError) as error:
+        run_to_csv(Simulation(system, Settings()), out)
+    e = error.value
+    assert str(e).endswith(f"; results up to t = 1 s written to {out}")
+    assert (e.component, e.time, e.last_good_time) == ("integrator", 1.0, 1.0)
+    names, data = read_csv(out)
+    assert data[:, 0].tolist() == [k / 10 for k in range(11)]
+    with pytest.raises(SimulationError) as error:
+        run_to_csv(Simulation(system, Settings()), None)
+    assert "written" not in str(error.value)
