@@ -7,6 +7,7 @@ import controller.parameters
 import plant.parameters
 import plant.reference as plant_reference
 from controller.backlash_inverse import g_left, g_right
+from controller.interface import Measurements
 from controller.fuzzy import CENTRES, fuzzy_basis
 from controller.pd import PdController, ZeroController, pd_gains
 from plant import DivergenceError, RiserModel, RiserParameters
@@ -74,7 +75,7 @@ def test_pd_steps_by_hand(differentiate):
     vels = [np.array([0.5, -1.0, 2.0]), np.array([1.0, 0.0, -2.0])]
     slope = np.array([0.01, -0.02, 0.0])
     commands = []
-    for k, t in enumerate((0.0, 0.25)):
+    for k, t in enumerate((1.0, 1.25)):
         ctrl.step(t, 0.25, _meas(tips[k], vels[k], slope))
         vel = vels[k] if not differentiate else (
             np.zeros(3) if k == 0 else (tips[1] - tips[0]) / 0.25)
@@ -108,3 +109,22 @@ def test_the_reference_current_load_puts_nothing_on_the_clamped_seabed_node():
     v = np.full((3, 11), 0.2)
     load = plant_reference.current_load(p, v, 4.2)
     assert load[:, 0].tolist() == [0.0, 0.0] and np.all(load[:, 1:] != 0.0)
+
+
+def test_measurements_split_the_vector_and_name_what_is_wrong():
+    sensors = Measurements(differentiate=True)
+    meas = np.arange(12.0)
+    pos, vel, slope, rate = sensors.update(2.0, meas)
+    assert [x.tolist() for x in (pos, vel, slope, rate)] == \
+        [[0.0, 1.0, 2.0], [0.0, 0.0, 0.0], [6.0, 7.0, 8.0], [0.0, 0.0, 0.0]]
+    pos, vel, slope, rate = sensors.update(2.5, meas + 1.0)   # every entry up by 1 in 0.5 s
+    assert vel.tolist() == [2.0] * 3 and rate.tolist() == [2.0] * 3
+    with pytest.raises(ValueError) as error:
+        sensors.update(3.0, np.arange(11.0))
+    assert str(error.value) == "measurement vector must have shape (12,), got (11,)"
+    bad = meas.copy()
+    bad[[1, 4]] = np.nan
+    with pytest.raises(ValueError) as error:
+        sensors.update(3.0, bad)
+    assert str(error.value).startswith("non-finite measurement at t = 3.0: ")
+    assert str(error.value).count(", ") == 1
