@@ -6,9 +6,10 @@ mutmut forks each mutant's test run from a process that imported the code alread
 mutant of a function called at module level (a table such as plant.riser's
 OUTPUT_NAMES = _output_table()) is never active under its tests. Of the named mutants,
 those of such functions are switched on (MUTANT_UNDER_TEST) before anything is imported,
-and the fast tests of their package's room, from [tool.mutmut]'s test selection, run with
--x in mutants/. The names whose tests fail are added to mutants/fresh-kills.txt (one a
-line), which tests/mutation/score.py counts as detected.
+and the fast tests of their module (its own test file, else its package's room, from
+[tool.mutmut]'s test selection) run with -x in mutants/. The names whose tests fail are
+added to mutants/fresh-kills.txt (one a line), which tests/mutation/score.py counts as
+detected.
 """
 from __future__ import annotations
 
@@ -26,8 +27,12 @@ ROOMS = {"plant": ("test_plant_", "test_core_edges"),
 
 
 def room_tests(name: str, selection: list[str]) -> list[str]:
-    prefixes = ROOMS[name.split(".")[0]]
-    return [t for t in selection if Path(t).name.startswith(prefixes)]
+    """The tests of a mutant's module: its own file (tests/test_plant_riser.py for
+    plant.riser) if the selection has one, else every file of its package's room."""
+    package, module = name.split(".")[0], name.split(".")[-2]
+    own = [t for t in selection if Path(t).name == f"test_{package}_{module}.py"]
+    prefixes = ROOMS[package]
+    return own or [t for t in selection if Path(t).name.startswith(prefixes)]
 
 
 def called_at_import(module: str) -> set[str]:
