@@ -53,8 +53,14 @@ def main(globs: list[str]) -> int:
         score = 100.0 * len(detected) / len(live) if live else 100.0
         print(f"{group}: {len(names)} mutants, {len(eq)} equivalent, {len(detected)} of "
               f"{len(live)} detected: {score:.1f} %")
+        unchecked = [n for n in missed if status[n] == "not checked"]
+        if unchecked:
+            checked = len(live) - len(unchecked)
+            print(f"    {len(unchecked)} not checked (an interrupted run); of the {checked} "
+                  f"checked, {100.0 * len(detected) / max(checked, 1):.1f} % detected")
         for n in missed:
-            print(f"    {status[n]}: {n}")
+            if status[n] != "not checked":
+                print(f"    {status[n]}: {n}")
     stale = sorted(set(equivalent) - set(status))
     if stale:
         print(f"equivalent.txt names {len(stale)} mutants mutmut no longer makes: "
