@@ -78,13 +78,13 @@ class Recorder:
         """(rows, columns) in ``names`` order, without time."""
         return self.data[: self.rows]
 
+    def write_csv(self, path: Path | str) -> Path:
+        return write_csv(path, self.names, self.time, self.table())
+
 
 def matches(name: str, patterns) -> bool:
     """Whether ``component.variable`` matches one of the fnmatch ``patterns``."""
     return any(fnmatch.fnmatchcase(name, p) for p in patterns)
-
-    def write_csv(self, path: Path | str) -> Path:
-        return write_csv(path, self.names, self.time, self.table())
 
 
 def format_time(t: float) -> str:

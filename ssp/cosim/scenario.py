@@ -91,26 +91,26 @@ class Scenario:
 
 # -- reading ----------------------------------------------------------------------------
 
-def _finite(value) -> bool:
-    try:
-        return math.isfinite(float(value))
-    except OverflowError:  # an integer beyond the doubles
-        return False
-
-
 def _is_number(value) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _as_float(value) -> float:
+    """float(value), with an integer too large for a double (JSON allows any) as inf."""
+    try:
+        return float(value)
+    except OverflowError:
+        return math.inf if value > 0 else -math.inf
 
 
 def _time(value, where: str) -> float:
     if not _is_number(value):
         raise UserError(f"{where}: time {value!r} is not a number (seconds)")
-    if _finite(value):
-        value = float(value)
-    if not _finite(value) or value < 0:
+    value = _as_float(value)
+    if not math.isfinite(value) or value < 0:
         raise UserError(f"{where}: time {value!r} must be a finite number >= 0 "
                         f"(seconds from the start of the run)")
-    return float(value)
+    return value
 
 
 def parse_scenario(data, origin: str = "scenario") -> Scenario:
@@ -175,8 +175,8 @@ def _change(event, number: int, defaults: dict, origin: str) -> Change:
     value = event["value"]
     if not (_is_number(value) or isinstance(value, bool)):
         raise UserError(f"{where}: value {value!r} is not a number")
-    if _is_number(value) and not _finite(value):
-        raise UserError(f"{where}: value {value!r} is not a finite number")
+    if _is_number(value) and not math.isfinite(_as_float(value)):
+        raise UserError(f"{where}: value {_as_float(value)!r} is not a finite number")
     return Change(time, fields["model"], fields["variable"], value, number)
 
 
@@ -293,7 +293,9 @@ def schedule(scenario: Scenario, interfaces: dict, plan: dict, t0: float, h: flo
         events.setdefault(k, []).append((c.component, var, value))
         changed.setdefault((c.component, c.variable), var)
     if scenario.end is not None and changed:
-        if steps_before(scenario.end, h) < n_steps:
+        # the revert is due at the first point at or after 'end'; at the last point
+        # (the end of the run) or later no step follows it
+        if math.ceil(steps_before(scenario.end, h)) < n_steps:
             k = step_index(scenario.end, t0, h, n_steps, f"{scenario.origin}: 'end'")
             for (comp, _), var in changed.items():
                 events.setdefault(k, []).append((comp, var, _value_before(plan, comp, var)))
@@ -319,8 +321,8 @@ def late_warning(scenario: Scenario, h: float, n_steps: int) -> str | None:
         return None
     times = ", ".join(f"{t:g}" for t in dict.fromkeys(c.time for c in late))
     last = float(decimal(h) * (n_steps - 1))
-    events = "event" if len(late) == 1 else "events"
-    return (f"{scenario.origin}: {len(late)} {events} at t = {times} s lie after the last "
+    events, lie = ("event", "lies") if len(late) == 1 else ("events", "lie")
+    return (f"{scenario.origin}: {len(late)} {events} at t = {times} s {lie} after the last "
             f"step of the run (it starts at {last:g} s); skipped")
 
 
