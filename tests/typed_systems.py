@@ -11,6 +11,8 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+import pytest
+
 from fmpy import read_model_description
 
 from ssp.description.types import SSC_TYPE, family
@@ -39,8 +41,11 @@ def build_typed_fmus(folder: Path) -> dict[str, Path]:
 
 
 def copy_thirdparty(relative: str, target: Path) -> Path:
-    """A writable copy of a third-party file or folder (the originals are read-only)."""
+    """A writable copy of a third-party file or folder (the originals are read-only); the
+    test is skipped, saying so, where the shared test data is not beside the repository."""
     source = THIRDPARTY / relative
+    if not source.exists():
+        pytest.skip(f"no third-party test data at {source}")
     if source.is_dir():
         shutil.copytree(source, target)
     else:
