@@ -87,13 +87,18 @@ def loop_ssd_text(integrator: str = "resources/integrator.fmu",
       {extra_connection}
     </ssd:Connections>
   </ssd:System>
-  <ssd:DefaultExperiment startTime="0" stopTime="{stop!r}">
-    <ssd:Annotations><ssc:Annotation type="com.opensimulationplatform"><osp:Algorithm>
-      <osp:FixedStepAlgorithm baseStepSize="{step!r}"/>
-    </osp:Algorithm></ssc:Annotation></ssd:Annotations>
-  </ssd:DefaultExperiment>
+  {default_experiment(stop, step, 0.0)}
 </ssd:SystemStructureDescription>
 '''
+
+
+def default_experiment(stop: float, step: float, start: float = 0.0) -> str:
+    """An ssd:DefaultExperiment with the OSP fixed-step annotation libcosim reads."""
+    return (f'<ssd:DefaultExperiment startTime="{start!r}" stopTime="{stop!r}">\n'
+            '    <ssd:Annotations><ssc:Annotation type="com.opensimulationplatform">'
+            f'<osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="{step!r}"/>'
+            '</osp:Algorithm></ssc:Annotation></ssd:Annotations>\n'
+            '  </ssd:DefaultExperiment>')
 
 
 def write_loop_ssd(folder: Path | str, fmus: dict[str, Path], name: str = "loop.ssd",
@@ -136,11 +141,7 @@ def ssd_text(components, connections, stop: float = 2.0, step: float = 0.1,
     <ssd:Elements>{"".join(elements)}</ssd:Elements>
     <ssd:Connections>{links}</ssd:Connections>
   </ssd:System>
-  <ssd:DefaultExperiment startTime="{start!r}" stopTime="{stop!r}">
-    <ssd:Annotations><ssc:Annotation type="com.opensimulationplatform"><osp:Algorithm>
-      <osp:FixedStepAlgorithm baseStepSize="{step!r}"/>
-    </osp:Algorithm></ssc:Annotation></ssd:Annotations>
-  </ssd:DefaultExperiment>
+  {default_experiment(stop, step, start)}
 </ssd:SystemStructureDescription>
 '''
 

@@ -16,7 +16,7 @@ import pytest
 from fmpy import read_model_description
 
 from ssp.description.types import SSC_TYPE, family
-from systems import build_test_fmus
+from systems import build_test_fmus, default_experiment
 
 SOURCES = Path(__file__).resolve().parent / "fmus"
 THIRDPARTY = Path(__file__).parents[1].parent / "shared" / "thirdparty" / "libcosim-testdata"
@@ -114,11 +114,7 @@ def ssd_text(components: dict[str, Path], connections: list[tuple], stop: float 
   </ssd:System>
   {enumerations}
   {units}
-  <ssd:DefaultExperiment startTime="0" stopTime="{stop!r}">
-    <ssd:Annotations><ssc:Annotation type="com.opensimulationplatform"><osp:Algorithm>
-      <osp:FixedStepAlgorithm baseStepSize="{step!r}"/>
-    </osp:Algorithm></ssc:Annotation></ssd:Annotations>
-  </ssd:DefaultExperiment>
+  {default_experiment(stop, step)}
 </ssd:SystemStructureDescription>
 '''
 
