@@ -19,7 +19,10 @@ from ssp.description.types import SSC_TYPE, family
 from systems import build_test_fmus, default_experiment
 
 SOURCES = Path(__file__).resolve().parent / "fmus"
-THIRDPARTY = Path(__file__).parents[1].parent / "shared" / "thirdparty" / "libcosim-testdata"
+_DATA = Path("shared", "thirdparty", "libcosim-testdata")
+# beside the repository (../shared), found from the repository's copy in mutants/ too
+THIRDPARTY = next((up / _DATA for up in Path(__file__).resolve().parents[1:]
+                   if (up / _DATA).is_dir()), Path(__file__).parents[1].parent / _DATA)
 
 NS = ('xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
       'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
