@@ -2,14 +2,20 @@
 the run with one error line naming the component and the time, keeps the rows up to
 the last good step (exit status 1) and leaves nothing in the temporary folder."""
 
+import os
+import subprocess
+import threading
+import types
+from multiprocessing.connection import Connection
+
 import numpy as np
 import pytest
 
 from ssp.cli import main
-from ssp.cosim import Settings, Simulation, read_csv
+from ssp.cosim import Settings, Simulation, isolation, read_csv
 from ssp.description import Override, load_system
 from ssp.errors import SimulationError
-from systems import write_loop_ssd
+from systems import build_test_fmus, write_loop_ssd
 
 pytestmark = pytest.mark.integration
 
@@ -18,6 +24,50 @@ pytestmark = pytest.mark.integration
 def loop(tmp_path, test_fmus, monkeypatch):
     monkeypatch.chdir(tmp_path)
     return write_loop_ssd(tmp_path / "sys", test_fmus)
+
+
+class ThreadWorker:
+    """subprocess.Popen's stand-in for the proxy: the worker's side (isolation.answer)
+    in a thread of the test's process, so that both ends of the link run where the test
+    and in-process tools (coverage, mutation testing) see them."""
+
+    def __init__(self, args, pass_fds, stdin):
+        self.args = args
+        self._conn = Connection(os.dup(pass_fds[0]))  # the proxy closes its copy
+        self.returncode = None
+        self._thread = threading.Thread(target=self._serve, daemon=True)
+        self._thread.start()
+
+    def _serve(self):
+        isolation.answer(self._conn)
+        self._conn.close()
+        self.returncode = 0
+
+    def poll(self):
+        return self.returncode
+
+    def wait(self, timeout=None):
+        self._thread.join(timeout)
+        if self._thread.is_alive():
+            raise subprocess.TimeoutExpired(self.args, timeout)
+        return self.returncode
+
+    def kill(self):
+        raise AssertionError("the proxy killed a worker that answers")
+
+
+@pytest.fixture
+def in_thread(monkeypatch):
+    """Isolated FMUs get ThreadWorker workers; yields the list of them."""
+    started = []
+
+    def popen(*args, **kwargs):
+        started.append(ThreadWorker(*args, **kwargs))
+        return started[-1]
+    monkeypatch.setattr(isolation, "subprocess", types.SimpleNamespace(
+        Popen=popen, DEVNULL=subprocess.DEVNULL, TimeoutExpired=subprocess.TimeoutExpired))
+    yield started
+    assert all(w.returncode == 0 for w in started)  # each was asked to quit, and did
 
 
 def one_error(capsys, argv, code):
@@ -40,6 +90,74 @@ def test_isolated_run_gives_the_same_rows_as_in_process(loop):
     np.testing.assert_array_equal(results[0], results[2])
     np.testing.assert_array_equal(results[1], results[3])
     assert results[0].shape == (21, 4)
+
+
+def test_a_worker_in_a_thread_gives_the_same_rows_as_in_process(loop, in_thread):
+    system = load_system(loop)
+    for algorithm in ("gauss-seidel", "jacobi"):
+        rows = []
+        for isolate in (False, True):
+            with Simulation(system, Settings(isolate=isolate, algorithm=algorithm)) as sim:
+                rows.append(sim.run().table())
+        np.testing.assert_array_equal(rows[0], rows[1])
+    assert len(in_thread) == 4 and "from ssp.cosim.isolation import serve" in \
+        in_thread[0].args[-1]
+
+
+@pytest.fixture(scope="module")
+def typed_fmu(tmp_path_factory):
+    return build_test_fmus(tmp_path_factory.mktemp("typed"), names=("typed",))["typed"]
+
+
+def typed_pair(folder, fmu):
+    """a -> b -> a through every FMI 2.0 type but String (not in the proxy's step loop)."""
+    from typed_systems import write_system
+    conns = [("a", "ro", "b", "ri"), ("a", "io", "b", "ii"), ("a", "bo", "b", "bi"),
+             ("b", "ro", "a", "ri"), ("b", "io", "a", "ii"), ("b", "bo", "a", "bi")]
+    return write_system(folder, {"typed": fmu}, {"a": "typed", "b": "typed"}, conns,
+                        stop=0.5)
+
+
+@pytest.mark.parametrize("worker", ["thread", "process"])
+def test_isolated_integers_and_booleans_are_exchanged_as_in_process(
+        request, tmp_path, typed_fmu, worker):
+    if worker == "thread":
+        request.getfixturevalue("in_thread")
+    system = load_system(typed_pair(tmp_path / "typed", typed_fmu))
+    tables = []
+    for isolate in (False, True):
+        with Simulation(system, Settings(isolate=isolate)) as sim:
+            result = sim.run()
+            tables.append((result.names, result.table(),
+                           [sim.read("a", "io"), sim.read("b", "bo")]))
+    assert tables[0][0] == tables[1][0]
+    np.testing.assert_array_equal(tables[0][1], tables[1][1])
+    assert tables[0][2] == tables[1][2]
+    # io = ii + n each step on both sides: the integers count up, the booleans alternate
+    assert tables[1][2][0] > 2 and isinstance(tables[1][2][1], bool)
+
+
+def test_the_worker_answers_a_call_it_does_not_know_with_its_error(test_fmus, in_thread,
+                                                                    tmp_path):
+    from fmpy import extract, read_model_description
+
+    from ssp.cosim.fmilog import FmiLog
+    md = read_model_description(str(test_fmus["gain"]))
+    proxy = isolation.IsolatedSlave(md.guid, extract(str(test_fmus["gain"]), tmp_path / "g"),
+                                    md.coSimulation.modelIdentifier, "g", FmiLog())
+    try:
+        with pytest.raises(RuntimeError, match="has no attribute 'noSuchCall'"):
+            proxy.noSuchCall(1, 2)
+        with pytest.raises(AttributeError, match="offers no fmi2GetString"):
+            _ = proxy.dll.fmi2GetString
+        proxy.instantiate()
+        proxy.setupExperiment(startTime=0.0)
+        proxy.enterInitializationMode()
+        proxy.exitInitializationMode()
+        assert proxy.dll.fmi2DoStep(proxy.component, 0.0, 0.1, 1) == 0
+    finally:
+        proxy.close_process()
+    assert in_thread[0].returncode == 0
 
 
 @pytest.mark.parametrize("mode, how", [(1, "killed by SIGABRT"), (2, "exit status 3"),

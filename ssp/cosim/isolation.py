@@ -389,16 +389,21 @@ def serve(fd: int) -> None:
     for number in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         signal.signal(number, signal.SIG_IGN)
     _die_with_parent()
-    conn = Connection(fd)
+    answer(Connection(fd))
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
+
+
+def answer(conn: Connection) -> None:
+    """Answer the proxy's requests on ``conn`` with one :class:`_Worker` until the proxy
+    says quit ("Q") or closes the link."""
     worker = _Worker()
     while True:
         try:
             data = conn.recv_bytes()
         except (EOFError, OSError):
-            break
+            return
         if data[:1] == b"Q":
-            break
+            return
         conn.send_bytes(worker.step(data) if data[:1] == b"S" else worker.call(data))
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(0)

@@ -338,7 +338,11 @@ class Simulation:
             except Exception as error:  # no binary for this platform, a broken library
                 raise UserError(f"{where}: cannot load the FMU's binary: "
                                 f"{_one_line(error)}") from None
-            self._call(name, "instantiate", self.t0, slave.instantiate, self._log, code=2)
+            try:
+                self._call(name, "instantiate", self.t0, slave.instantiate, self._log, code=2)
+            except BaseException:
+                _release(slave.raw)
+                raise
             unit.adapter = slave
             unit.slave = slave.raw
 
@@ -374,7 +378,7 @@ class Simulation:
                         action()
                     except Exception:
                         pass
-            _release(slave)
+            _release(unit.slave)
             unit.adapter = None
             unit.slave = None
             if unit.unzipdir:
