@@ -1,4 +1,5 @@
 """Shared test setup: loud numerics, the built FMUs, the riser system and the test FMUs."""
+import os
 import tempfile
 
 import numpy as np
@@ -72,6 +73,16 @@ def host(tmp_path_factory):
         return compile_host(tmp_path_factory.mktemp("host"))
     except FileNotFoundError as error:
         pytest.skip(f"cannot build the C host: {error}")
+
+
+def pytest_configure(config):
+    """Under mutation testing (tests/mutation/run), mutmut first runs the tests to see
+    which call which function, in its mode "stats", which it keeps in this process and
+    in MUTANT_UNDER_TEST. The processes the tests start (isolated FMUs' workers, the
+    command line) cannot record calls there: without the variable they run the plain
+    code. With a mutant under test it stays, and they run the mutant too."""
+    if os.environ.get("MUTANT_UNDER_TEST") == "stats":
+        del os.environ["MUTANT_UNDER_TEST"]
 
 
 def pytest_unconfigure(config):
