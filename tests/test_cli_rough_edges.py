@@ -153,6 +153,7 @@ def test_a_dask_traceback_becomes_one_line():
 
 
 @pytest.mark.integration
+@pytest.mark.processes
 def test_the_local_cluster_logs_warnings_on_one_line_in_every_worker():
     pytest.importorskip("dask.distributed")
     cluster, client = sweep.local_cluster(1)

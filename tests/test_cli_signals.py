@@ -13,7 +13,7 @@ import pytest
 from ssp.cosim import read_csv
 from systems import write_loop_ssd
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.processes]
 ROOT = Path(__file__).resolve().parents[1]
 
 

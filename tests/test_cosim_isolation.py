@@ -80,6 +80,7 @@ def one_error(capsys, argv, code):
     return lines[0]
 
 
+@pytest.mark.processes
 def test_isolated_run_gives_the_same_rows_as_in_process(loop):
     system = load_system(loop)
     results = []
@@ -118,7 +119,7 @@ def typed_pair(folder, fmu):
                         stop=0.5)
 
 
-@pytest.mark.parametrize("worker", ["thread", "process"])
+@pytest.mark.parametrize("worker", ["thread", pytest.param("process", marks=pytest.mark.processes)])
 def test_isolated_integers_and_booleans_are_exchanged_as_in_process(
         request, tmp_path, typed_fmu, worker):
     if worker == "thread":
@@ -160,6 +161,7 @@ def test_the_worker_answers_a_call_it_does_not_know_with_its_error(test_fmus, in
     assert in_thread[0].returncode == 0
 
 
+@pytest.mark.processes
 @pytest.mark.parametrize("mode, how", [(1, "killed by SIGABRT"), (2, "exit status 3"),
                                        (3, "killed by SIGSEGV")])
 def test_an_fmu_that_kills_its_process(capsys, loop, test_fmus, private_tmp, mode, how):
@@ -176,6 +178,7 @@ def test_an_fmu_that_kills_its_process(capsys, loop, test_fmus, private_tmp, mod
     assert list(private_tmp.iterdir()) == []
 
 
+@pytest.mark.processes
 def test_a_hung_fmu_is_stopped_by_the_timeout(capsys, loop, test_fmus, private_tmp):
     out = loop.parent / "r.csv"
     line = one_error(capsys, ["run", str(loop), "--isolate", "--timeout", "1.5",
@@ -187,6 +190,7 @@ def test_a_hung_fmu_is_stopped_by_the_timeout(capsys, loop, test_fmus, private_t
     assert list(private_tmp.iterdir()) == []
 
 
+@pytest.mark.processes
 def test_a_hang_in_initialisation_names_the_call(capsys, loop, test_fmus, private_tmp):
     line = one_error(capsys, ["run", str(loop), "--isolate", "--timeout", "1",
                               "--out", str(loop.parent / "r.csv"),
@@ -198,6 +202,7 @@ def test_a_hang_in_initialisation_names_the_call(capsys, loop, test_fmus, privat
     assert list(private_tmp.iterdir()) == []
 
 
+@pytest.mark.processes
 def test_an_isolated_nan_output_is_reported(loop, test_fmus):
     system = load_system(loop).with_source("integrator", test_fmus["crashy"])
     settings = Settings(isolate=True, params=[Override.parse("integrator.mode=5")])
@@ -207,6 +212,7 @@ def test_an_isolated_nan_output_is_reported(loop, test_fmus):
     assert sim.result.rows == 11
 
 
+@pytest.mark.processes
 def test_isolated_fmu_errors_read_as_in_process(loop, test_fmus):
     system = load_system(loop).with_source("integrator", test_fmus["flaky"])
     messages = []
@@ -227,6 +233,7 @@ def test_timeout_needs_isolate(capsys, loop):
     assert "--timeout 0.0 must be a positive number" in line
 
 
+@pytest.mark.processes
 def test_compare_and_sweep_take_isolate(capsys, loop, test_fmus, tmp_path):
     assert main(["compare", str(loop), "--isolate", "--no-plots", "--out",
                  str(tmp_path / "cmp"), "--swap", f"gain={test_fmus['gain']}"]) == 0
@@ -238,6 +245,7 @@ def test_compare_and_sweep_take_isolate(capsys, loop, test_fmus, tmp_path):
     assert len(rows) == 3 and all(",ok," in r for r in rows[1:])
 
 
+@pytest.mark.processes
 def test_a_dead_dask_worker_leaves_no_unzipped_fmus(loop, test_fmus, private_tmp,
                                                     monkeypatch):
     pytest.importorskip("dask.distributed")
