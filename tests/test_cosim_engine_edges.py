@@ -268,3 +268,11 @@ def test_run_to_csv_keeps_the_good_rows_of_a_failed_run(loop, test_fmus, tmp_pat
     with pytest.raises(SimulationError) as error:
         run_to_csv(Simulation(system, Settings()), None)
     assert "written" not in str(error.value)
+
+
+@pytest.mark.parametrize("text, status", [("fmi2DoStep failed with status 4 (fatal)", 4),
+                                          ("setReal failed with status 2", 2),
+                                          ("the FMU broke", 3)])
+def test_the_status_of_a_failed_typed_call(text, status):
+    from ssp.cosim.exchange import _status_of
+    assert _status_of(RuntimeError(text)) == status

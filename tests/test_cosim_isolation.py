@@ -2,7 +2,11 @@
 the run with one error line naming the component and the time, keeps the rows up to
 the last good step (exit status 1) and leaves nothing in the temporary folder."""
 
+import ctypes
 import os
+import pickle
+import signal
+import socket
 import subprocess
 import threading
 import types
@@ -29,19 +33,39 @@ def loop(tmp_path, test_fmus, monkeypatch):
 class ThreadWorker:
     """subprocess.Popen's stand-in for the proxy: the worker's side (isolation.answer)
     in a thread of the test's process, so that both ends of the link run where the test
-    and in-process tools (coverage, mutation testing) see them."""
+    and in-process tools (coverage, mutation testing) see them. ``at_step`` "die" ends
+    the worker as a SIGSEGV would when the first step arrives, "hang" never answers it."""
+    at_step = None
 
     def __init__(self, args, pass_fds, stdin):
         self.args = args
         self._conn = Connection(os.dup(pass_fds[0]))  # the proxy closes its copy
+        self._cut = threading.Event()
         self.returncode = None
         self._thread = threading.Thread(target=self._serve, daemon=True)
         self._thread.start()
 
+    def recv_bytes(self):  # the worker's end of the link, as isolation.answer reads it
+        data = self._conn.recv_bytes()
+        if data[:1] == b"S" and self.at_step == "die":
+            raise EOFError
+        if data[:1] == b"S" and self.at_step == "hang":
+            self._cut.wait()
+            raise EOFError
+        return data
+
+    def send_bytes(self, data):
+        self._conn.send_bytes(data)
+
     def _serve(self):
-        isolation.answer(self._conn)
-        self._conn.close()
-        self.returncode = 0
+        code = 1  # an exception in the worker's code ends the worker, as it does a process
+        try:
+            isolation.answer(self)
+            code = -11 if self.at_step == "die" else 0
+        finally:
+            self._conn.close()
+            if self.returncode is None:
+                self.returncode = code
 
     def poll(self):
         return self.returncode
@@ -52,8 +76,9 @@ class ThreadWorker:
             raise subprocess.TimeoutExpired(self.args, timeout)
         return self.returncode
 
-    def kill(self):
-        raise AssertionError("the proxy killed a worker that answers")
+    def kill(self):  # after a timeout: the worker ends as SIGKILL would end it
+        self.returncode = -9
+        self._cut.set()
 
 
 @pytest.fixture
@@ -67,7 +92,8 @@ def in_thread(monkeypatch):
     monkeypatch.setattr(isolation, "subprocess", types.SimpleNamespace(
         Popen=popen, DEVNULL=subprocess.DEVNULL, TimeoutExpired=subprocess.TimeoutExpired))
     yield started
-    assert all(w.returncode == 0 for w in started)  # each was asked to quit, and did
+    if ThreadWorker.at_step is None:
+        assert all(w.returncode == 0 for w in started)  # each was asked to quit, and did
 
 
 def one_error(capsys, argv, code):
@@ -98,7 +124,9 @@ def test_a_worker_in_a_thread_gives_the_same_rows_as_in_process(loop, in_thread)
     for algorithm in ("gauss-seidel", "jacobi"):
         rows = []
         for isolate in (False, True):
-            with Simulation(system, Settings(isolate=isolate, algorithm=algorithm)) as sim:
+            settings = Settings(isolate=isolate, algorithm=algorithm,
+                                timeout=10.0 if isolate else None)
+            with Simulation(system, settings) as sim:
                 rows.append(sim.run().table())
         np.testing.assert_array_equal(rows[0], rows[1])
     assert len(in_thread) == 4 and "from ssp.cosim.isolation import serve" in \
@@ -136,6 +164,21 @@ def test_isolated_integers_and_booleans_are_exchanged_as_in_process(
     assert tables[0][2] == tables[1][2]
     # io = ii + n each step on both sides: the integers count up, the booleans alternate
     assert tables[1][2][0] > 2 and isinstance(tables[1][2][1], bool)
+
+
+@pytest.mark.parametrize("at_step, how", [
+    ("die", "the FMU's process died in fmi2DoStep (killed by SIGSEGV)"),
+    ("hang", "fmi2DoStep did not return within 0.5 s; its process was stopped")])
+def test_a_worker_that_dies_or_hangs_in_a_step_ends_the_run(loop, in_thread, monkeypatch,
+                                                            at_step, how):
+    monkeypatch.setattr(ThreadWorker, "at_step", at_step)
+    with pytest.raises(SimulationError) as info:
+        with Simulation(load_system(loop), Settings(isolate=True, timeout=0.5)) as sim:
+            sim.run()
+    assert "component 'integrator' (integrator.fmu)" in str(info.value)
+    assert how in str(info.value) and "t = 0 s" in str(info.value)
+    assert sim.result.rows == 1  # the initial row
+    assert [w.returncode for w in in_thread][0] == (-11 if at_step == "die" else -9)
 
 
 def test_the_worker_answers_a_call_it_does_not_know_with_its_error(test_fmus, in_thread,
@@ -259,3 +302,45 @@ def test_a_dead_dask_worker_leaves_no_unzipped_fmus(loop, test_fmus, private_tmp
     assert [r["status"] for r in rows] == ["ok", "error"]
     assert "task failed" in rows[1]["error"]
     assert [p.name for p in private_tmp.iterdir() if p.name.startswith("riser_")] == []
+
+
+def test_signal_names_of_a_dead_worker():
+    assert isolation._signal_name(11) == "SIGSEGV"
+    assert isolation._signal_name(99) == "signal 99"
+
+
+def test_the_worker_process_ignores_signals_answers_and_quits(monkeypatch):
+    """isolation.serve in this process: its exit and its signal handlers are put back."""
+    ours, theirs = socket.socketpair()
+    exits, answers, kept = [], [], {}
+    monkeypatch.setattr(isolation, "os", types.SimpleNamespace(_exit=exits.append))
+    libc = ctypes.CDLL(None, use_errno=True)
+    handled = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+    before = {number: signal.getsignal(number) for number in handled}
+
+    def proxy():
+        conn = Connection(ours.detach())
+        conn.send_bytes(b"C" + pickle.dumps(("noSuchCall", (), {})))
+        answers.append(pickle.loads(conn.recv_bytes()[1:]))
+        kept.update({number: signal.getsignal(number) for number in handled})
+        death = ctypes.c_int(0)
+        libc.prctl(2, ctypes.byref(death))  # PR_GET_PDEATHSIG, of the serving thread
+        conn.send_bytes(b"Q")
+        conn.close()
+
+    try:
+        link = threading.Thread(target=proxy)
+        link.start()
+        isolation.serve(theirs.detach())
+        death = ctypes.c_int(0)
+        libc.prctl(2, ctypes.byref(death))
+    finally:
+        libc.prctl(1, 0)  # no parent-death signal for the test process
+        for number, handler in before.items():
+            signal.signal(number, handler)
+    link.join()
+    assert exits == [0]
+    assert kept == {number: signal.SIG_IGN for number in handled}
+    assert death.value == signal.SIGKILL
+    ok, error, messages = answers[0]
+    assert not ok and "'noSuchCall'" in error and messages == []

@@ -341,6 +341,23 @@ def test_enumeration_mapping_checked_at_load(typed_fmus, tmp_path, drop, message
         Simulation(load_system(ssd))
 
 
+@pytest.mark.parametrize("source", ["mode", "gear"])
+def test_an_enumeration_connects_without_mapping_only_to_the_same_one(typed_fmus, tmp_path,
+                                                                      source):
+    ssd = write_system(tmp_path / source, typed_fmus, {"a": "typed3", "b": "typed3"},
+                       [("a", source, "b", "gear_in"), ("b", "gear", "a", "gear_in")],
+                       stop=0.6, enumerations=enumerations_xml(typed_fmus["typed3"]))
+    if source == "mode":  # Mode (10, 20, 30) into Gear (0, 1, 2)
+        with pytest.raises(UserError, match=r"connection a.mode -> b.gear_in: the "
+                                            r"enumerations of the two connectors differ"):
+            Simulation(load_system(ssd))
+        return
+    rec, _ = _ours(ssd)  # a row holds the outputs at t and the inputs they were set to
+    np.testing.assert_array_equal(rec.column("b.gear_in"), rec.column("a.gear"))
+    np.testing.assert_array_equal(rec.column("a.gear_in"), rec.column("b.gear"))
+    assert set(rec.column("a.gear")) == {0, 1, 2}  # the gears go round
+
+
 def test_integer_mapping_of_an_enumeration_checked_at_load(typed_fmus, tmp_path):
     inner = MODE_BY_VALUE.replace('<ssc:MapEntry source="20" target="2"/>', "")
     ssd = write_system(tmp_path / "im", typed_fmus, {"a": "typed3", "b": "typed3"},

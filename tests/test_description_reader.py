@@ -181,3 +181,24 @@ def test_metrics_heading_says_the_real_window():
     assert "last 20 s" in report.markdown_table([("long", m)], [20.0]).splitlines()[0]
     mixed = report.markdown_table([("a", m), ("b", m)], [1.2, 20.0]).splitlines()[0]
     assert "last 1.2 to 20 s" in mixed
+
+
+def test_an_unknown_encoding_is_malformed_xml_on_one_line(tmp_path):
+    path = tmp_path / "bad.ssd"
+    path.write_bytes(b'<?xml version="1.0" encoding="bogus"?>\n<a/>')
+    with pytest.raises(UserError, match=r"bad\.ssd: malformed XML: unknown encoding: bogus$"):
+        ssd.read_ssd(path)
+
+
+def test_a_corrupt_archive_member_names_itself_and_leaves_nothing(tmp_path):
+    archive = tmp_path / "bad.ssp"
+    with zipfile.ZipFile(archive, "w", zipfile.ZIP_STORED) as z:
+        z.writestr("SystemStructure.ssd", loop_ssd_text())
+    data = bytearray(archive.read_bytes())
+    data[data.index(b"<ssd:System ") + 1] ^= 1  # the stored text no longer fits its CRC
+    archive.write_bytes(bytes(data))
+    left = set(Path(ssd.tempfile.gettempdir()).glob("riser_ssp_*"))
+    with pytest.raises(UserError, match=r"bad\.ssp: cannot extract the archive: Bad CRC-32 "
+                                        r"for file 'SystemStructure\.ssd'$"):
+        ssd.load_system(archive)
+    assert set(Path(ssd.tempfile.gettempdir()).glob("riser_ssp_*")) == left

@@ -279,12 +279,6 @@ def _same_enumeration(system, c, source, target) -> None:
                         f"give an EnumerationMappingTransformation")
 
 
-def check_connections(system: System, interfaces: dict[str, FmuInterface]) -> None:
-    """Every connection joins an output to an input of a compatible type, with
-    convertible units and a valid transformation."""
-    connection_links(system, interfaces)
-
-
 def check_swap_offers(system: System, name: str, interface: FmuInterface) -> None:
     """A swapped-in FMU must offer every connector the system connects to ``name``."""
     needed = []
