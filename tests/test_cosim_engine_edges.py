@@ -276,3 +276,13 @@ def test_run_to_csv_keeps_the_good_rows_of_a_failed_run(loop, test_fmus, tmp_pat
 def test_the_status_of_a_failed_typed_call(text, status):
     from ssp.cosim.exchange import _status_of
     assert _status_of(RuntimeError(text)) == status
+
+
+def test_the_log_decodes_what_an_fmu_sends_and_hands_it_to_its_sink():
+    sink = []
+    log = FmiLog(sink=sink)
+    log._log(None, b"plant", 3, b"logError", b"tension \xff negative")
+    log._log(None, None, 1, b"", None)  # no instance name, no text
+    assert sink == [("plant", 3, "tension \ufffd negative"), ("?", 1, "")]
+    assert log.last_error("plant") == "tension \ufffd negative"
+    assert log.last_warning("?") == ""

@@ -1,0 +1,65 @@
+"""Result files: folders made on the way, the streamed .partial file and its flushes."""
+import numpy as np
+import pytest
+
+from ssp.cosim import observers
+from ssp.cosim.files import ensure_folder, write_text
+from ssp.cosim.observers import CsvStream, read_csv
+from ssp.errors import UserError
+
+
+def test_ensure_folder_makes_the_parents_and_names_a_file_in_the_way(tmp_path):
+    deep = tmp_path / "a" / "b" / "c"
+    assert ensure_folder(deep) == deep and deep.is_dir()
+    assert ensure_folder(deep) == deep  # again: nothing to do
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(UserError, match=rf"cannot write into {tmp_path}/f/g: "
+                                        rf"{tmp_path}/f is a file, not a folder$"):
+        ensure_folder(tmp_path / "f" / "g")
+
+
+def test_write_text_makes_its_folder_and_writes_the_text_as_given(tmp_path):
+    target = tmp_path / "x" / "y" / "r.txt"
+    assert write_text(target, "a\nb é\n") == target
+    assert target.read_bytes() == "a\nb é\n".encode("utf-8")
+    assert [p.name for p in target.parent.iterdir()] == ["r.txt"]
+
+
+class Clock:
+    def __init__(self):
+        self.now = 100.0
+
+    def __call__(self):
+        return self.now
+
+
+def test_a_stream_writes_whole_rows_every_flush_interval(tmp_path, monkeypatch):
+    clock = Clock()
+    monkeypatch.setattr(observers.time, "monotonic", clock)
+    target = tmp_path / "new" / "deeper" / "r.csv"
+    stream = CsvStream(target, ["a", "b"])
+    partial = tmp_path / "new" / "deeper" / "r.csv.partial"
+    assert stream.partial == partial
+    assert partial.read_text() == "time,a,b\n"  # the header at once
+    stream.write(0.0, np.array([1.0, 2.0]))
+    clock.now += observers.FLUSH_SECONDS - 0.01
+    stream.write(0.1, np.array([3.0, 4.0]))
+    assert partial.read_text() == "time,a,b\n"  # not yet
+    clock.now += 0.01  # exactly the interval since the start
+    stream.write(0.2, np.array([5.0, 6.0]))
+    assert len(partial.read_text().splitlines()) == 4
+    clock.now += observers.FLUSH_SECONDS / 2  # the interval counts from that flush
+    stream.write(0.3, np.array([7.0, 8.0]))
+    assert len(partial.read_text().splitlines()) == 4
+    assert stream.finish() == target and not partial.exists()
+    names, data = read_csv(target)
+    assert names == ["a", "b"] and data.tolist() == [[0.0, 1.0, 2.0], [0.1, 3.0, 4.0],
+                                                     [0.2, 5.0, 6.0], [0.3, 7.0, 8.0]]
+
+
+def test_a_discarded_stream_leaves_nothing(tmp_path):
+    stream = CsvStream(tmp_path / "r.csv", ["a"])
+    stream.write(0.0, np.array([1.0]))
+    stream.partial.unlink()  # gone already (a user's clean-up): discard still ends quietly
+    stream.discard()
+    assert list(tmp_path.iterdir()) == []
