@@ -1,11 +1,13 @@
 """Scenario files: the exact message of every bad form, huge JSON integers, the origin
 and defaults of a scenario, and an 'end' between the last step's start and the run's end."""
 import json
+import re
 from pathlib import Path
 
 import pytest
 
-from ssp.cosim.scenario import late_warning, parse_scenario, read_scenario, schedule
+from ssp.cosim.scenario import (MAX_JSON_DEPTH, late_warning, parse_scenario, read_scenario,
+                                schedule)
 from ssp.description.interface import FmuInterface, Variable
 from ssp.errors import UserError
 
@@ -135,3 +137,66 @@ def test_defaults_may_name_the_variable_too():
     s = parse_scenario({"defaults": {"model": "g", "variable": "k", "action": "override"},
                         "events": [{"time": 1, "value": 2}]}, "s.json")
     assert [(c.component, c.variable, c.value) for c in s.changes] == [("g", "k", 2)]
+
+
+def _depth_error(tmp_path, text):
+    path = tmp_path / "s.json"
+    path.write_text(text)
+    with pytest.raises(UserError) as info:
+        read_scenario(path)
+    return "nests deeper than 32 levels" in str(info.value)
+
+
+def test_the_nesting_limit_is_exact_and_counts_brackets_outside_strings_only(tmp_path):
+    assert MAX_JSON_DEPTH == 32
+    assert not _depth_error(tmp_path, "[" * 32 + "]" * 32)  # refused later: not an object
+    assert _depth_error(tmp_path, "[" * 33 + "]" * 33)
+    assert not _depth_error(tmp_path, "[" + "[[]]," * 100 + "[]]")  # closing counts down
+    # brackets in strings do not count, an escaped quote does not end the string, and
+    # an escaped backslash does not escape the quote after it
+    assert not _depth_error(tmp_path, '{"description": "' + "[" * 40 + '\\"' + "{" * 40
+                            + '", "events": 1}')
+    assert _depth_error(tmp_path, '{"description": "\\\\", "events": ' + "[" * 32
+                        + "]" * 32 + "}")
+    with pytest.raises(UserError, match=r"s\.json: JSON nests deeper than 32 levels \(the "
+                                        r"limit for scenario files\)$"):
+        read_scenario(tmp_path / "s.json")
+
+
+def test_the_size_limit_is_exact(tmp_path, monkeypatch):
+    import ssp.cosim.scenario as scenario
+    text = '{"events": []}'
+    path = tmp_path / "s.json"
+    path.write_text(text)
+    monkeypatch.setattr(scenario, "MAX_JSON_BYTES", len(text))
+    assert read_scenario(path).changes == ()
+    monkeypatch.setattr(scenario, "MAX_JSON_BYTES", len(text) - 1)
+    with pytest.raises(UserError, match=rf"scenario {path}: larger than the limit of "
+                                        rf"{len(text) - 1} bytes$"):
+        read_scenario(path)
+
+
+def test_a_scenario_is_utf8_text(tmp_path):
+    path = tmp_path / "s.json"
+    path.write_bytes('{"description": "Seegang \u00fcber 3 m", "events": []}'.encode("utf-8"))
+    assert read_scenario(path).description == "Seegang \u00fcber 3 m"
+    path.write_bytes(b'{"description": "\xff", "events": []}')
+    with pytest.raises(UserError, match=r"s\.json: unreadable: 'utf-8' codec can't decode"):
+        read_scenario(path)
+
+
+def test_the_largest_double_as_an_integer_is_a_number_and_one_more_is_not(tmp_path):
+    import sys
+    path = tmp_path / "s.json"
+    biggest = int(sys.float_info.max)
+    event = '{"time": 0, "model": "gain", "variable": "k", "action": "override", "value": %d}'
+    path.write_text('{"events": [%s]}' % (event % biggest))
+    assert read_scenario(path).changes[0].value == biggest
+    path.write_text('{"events": [%s]}' % (event % (biggest + 1)))
+    with pytest.raises(UserError, match=re.escape(str(biggest + 1)[:40])
+                       + r"\.\.\. is too large for a double$"):
+        read_scenario(path)
+    path.write_text('{"events": [%s]}' % (event % 10 ** 400))
+    with pytest.raises(UserError, match=r"the number 1000000000000000000000000000000000000000"
+                                        r"\.\.\. is too large"):
+        read_scenario(path)

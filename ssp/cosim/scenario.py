@@ -250,8 +250,8 @@ def _float(text: str) -> float:
 def _int(text: str) -> int:
     value = int(text)
     if abs(value) > 1.7976931348623157e308:
-        raise ValueError(f"the number {text[:40]}{'...' if len(text) > 40 else ''} is too "
-                         f"large for a double")
+        # more than 308 digits: the first 40 say which number it is
+        raise ValueError(f"the number {text[:40]}... is too large for a double")
     return value
 
 
