@@ -1,4 +1,5 @@
 """Shared test setup: loud numerics, the built FMUs, the riser system and the test FMUs."""
+import faulthandler
 import os
 import tempfile
 
@@ -81,8 +82,13 @@ def pytest_configure(config):
     in MUTANT_UNDER_TEST. The processes the tests start (isolated FMUs' workers, the
     command line) cannot record calls there: without the variable they run the plain
     code. With a mutant under test it stays, and they run the mutant too."""
-    if os.environ.get("MUTANT_UNDER_TEST") == "stats":
+    mutant = os.environ.get("MUTANT_UNDER_TEST")
+    if mutant == "stats":
         del os.environ["MUTANT_UNDER_TEST"]
+    elif mutant:
+        # mutmut's timeout counts CPU time: a mutant that leaves a test waiting on a
+        # socket would wait for ever; it is ended (and so detected) after 5 minutes
+        faulthandler.dump_traceback_later(300, exit=True)
 
 
 def pytest_unconfigure(config):

@@ -2,6 +2,7 @@
 the run with one error line naming the component and the time, keeps the rows up to
 the last good step (exit status 1) and leaves nothing in the temporary folder."""
 
+import contextlib
 import ctypes
 import os
 import pickle
@@ -79,6 +80,9 @@ class ThreadWorker:
     def kill(self):  # after a timeout: the worker ends as SIGKILL would end it
         self.returncode = -9
         self._cut.set()
+        with contextlib.suppress(OSError):  # wakes a worker that waits for a request
+            socket.fromfd(self._conn.fileno(), socket.AF_UNIX,
+                          socket.SOCK_STREAM).shutdown(socket.SHUT_RDWR)
 
 
 @pytest.fixture
@@ -155,7 +159,8 @@ def test_isolated_integers_and_booleans_are_exchanged_as_in_process(
     system = load_system(typed_pair(tmp_path / "typed", typed_fmu))
     tables = []
     for isolate in (False, True):
-        with Simulation(system, Settings(isolate=isolate)) as sim:
+        with Simulation(system, Settings(isolate=isolate,
+                                         timeout=10.0 if isolate else None)) as sim:
             result = sim.run()
             tables.append((result.names, result.table(),
                            [sim.read("a", "io"), sim.read("b", "bo")]))
@@ -181,6 +186,24 @@ def test_a_worker_that_dies_or_hangs_in_a_step_ends_the_run(loop, in_thread, mon
     assert [w.returncode for w in in_thread][0] == (-11 if at_step == "die" else -9)
 
 
+def test_a_worker_in_a_thread_reports_errors_as_in_process(tmp_path, test_fmus, in_thread):
+    # fmpy's logger proxy is one per process: the FMU that fails is the one whose worker
+    # was started last, which the proxy then serves (a worker process has one FMU)
+    loop = write_loop_ssd(tmp_path / "sys", test_fmus, k=None)
+    system = load_system(loop).with_source("gain", test_fmus["flaky"])
+    messages = []
+    for isolate in (True, False):
+        settings = Settings(isolate=isolate, timeout=10.0 if isolate else None,
+                            params=[Override.parse("gain.mode=3")])
+        with pytest.raises(SimulationError) as info:
+            with Simulation(system, settings) as sim:
+                sim.run()
+        messages.append(str(info.value))
+    assert messages[0] == messages[1]
+    assert "component 'gain' (flaky.fmu)" in messages[0]
+    assert "state overflowed at t = 1" in messages[0]
+
+
 def test_the_worker_answers_a_call_it_does_not_know_with_its_error(test_fmus, in_thread,
                                                                     tmp_path):
     from fmpy import extract, read_model_description
@@ -188,7 +211,8 @@ def test_the_worker_answers_a_call_it_does_not_know_with_its_error(test_fmus, in
     from ssp.cosim.fmilog import FmiLog
     md = read_model_description(str(test_fmus["gain"]))
     proxy = isolation.IsolatedSlave(md.guid, extract(str(test_fmus["gain"]), tmp_path / "g"),
-                                    md.coSimulation.modelIdentifier, "g", FmiLog())
+                                    md.coSimulation.modelIdentifier, "g", FmiLog(),
+                                    timeout=10.0)
     try:
         with pytest.raises(RuntimeError, match="has no attribute 'noSuchCall'"):
             proxy.noSuchCall(1, 2)
