@@ -80,3 +80,63 @@ def test_parameter_mapping_errors(tmp_path, test_fmus, edit, message):
     ssd = _loop(tmp_path, test_fmus, INLINE.replace(*edit))
     with pytest.raises(UserError, match=message):
         load_system(ssd)
+
+
+def _mapping_error(tmp_path, test_fmus, binding, ssm=None):
+    ssd = _loop(tmp_path, test_fmus, binding)
+    if ssm is not None:
+        (tmp_path / "gain.ssm").write_text(ssm)
+    with pytest.raises(UserError) as info:
+        load_system(ssd)
+    return ssd, str(info.value)
+
+
+WHERE = "{ssd}: ParameterBinding 1 of 'gain'"
+INT_MAP = ('<ssc:IntegerMappingTransformation><ssc:MapEntry source="7" target="3"/>'
+           '</ssc:IntegerMappingTransformation>')
+
+
+@pytest.mark.parametrize("ssm, message", [
+    (SSM.replace("</ssm:ParameterMapping>", "</ssm:Mapping>"),
+     "{ssm}: malformed XML at line 2, column"),
+    (SSM.replace("ssm:ParameterMapping", "ssm:ParameterMappings"),
+     "{ssm}: not an SSP parameter mapping (root element 'ParameterMappings', expected "
+     "ssm:ParameterMapping)"),
+    (SSM.replace('target="k"', ""), "{ssm}: not valid against the SSP schema"),
+    (SSM.replace('source="count"', 'source="gain_value"'),
+     "{ssm}: parameter 'gain_value' is mapped twice"),
+    (SSM.replace('factor="2"', 'factor="x"'), "{ssm}: not valid against the SSP schema"),
+])
+def test_an_ssm_file_error_names_the_file(tmp_path, test_fmus, ssm, message):
+    ssd, error = _mapping_error(tmp_path, test_fmus, FROM_FILE, ssm)
+    assert error.startswith(message.format(ssm=tmp_path / "gain.ssm", ssd=ssd)), error
+
+
+@pytest.mark.parametrize("edit, message", [
+    (('source="gain.ssm"', 'source="none.ssm"'), "{dir}/none.ssm: parameter mapping not found"),
+    (('source="gain.ssm"', 'source="https://example.org/gain.ssm"'),
+     WHERE + ": source 'https://example.org/gain.ssm': only local files are supported"),
+    (('source="gain.ssm"', 'source="gain.ssm" sourceBase="component"'),
+     WHERE + ": ParameterMapping sourceBase='component' is not supported"),
+    (('source="gain.ssm"', 'source="gain.ssm" type="text/plain"'),
+     WHERE + ": ParameterMapping type 'text/plain' is not supported"),
+    (('<ssd:ParameterMapping source="gain.ssm"/>', '<ssd:ParameterMapping/>'),
+     WHERE + ": ParameterMapping has neither a source nor an inline ssm:ParameterMapping"),
+])
+def test_a_mapping_reference_error_names_the_binding(tmp_path, test_fmus, edit, message):
+    ssd, error = _mapping_error(tmp_path, test_fmus, FROM_FILE.replace(*edit))
+    assert error == message.format(ssd=ssd, dir=tmp_path), error
+
+
+@pytest.mark.parametrize("edit, message", [
+    (('source="count"', 'source="gain_value"'), "parameter 'gain_value' is mapped twice"),
+    ((INT_MAP, '<ssc:LinearTransformation factor="2"/>'),
+     "mapping of 'count' to 'n': LinearTransformation needs a Real value, not Integer"),
+    ((INT_MAP, '<ssc:BooleanMappingTransformation><ssc:MapEntry source="true" '
+      'target="false"/></ssc:BooleanMappingTransformation>'),
+     "mapping of 'count' to 'n': BooleanMappingTransformation needs a Boolean value, "
+     "not Integer"),
+])
+def test_an_inline_mapping_error_names_the_binding(tmp_path, test_fmus, edit, message):
+    ssd, error = _mapping_error(tmp_path, test_fmus, INLINE.replace(*edit))
+    assert error == f"{WHERE.format(ssd=ssd)} (inline parameter mapping): {message}", error

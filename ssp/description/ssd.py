@@ -308,8 +308,8 @@ def _parameter_mapping(element: ET.Element, base: Path, where: str):
         name = entry.get("source")
         if name in entries:
             raise UserError(f"{label}: parameter '{name}' is mapped twice")
-        if entry.get("suppressUnitConversion") in ("true", "1"):
-            pass  # parameter values are never unit-converted (units are refused)
+        # suppressUnitConversion is read as given: parameter values are never
+        # unit-converted (units of parameters are refused)
         _annotations(entry, label)
         entries[name] = (entry.get("target"), _transformation(entry, label), label)
     return entries
