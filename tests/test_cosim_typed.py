@@ -382,3 +382,61 @@ def test_typed_path_equals_real_path_on_a_real_system(test_fmus, typed_fmus, tmp
         b, _ = _ours(typed, algorithm)
         assert a.names == b.names
         np.testing.assert_array_equal(a.table(), b.table())
+
+
+def _typed_pair(typed_fmus, tmp_path):
+    conns = [("a", "io", "b", "ii"), ("b", "io", "a", "ii")]
+    return load_system(write_system(tmp_path / "pair", typed_fmus,
+                                    {"a": "typed", "b": "typed"}, conns, stop=0.5))
+
+
+def _failing(message):
+    def call(*args, **kwargs):
+        raise RuntimeError(message)
+    return call
+
+
+@pytest.mark.parametrize("call, function, where", [
+    ("set", "setInputs", "setting its inputs before the step"), ("do_step", "doStep", "the step"),
+    ("get", "getOutputs", "getting its outputs after the step")])
+@pytest.mark.parametrize("status, name", [(3, "fmi2Error"), (4, "fmi2Fatal")])
+def test_a_failed_typed_call_in_the_step_loop_names_the_call_and_its_status(
+        typed_fmus, tmp_path, call, function, where, status, name):
+    with Simulation(_typed_pair(typed_fmus, tmp_path)) as sim:
+        sim.initialize()
+        setattr(sim.units["b"].adapter, call, _failing(f"x failed with status {status}"))
+        with pytest.raises(SimulationError) as info:
+            sim.run()
+    error = info.value
+    assert (error.component, error.time, error.last_good_time) == ("b", 0.0, 0.0)
+    assert str(error) == (f"component 'b' (typed.fmu) failed in {where} from t = 0 s: "
+                          f"{function} returned {name}")
+
+
+def test_an_fmu_that_asks_to_end_names_the_step(typed_fmus, tmp_path):
+    with Simulation(_typed_pair(typed_fmus, tmp_path)) as sim:
+        sim.initialize()
+        adapter = sim.units["b"].adapter
+        steps = []
+
+        def do_step(t, h):
+            steps.append(t)
+            return len(steps) == 3  # fmi3DoStep's terminateRequested
+        adapter.do_step = do_step
+        with pytest.raises(SimulationError) as info:
+            sim.run()
+    error = info.value
+    assert str(error) == ("component 'b' (typed.fmu) asked to end the simulation in the "
+                          "step from t = 0.2 s")
+    assert (error.component, error.time, error.last_good_time) == ("b", 0.2, 0.2)
+
+
+def test_a_typed_warning_is_reported_once_and_the_run_goes_on(typed_fmus, tmp_path, capsys):
+    with Simulation(_typed_pair(typed_fmus, tmp_path)) as sim:
+        sim.initialize()
+        sim.units["b"].adapter.get = _failing("fmi2GetInteger failed with status 1")
+        rec = sim.run()
+    assert rec.rows == 6
+    err = capsys.readouterr().err.splitlines()
+    assert err == ["riser-cosim: warning: component 'b' (typed.fmu) returned fmi2Warning "
+                   "from getOutputs at t = 0 s; further warnings of it are not reported"]
