@@ -33,7 +33,7 @@ def _scenario(events, **top):
 
 
 def _schedule(events, n_steps=100, h=0.06, plan=None, **top):
-    return schedule(_scenario(events, **top), _interfaces(), plan or {}, 0.0, h, n_steps)
+    return schedule(_scenario(events, **top), _interfaces(), plan or {}, h, n_steps)
 
 
 def test_shipped_scenarios_read_and_follow_the_issue():
@@ -65,11 +65,11 @@ def test_schedule_by_step_index_in_file_order():
 
 
 def test_first_communication_point_at_or_after_the_time():
-    assert step_index(51.0, 0.0, 0.06, 3334, "w") == 850            # exactly 51 s
-    assert step_index(120.0, 0.0, 0.06, 3334, "w") == 2000
-    assert step_index(0.3, 0.0, 0.1, 10, "w") == 3  # 0.3 / 0.1 = 2.9999999999999996 in floats
-    assert step_index(50.0, 0.0, 0.06, 3334, "w") == 834            # 50.04 s, not 49.98 s
-    assert step_index(49.98, 0.0, 0.06, 3334, "w") == 833
+    assert step_index(51.0, 0.06, 3334, "w") == 850            # exactly 51 s
+    assert step_index(120.0, 0.06, 3334, "w") == 2000
+    assert step_index(0.3, 0.1, 10, "w") == 3  # 0.3 / 0.1 = 2.9999999999999996 in floats
+    assert step_index(50.0, 0.06, 3334, "w") == 834            # 50.04 s, not 49.98 s
+    assert step_index(49.98, 0.06, 3334, "w") == 833
 
 
 @pytest.mark.parametrize("time", [6.0, 9.0])

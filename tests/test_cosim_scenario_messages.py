@@ -96,7 +96,7 @@ def _schedule(events, end=None, n_steps=10, h=0.1):
     data = {"defaults": {"model": "a", "action": "override"}, "events": events}
     if end is not None:
         data["end"] = end
-    return schedule(parse_scenario(data, "s.json"), _interfaces(), {}, 0.0, h, n_steps)
+    return schedule(parse_scenario(data, "s.json"), _interfaces(), {}, h, n_steps)
 
 
 @pytest.mark.parametrize("end, reverts_at", [(0.85, 9), (0.9, 9), (0.95, None), (1.0, None),

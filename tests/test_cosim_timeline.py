@@ -44,8 +44,7 @@ def test_every_point_of_a_long_run_is_the_double_nearest_to_t0_plus_k_h(t0, h, a
     (123456.71, 0.1, 1234568),
 ])
 def test_step_index_is_the_first_point_not_before_the_time(time, h, k):
-    assert step_index(time, 0.0, h, 2_000_000, "w") == k
-    assert step_index(time, 1000.1, h, 2_000_000, "w") == k  # time counts from t0
+    assert step_index(time, h, 2_000_000, "w") == k
 
 
 def test_float_division_would_get_these_wrong():
@@ -54,13 +53,13 @@ def test_float_division_would_get_these_wrong():
 
 
 def test_a_time_at_or_past_the_end_is_an_error_naming_the_place():
-    assert step_index(0.2, 0.0, 0.1, 3, "w") == 2
+    assert step_index(0.2, 0.1, 3, "w") == 2
     with pytest.raises(UserError) as error:
-        step_index(0.21, 0.0, 0.1, 3, "s.json: event 2")
+        step_index(0.21, 0.1, 3, "s.json: event 2")
     assert str(error.value) == ("s.json: event 2: t = 0.21 s lies outside the run (the last "
                                 "step starts at 0.2 s, the run ends at 0.3 s)")
     with pytest.raises(UserError, match="the last step starts at 0.3 s, the run ends at 0.4 s"):
-        step_index(0.4, 0.0, 0.1, 4, "w")
+        step_index(0.4, 0.1, 4, "w")
 
 
 def test_the_module_docstring_claims_hold():
@@ -71,7 +70,7 @@ def test_the_module_docstring_claims_hold():
         assert repr(value) == claim.split(" = ")[1]
     assert "t_3 = 0.3" in doc and communication_points(0.0, 0.1, 3)[3] == 0.3
     assert "0.1 + 0.1 + 0.1 is the same" in doc and 0.1 + 0.1 + 0.1 == 3 * 0.1
-    assert "0.3 s at h = 0.1 s is step 3" in doc and step_index(0.3, 0.0, 0.1, 9, "w") == 3
+    assert "0.3 s at h = 0.1 s is step 3" in doc and step_index(0.3, 0.1, 9, "w") == 3
     # libcosim's integer nanoseconds: t = k * 100 000 000 ns, to seconds by one division
     k = np.arange(100_001)
     assert np.array_equal((k * 100_000_000) / 1e9, communication_points(0.0, 0.1, 100_000))

@@ -127,10 +127,10 @@ def exit_order_for(system: System) -> list[str]:
 def check_scenario(scenario: Scenario, system: System, settings: Settings) -> dict[int, tuple]:
     """Check ``scenario`` against ``system`` run with ``settings`` (no FMU is loaded);
     return its schedule."""
-    t0, _, h, n = experiment_times(system, settings)
+    _, _, h, n = experiment_times(system, settings)
     interfaces = read_interfaces(system)
     plan = resolve_parameters(system, interfaces, settings.params)
-    return schedule(scenario, interfaces, plan, t0, h, n)
+    return schedule(scenario, interfaces, plan, h, n)
 
 
 class _StatusError(Exception):
@@ -253,7 +253,7 @@ class Simulation:
         self.events: dict[int, tuple] = {}
         if self.settings.scenario is not None:
             self.events = schedule(self.settings.scenario, self.interfaces, self.plan,
-                                   self.t0, self.h, self.n_steps)
+                                   self.h, self.n_steps)
 
     def _lay_out_signals(self) -> None:
         """One signal vector ``y``: every output of every FMU, in .ssd then description

@@ -261,7 +261,7 @@ def _reject_constant(name):
 
 # -- scheduling against a system --------------------------------------------------------
 
-def schedule(scenario: Scenario, interfaces: dict, plan: dict, t0: float, h: float,
+def schedule(scenario: Scenario, interfaces: dict, plan: dict, h: float,
              n_steps: int) -> dict[int, tuple]:
     """{step index k: ((component, Variable, value), ...)} to apply before step k.
 
@@ -284,7 +284,7 @@ def schedule(scenario: Scenario, interfaces: dict, plan: dict, t0: float, h: flo
         value = _checked_value(c.value, var, where)
         if _after_run(c.time, h, n_steps):
             continue  # checked like the others, but the run is over before it applies
-        k = step_index(c.time, t0, h, n_steps, where)
+        k = step_index(c.time, h, n_steps, where)
         key = (k, c.component, c.variable)
         if key in seen:
             raise UserError(f"{where}: event {seen[key]} already sets this variable at "
@@ -296,7 +296,7 @@ def schedule(scenario: Scenario, interfaces: dict, plan: dict, t0: float, h: flo
         # the revert is due at the first point at or after 'end'; at the last point
         # (the end of the run) or later no step follows it
         if math.ceil(steps_before(scenario.end, h)) < n_steps:
-            k = step_index(scenario.end, t0, h, n_steps, f"{scenario.origin}: 'end'")
+            k = step_index(scenario.end, h, n_steps, f"{scenario.origin}: 'end'")
             for (comp, _), var in changed.items():
                 events.setdefault(k, []).append((comp, var, _value_before(plan, comp, var)))
     return {k: tuple(v) for k, v in sorted(events.items())}

@@ -44,9 +44,10 @@ def steps_before(time: float, h: float) -> Fraction:
     return decimal(time) / decimal(h)
 
 
-def step_index(time: float, t0: float, h: float, n_steps: int, where: str) -> int:
-    """The first k with t0 + k h >= t0 + ``time`` (``time`` >= 0 in seconds from the
-    start, checked by the caller) if k < n_steps; else a UserError naming ``where``."""
+def step_index(time: float, h: float, n_steps: int, where: str) -> int:
+    """The first k with k h >= ``time`` (``time`` >= 0 in seconds from the start t0,
+    checked by the caller; the point is t0 + k h) if k < n_steps; else a UserError
+    naming ``where``."""
     k = math.ceil(steps_before(time, h))
     if k >= n_steps:
         fh = decimal(h)

@@ -204,8 +204,8 @@ def check_cases(system, settings, axes, cases: list[Case]) -> None:
             for value in axis.values:
                 coerce(value, var, where)
     if settings.scenario is not None:
-        t0, _, h, n = experiment_times(system, settings)
-        schedule(settings.scenario, interfaces, plan, t0, h, n)
+        _, _, h, n = experiment_times(system, settings)
+        schedule(settings.scenario, interfaces, plan, h, n)
     if not cases:
         raise UserError("sweep: no cases")
 
