@@ -399,7 +399,7 @@ def _failing(message):
 @pytest.mark.parametrize("call, function, where", [
     ("set", "setInputs", "setting its inputs before the step"), ("do_step", "doStep", "the step"),
     ("get", "getOutputs", "getting its outputs after the step")])
-@pytest.mark.parametrize("status, name", [(3, "fmi2Error"), (4, "fmi2Fatal")])
+@pytest.mark.parametrize("status, name", [(3, "fmi2Error"), (4, "fmi2Fatal"), (7, "status 7")])
 def test_a_failed_typed_call_in_the_step_loop_names_the_call_and_its_status(
         typed_fmus, tmp_path, call, function, where, status, name):
     with Simulation(_typed_pair(typed_fmus, tmp_path)) as sim:

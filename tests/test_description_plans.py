@@ -1,0 +1,154 @@
+"""The description's small parts on their own: --param texts, parameter sets no component
+claims, swap checks, transformations and units."""
+import dataclasses
+
+import pytest
+
+from ssp.description import load_system
+from ssp.description.interface import check_swap_offers, read_interface, read_interfaces
+from ssp.description.model import LinearTransformation, MappingTransformation, Unit
+from ssp.description.plans import Override, unclaimed_parameters
+from ssp.description.transforms import UnmappedValueError, check
+from ssp.description.types import BOOLEAN, ENUMERATION, FLOAT, INTEGER
+from ssp.description.units import conversion, resolve
+from ssp.errors import UserError
+
+
+@pytest.mark.parametrize("text, parsed", [
+    ("plant.EI=1.5e9", ("plant", "EI", "1.5e9")),
+    (" plant . tip.mass = 3 ", ("plant", "tip.mass", "3")),  # a structured FMI name
+    ("gain.label=a=b", ("gain", "label", "a=b")),  # '=' in a value
+])
+def test_a_param_text_splits_at_its_first_dot_and_first_equals_sign(text, parsed):
+    o = Override.parse(text, where="case 3")
+    assert (o.component, o.name, o.text, o.where) == (*parsed, "case 3")
+    assert Override.parse(text).origin == f"--param {parsed[0]}.{parsed[1]}={parsed[2]}"
+
+
+@pytest.mark.parametrize("text", ["plant.EI", "EI=3", ".EI=3", "plant.=3"])
+def test_a_malformed_param_text_is_named(text):
+    with pytest.raises(UserError, match=rf"^--param '{text}': expected component.name=value$"):
+        Override.parse(text)
+    with pytest.raises(UserError, match=rf"^sweep case 2 '{text}': expected"):
+        Override.parse(text, where="sweep case 2")
+
+
+@pytest.fixture(scope="module")
+def riser(riser_folder):
+    system = load_system(riser_folder("plans"))
+    return system, read_interfaces(system)
+
+
+def test_one_parameter_set_shared_by_three_components_is_all_claimed(riser):
+    system, interfaces = riser
+    assert unclaimed_parameters(system, interfaces) == {}
+    # the paper's set names the plant's, the actuator's and the controller's values:
+    # a name is claimed when any component bound to the set has it
+    origins = {b.origin for c in system.components for b in c.bindings}
+    assert len(origins) == 1
+
+
+def test_a_name_no_bound_component_has_is_unclaimed(riser):
+    system, interfaces = riser
+    for comp in system.components:
+        assert comp.bindings
+    plant = system.component("plant")
+    pset = plant.bindings[0]
+    extra = type(pset.parameters[0])("no_such_value", "Real", 1.0)
+    bigger = type(pset)(pset.name, pset.parameters + (extra,), pset.origin, pset.source)
+    system = system.with_bindings({c.name: (bigger,) for c in system.components})
+    assert unclaimed_parameters(system, interfaces) == {pset.origin: ["no_such_value"]}
+
+
+def test_a_swap_must_offer_what_the_system_connects_to_that_component(riser, test_fmus):
+    system, interfaces = riser
+    for name, fmu in interfaces.items():
+        check_swap_offers(system, name, fmu)  # each offers its own connectors
+    gain = read_interface(dataclasses.replace(system.component("controller"),
+                                              source=test_fmus["gain"]))
+    with pytest.raises(UserError, match=rf"^--swap controller={test_fmus['gain']}: the FMU "
+                                        r"lacks the (in|out)put '\w+' that the system "
+                                        r"connects \(has no such variable\)$"):
+        check_swap_offers(system, "controller", gain)
+
+
+def test_a_swap_offering_a_connector_with_another_causality_says_which(test_fmus,
+                                                                        tmp_path):
+    from systems import write_loop_ssd
+    system = load_system(write_loop_ssd(tmp_path, test_fmus))
+    gain = read_interface(system.component("gain"))
+    flipped = {**gain.variables, "y": gain.variables["u"]}  # 'y' as an input
+    fake = dataclasses.replace(gain, variables=flipped)
+    with pytest.raises(UserError, match=r"lacks the output 'y' that the system connects "
+                                        r"\(has it as input\)$"):
+        check_swap_offers(system, "gain", fake)
+
+
+BOOL_FLIP = MappingTransformation("Boolean", ((True, False), (False, True)))
+ITEMS = {"off": 10, "slow": 20}
+GEARS = {"park": 0, "drive": 1}
+
+
+@pytest.mark.parametrize("transformation, families, items, message", [
+    (LinearTransformation(2.0), (FLOAT, BOOLEAN), (None, None),
+     "LinearTransformation is not valid between float and boolean connectors"),
+    (LinearTransformation(2.0), (INTEGER, FLOAT), (None, None),
+     "LinearTransformation is not valid between integer and float connectors"),
+    (MappingTransformation("Boolean", ((False, True),)), (BOOLEAN, BOOLEAN), (None, None),
+     "BooleanMappingTransformation has no entry for source value true"),
+    (MappingTransformation("Boolean", ((True, True),)), (BOOLEAN, BOOLEAN), (None, None),
+     "BooleanMappingTransformation has no entry for source value false"),
+    (MappingTransformation("Integer", ((10, 1),)), (ENUMERATION, INTEGER), (ITEMS, None),
+     "IntegerMappingTransformation has no entry for source value 20 ('slow')"),
+    (MappingTransformation("Enumeration", (("off", "park"),)), (ENUMERATION, ENUMERATION),
+     (ITEMS, None), "EnumerationMappingTransformation needs the enumeration items of both "
+     "connectors"),
+    (MappingTransformation("Enumeration", (("off", "park"), ("slow", "drive"),
+                                           ("fast", "park"))),
+     (ENUMERATION, ENUMERATION), (ITEMS, GEARS),
+     "EnumerationMappingTransformation source 'fast' is not an item of the source "
+     "enumeration"),
+    (MappingTransformation("Enumeration", (("off", "park"), ("slow", "reverse"))),
+     (ENUMERATION, ENUMERATION), (ITEMS, GEARS),
+     "EnumerationMappingTransformation target 'reverse' is not an item of the target "
+     "enumeration (park, drive)"),
+])
+def test_a_transformation_is_checked_against_its_connectors(transformation, families, items,
+                                                            message):
+    with pytest.raises(UserError) as info:
+        check(transformation, *families, *items, "connection a.x -> b.y")
+    assert str(info.value) == f"connection a.x -> b.y: {message}"
+
+
+def test_valid_transformations_pass_their_check():
+    check(LinearTransformation(2.0, 1.0), FLOAT, FLOAT, None, None, "w")
+    check(BOOL_FLIP, BOOLEAN, BOOLEAN, None, None, "w")
+    check(MappingTransformation("Integer", ((10, 1), (20, 2))), ENUMERATION, INTEGER, ITEMS,
+          None, "w")
+    check(MappingTransformation("Integer", ((5, 1),)), INTEGER, INTEGER, None, None, "w")
+    check(MappingTransformation("Enumeration", (("off", "park"), ("slow", "drive"))),
+          ENUMERATION, ENUMERATION, ITEMS, GEARS, "w")
+
+
+def test_an_unmapped_value_keeps_the_value():
+    error = UnmappedValueError(7)
+    assert error.value == 7 and str(error) == "no mapping entry for source value 7"
+
+
+def test_units_convert_by_dimensions_and_name_them_when_they_cannot():
+    km_h = Unit("km/h", (0, 1, -1, 0, 0, 0, 0, 0), 1 / 3.6)
+    m_s = Unit("m/s", (0, 1, -1, 0, 0, 0, 0, 0))
+    deg_c = Unit("degC", (0, 0, 0, 0, 1, 0, 0, 0), 1.0, 273.15)
+    ratio = Unit("1")
+    assert conversion(km_h, m_s, "w") == pytest.approx((1 / 3.6, 0.0))
+    assert conversion(m_s, m_s, "w") is None and conversion(None, m_s, "w") is None
+    with pytest.raises(UserError, match=r"^w: unit 'km/h' \(m s\^-1\) cannot be converted to "
+                                        r"'degC' \(K\)$"):
+        conversion(km_h, deg_c, "w")
+    with pytest.raises(UserError, match=r"^w: unit '1' \(dimensionless\) cannot be converted "
+                                        r"to 'm/s' \(m s\^-1\)$"):
+        conversion(ratio, m_s, "w")
+    assert resolve(None, {}, "w") is None and resolve("", {"": ratio}, "w") is None
+    assert resolve("m/s", {"m/s": m_s}, "w") is m_s
+    with pytest.raises(UserError, match=r"^w: unit 'ft' is not defined"):
+        resolve("ft", {"m/s": m_s}, "w")
