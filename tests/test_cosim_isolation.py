@@ -35,7 +35,8 @@ class ThreadWorker:
     """subprocess.Popen's stand-in for the proxy: the worker's side (isolation.answer)
     in a thread of the test's process, so that both ends of the link run where the test
     and in-process tools (coverage, mutation testing) see them. ``at_step`` "die" ends
-    the worker as a SIGSEGV would when the first step arrives, "hang" never answers it."""
+    the worker as a SIGSEGV would when the first step arrives, "exit" as exit status 0
+    would, "raise" with an exception (exit status 1); "hang" never answers it."""
     at_step = None
 
     def __init__(self, args, pass_fds, stdin):
@@ -48,8 +49,10 @@ class ThreadWorker:
 
     def recv_bytes(self):  # the worker's end of the link, as isolation.answer reads it
         data = self._conn.recv_bytes()
-        if data[:1] == b"S" and self.at_step == "die":
+        if data[:1] == b"S" and self.at_step in ("die", "exit"):
             raise EOFError
+        if data[:1] == b"S" and self.at_step == "raise":
+            raise RuntimeError("the worker's code failed")
         if data[:1] == b"S" and self.at_step == "hang":
             self._cut.wait()
             raise EOFError
@@ -171,11 +174,14 @@ def test_isolated_integers_and_booleans_are_exchanged_as_in_process(
     assert tables[1][2][0] > 2 and isinstance(tables[1][2][1], bool)
 
 
-@pytest.mark.parametrize("at_step, how", [
-    ("die", "the FMU's process died in fmi2DoStep (killed by SIGSEGV)"),
-    ("hang", "fmi2DoStep did not return within 0.5 s; its process was stopped")])
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnhandledThreadExceptionWarning")
+@pytest.mark.parametrize("at_step, how, code", [
+    ("die", "the FMU's process died in fmi2DoStep (killed by SIGSEGV)", -11),
+    ("exit", "the FMU's process died in fmi2DoStep (exit status 0)", 0),
+    ("raise", "the FMU's process died in fmi2DoStep (exit status 1)", 1),
+    ("hang", "fmi2DoStep did not return within 0.5 s; its process was stopped", -9)])
 def test_a_worker_that_dies_or_hangs_in_a_step_ends_the_run(loop, in_thread, monkeypatch,
-                                                            at_step, how):
+                                                            at_step, how, code):
     monkeypatch.setattr(ThreadWorker, "at_step", at_step)
     with pytest.raises(SimulationError) as info:
         with Simulation(load_system(loop), Settings(isolate=True, timeout=0.5)) as sim:
@@ -183,7 +189,7 @@ def test_a_worker_that_dies_or_hangs_in_a_step_ends_the_run(loop, in_thread, mon
     assert "component 'integrator' (integrator.fmu)" in str(info.value)
     assert how in str(info.value) and "t = 0 s" in str(info.value)
     assert sim.result.rows == 1  # the initial row
-    assert [w.returncode for w in in_thread][0] == (-11 if at_step == "die" else -9)
+    assert in_thread[0].returncode == code
 
 
 def test_a_worker_in_a_thread_reports_errors_as_in_process(tmp_path, test_fmus, in_thread):

@@ -42,7 +42,7 @@ from multiprocessing.connection import Connection
 from pathlib import Path
 
 import numpy as np
-from fmpy.fmi2 import FMU2Slave, fmi2Boolean, fmi2Integer, fmi2Real, fmi2ValueReference
+from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2ValueReference
 
 from .fmilog import FmiLog
 
@@ -51,9 +51,6 @@ STARTUP_TIMEOUT = 120.0  # seconds for a worker to start and load its FMU
 _ROOT = str(Path(__file__).resolve().parents[2])  # the folder that holds the ssp package
 _STEP = struct.Struct("<dd")  # t, h
 _REPLY = struct.Struct("<BBB?")  # statuses of set, step, get; messages follow
-_TYPES = {"Real": fmi2Real, "Integer": fmi2Integer, "Boolean": fmi2Boolean}
-_FAST = {"fmi2GetInteger": ("get", "Integer"), "fmi2SetInteger": ("set", "Integer"),
-         "fmi2GetBoolean": ("get", "Boolean"), "fmi2SetBoolean": ("set", "Boolean")}
 
 
 class IsolatedSlave:
@@ -108,14 +105,13 @@ class IsolatedSlave:
 
     def fmi2GetReal(self, component, vr, nvr, value):  # noqa: N802 (fmpy's name)
         """fmpy's checked fmi2GetReal: values into the ctypes buffer ``value``."""
-        status, data = self._request("raw_get", "Real", list(vr[:nvr]))
+        status, data = self._request("raw_get", list(vr[:nvr]))
         ctypes.memmove(value, data, len(data))
         _check("fmi2GetReal", status)
         return status
 
     def fmi2SetReal(self, component, vr, nvr, value):  # noqa: N802 (fmpy's name)
-        status = self._request("raw_set", "Real", list(vr[:nvr]),
-                               ctypes.string_at(value, nvr * 8))
+        status = self._request("raw_set", list(vr[:nvr]), ctypes.string_at(value, nvr * 8))
         _check("fmi2SetReal", status)
         return status
 
@@ -262,29 +258,15 @@ class _StepCalls:
             return 4
         if slave._out_vr is not vr:
             slave._register(outputs=vr)
-        return self._raw("get", "Real", vr, nvr, value)
-
-    def __getattr__(self, name: str):
-        if name not in _FAST:
-            raise AttributeError(f"an isolated FMU offers no {name} in the step loop")
-        direction, kind = _FAST[name]
-
-        def call(component, vr, nvr, value):
-            return self._raw(direction, kind, vr, nvr, value)
-        return call
-
-    def _raw(self, direction: str, kind: str, vr, nvr, value) -> int:
-        slave = self._slave
-        size = ctypes.sizeof(_TYPES[kind]) * nvr
-        try:
-            if direction == "get":
-                status, data = slave._request("raw_get", kind, list(vr[:nvr]))
-                ctypes.memmove(value, data, size)
-                return status
-            return slave._request("raw_set", kind, list(vr[:nvr]),
-                                  ctypes.string_at(value, size))
+        try:  # outputs the step did not bring (recorded only, or before the first step)
+            status, data = slave._request("raw_get", list(vr[:nvr]))
         except RuntimeError:
             return 4 if slave.dead else 3
+        ctypes.memmove(value, data, nvr * 8)
+        return status
+
+    def __getattr__(self, name: str):
+        raise AttributeError(f"an isolated FMU offers no {name} in the step loop")
 
 
 def _check(function: str, status: int) -> None:
@@ -349,15 +331,15 @@ class _Worker:
             self.out = np.zeros(self.n_out)
             self.out_ptr = self.out.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
 
-    def do_raw_get(self, kind, vrs):
-        values = (_TYPES[kind] * len(vrs))()
-        status = getattr(self.slave.dll, f"fmi2Get{kind}")(
+    def do_raw_get(self, vrs):
+        values = (fmi2Real * len(vrs))()
+        status = self.slave.dll.fmi2GetReal(
             self.slave.component, (fmi2ValueReference * len(vrs))(*vrs), len(vrs), values)
         return int(status), bytes(values)
 
-    def do_raw_set(self, kind, vrs, data):
-        values = (_TYPES[kind] * len(vrs)).from_buffer_copy(data)
-        return int(getattr(self.slave.dll, f"fmi2Set{kind}")(
+    def do_raw_set(self, vrs, data):
+        values = (fmi2Real * len(vrs)).from_buffer_copy(data)
+        return int(self.slave.dll.fmi2SetReal(
             self.slave.component, (fmi2ValueReference * len(vrs))(*vrs), len(vrs), values))
 
     def step(self, data: bytes) -> bytes:
