@@ -128,3 +128,41 @@ def test_measurements_split_the_vector_and_name_what_is_wrong():
         sensors.update(3.0, bad)
     assert str(error.value).startswith("non-finite measurement at t = 3.0: ")
     assert str(error.value).count(", ") == 1
+
+
+@pytest.mark.parametrize("numerics", ["raise", "ignore"])  # the tests' numerics; an FMU's
+def test_the_numpy_path_names_the_internal_step_where_the_state_overflowed(numerics):
+    model = RiserModel(RiserParameters(n_segments=10, kernel=0))
+    model.step([0.0, 0.0, 0.0], 0.06)
+    dt = model.dt_last
+    with np.errstate(all=numerics):
+        with pytest.raises(DivergenceError) as caught:
+            model.step([1e308, 0.0, 0.0], 0.06)
+    k = round((caught.value.time - 0.06) / dt)  # the internal step it failed in, from 1
+    assert 1 <= k <= round(0.06 / dt) and caught.value.time == 0.06 + k * dt
+    assert str(caught.value).startswith(f"riser state became non-finite at t = "
+                                        f"{caught.value.time:.6g} s (")
+    assert "overflow" in str(caught.value) or "invalid value" in str(caught.value)
+
+
+@pytest.mark.parametrize("state, message", [
+    ({"q": np.zeros((3, 4))}, "state q: shape (3, 4), expected (3, 11)"),
+    ({"v": np.full((3, 11), np.nan)}, "state v: must be finite"),
+    ({"q": np.ones((3, 11))}, "state q: the seabed node (column 0) must be 0"),
+    ({"t": float("inf")}, "state t = inf: must be finite"),
+])
+def test_a_bad_state_is_refused_by_name_and_changes_nothing(state, message):
+    model = RiserModel(RiserParameters(n_segments=10, kernel=0))
+    before = model._ws.x.copy()
+    with pytest.raises(ValueError) as caught:
+        model.set_state(**state)
+    assert str(caught.value) == message
+    assert np.array_equal(model._ws.x, before) and model.t == 0.0
+
+
+def test_a_state_given_as_integers_is_taken_as_floats():
+    model = RiserModel(RiserParameters(n_segments=10, kernel=0))
+    q = np.zeros((3, 11), dtype=int)
+    q[0, 10] = 2
+    model.set_state(q=q, t=3)
+    assert model.tip()[0] == 2.0 and model.t == 3.0 and isinstance(model.t, float)
