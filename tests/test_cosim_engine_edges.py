@@ -274,8 +274,8 @@ def test_run_to_csv_keeps_the_good_rows_of_a_failed_run(loop, test_fmus, tmp_pat
                                           ("setReal failed with status 2", 2),
                                           ("the FMU broke", 3)])
 def test_the_status_of_a_failed_typed_call(text, status):
-    from ssp.cosim.exchange import _status_of
-    assert _status_of(RuntimeError(text)) == status
+    from ssp.cosim.exchange import status_of
+    assert status_of(RuntimeError(text)) == status
 
 
 def test_the_log_decodes_what_an_fmu_sends_and_hands_it_to_its_sink():

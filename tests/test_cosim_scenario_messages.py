@@ -152,6 +152,7 @@ def test_the_nesting_limit_is_exact_and_counts_brackets_outside_strings_only(tmp
     assert not _depth_error(tmp_path, "[" * 32 + "]" * 32)  # refused later: not an object
     assert _depth_error(tmp_path, "[" * 33 + "]" * 33)
     assert not _depth_error(tmp_path, "[" + "[[]]," * 100 + "[]]")  # closing counts down
+    assert _depth_error(tmp_path, "[[[]" + "[" * 31 + "]" * 31 + "]]")  # by one: 2 + 31
     # brackets in strings do not count, an escaped quote does not end the string, and
     # an escaped backslash does not escape the quote after it
     assert not _depth_error(tmp_path, '{"description": "' + "[" * 40 + '\\"' + "{" * 40

@@ -294,9 +294,12 @@ def test_integer_mapping(typed_fmus, tmp_path):
 def test_integer_mapping_without_entry_stops_the_run(typed_fmus, tmp_path):
     ssd = write_system(tmp_path / "i3", typed_fmus, {"a": "typed", "b": "typed"},
                        [("a", "io", "b", "ii", INT_MAP)], bindings={"a": _n_binding(3)})
-    with pytest.raises(SimulationError, match=r"connection a.io -> b.ii: no mapping entry "
-                                              r"for source value 3"):
+    with pytest.raises(SimulationError) as info:  # a's first output, at initialisation
         _ours(ssd)
+    assert str(info.value) == ("connection a.io -> b.ii: no mapping entry for source value 3 "
+                               "at t = initialisation")
+    assert (info.value.component, info.value.time, info.value.last_good_time) == \
+        ("b", 0.0, None)
 
 
 @pytest.mark.parametrize("inner, table", [(MODE_TO_GEAR, {10: 2, 20: 0, 30: 1}),
@@ -341,12 +344,14 @@ def test_enumeration_mapping_checked_at_load(typed_fmus, tmp_path, drop, message
         Simulation(load_system(ssd))
 
 
+@pytest.mark.parametrize("declared", [True, False])  # in ssd:Enumerations, or the FMU's
 @pytest.mark.parametrize("source", ["mode", "gear"])
 def test_an_enumeration_connects_without_mapping_only_to_the_same_one(typed_fmus, tmp_path,
-                                                                      source):
+                                                                      source, declared):
+    enumerations = enumerations_xml(typed_fmus["typed3"]) if declared else ""
     ssd = write_system(tmp_path / source, typed_fmus, {"a": "typed3", "b": "typed3"},
                        [("a", source, "b", "gear_in"), ("b", "gear", "a", "gear_in")],
-                       stop=0.6, enumerations=enumerations_xml(typed_fmus["typed3"]))
+                       stop=0.6, enumerations=enumerations)
     if source == "mode":  # Mode (10, 20, 30) into Gear (0, 1, 2)
         with pytest.raises(UserError, match=r"connection a.mode -> b.gear_in: the "
                                             r"enumerations of the two connectors differ"):
@@ -356,6 +361,19 @@ def test_an_enumeration_connects_without_mapping_only_to_the_same_one(typed_fmus
     np.testing.assert_array_equal(rec.column("b.gear_in"), rec.column("a.gear"))
     np.testing.assert_array_equal(rec.column("a.gear_in"), rec.column("b.gear"))
     assert set(rec.column("a.gear")) == {0, 1, 2}  # the gears go round
+
+
+def test_connectors_declared_with_one_ssd_enumeration_connect_without_mapping(typed_fmus,
+                                                                              tmp_path):
+    # the .ssd declares both ends as its own enumeration "Gear": the declaration, not the
+    # FMU's own type of 'mode', says what the connector carries (SSP 1.0, ssc:Enumeration)
+    ssd = write_system(tmp_path / "g", typed_fmus, {"a": "typed3", "b": "typed3"},
+                       [("a", "mode", "b", "gear_in")], stop=0.3,
+                       enumerations=enumerations_xml(typed_fmus["typed3"]))
+    ssd.write_text(ssd.read_text().replace('<ssc:Enumeration name="Mode"/>',
+                                           '<ssc:Enumeration name="Gear"/>'))
+    with Simulation(load_system(ssd)) as sim:
+        assert sim.run().rows == 4
 
 
 def test_integer_mapping_of_an_enumeration_checked_at_load(typed_fmus, tmp_path):

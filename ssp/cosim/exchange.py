@@ -170,13 +170,13 @@ class TypedUnit:
         try:
             self.write_inputs()
         except Exception as error:
-            self.on_status(self, "setInputs", _status_of(error), t)
+            self.on_status(self, "setInputs", status_of(error), t)
 
     def do_step(self, t: float, h: float) -> None:
         try:
             terminate = self.adapter.do_step(t, h)
         except Exception as error:
-            self.on_status(self, "doStep", _status_of(error), t)
+            self.on_status(self, "doStep", status_of(error), t)
             return
         if terminate:
             raise SimulationError(
@@ -189,7 +189,7 @@ class TypedUnit:
         except SimulationError:
             raise
         except Exception as error:
-            self.on_status(self, "getOutputs", _status_of(error), t)
+            self.on_status(self, "getOutputs", status_of(error), t)
 
     # -- values -------------------------------------------------------------------
 
@@ -231,7 +231,7 @@ def _groups(variables) -> dict[str, tuple[list[int], int, list[Variable]]]:
     return groups
 
 
-def _status_of(error: Exception) -> int:
+def status_of(error: Exception) -> int:
     """The FMI status of a failed call (fmpy puts it in the message only)."""
     found = re.search(r"with status (\d)", str(error))
     return int(found.group(1)) if found else 3

@@ -56,7 +56,6 @@ from __future__ import annotations
 import ctypes
 import fnmatch
 import functools
-import re
 import shutil
 import signal
 import sys
@@ -395,7 +394,8 @@ class Simulation:
         except UserError:
             raise
         except Exception as error:  # fmpy's FMICallException, or its own Exception
-            self.units[name].status = max(self.units[name].status, _status_of(error))
+            self.units[name].status = max(self.units[name].status,
+                                          exchange.status_of(error))
             detail = (self._log.last_error(name) if self._log else None) or _one_line(error)
             head = message or f"failed in {what} at t = {t:.6g} s"
             raise SimulationError(
@@ -661,12 +661,6 @@ def _all_finite(x: np.ndarray, zeros: np.ndarray) -> bool:
 
 def _one_line(error: BaseException) -> str:
     return " ".join(str(error).split()) or type(error).__name__
-
-
-def _status_of(error: Exception) -> int:
-    """The FMI status of a failed call (fmpy puts it in the message only)."""
-    found = re.search(r"with status (\d)", str(error))
-    return int(found.group(1)) if found else 3
 
 
 def _progress(n_steps: int, wanted: bool | None):
