@@ -81,12 +81,12 @@ class Measurements:
         if not np.isfinite(meas).all():
             bad = [MEASUREMENT_NAMES[i] for i in np.flatnonzero(~np.isfinite(meas))]
             raise ValueError(f"non-finite measurement at t = {t!r}: {', '.join(bad)}")
-        pos, vel, slope, slope_rate = meas[0:3], meas[3:6], meas[6:9], meas[9:12]
         self._t_prev, t_prev = t, self._t_prev
         if not self.differentiate:
             # one copy, four views of it: the caller may reuse ``meas`` after the call
             own = meas.copy()
             return own[0:3], own[3:6], own[6:9], own[9:12]
+        pos, slope = meas[0:3], meas[6:9]
         dt = None if t_prev is None else t - t_prev
         if dt is not None and dt > 0.0:
             vel = (pos - self._pos_prev) / dt

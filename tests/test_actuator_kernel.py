@@ -57,3 +57,22 @@ def test_write_outputs_is_force_then_backlash(kernel):
     act.write_outputs(out)
     np.testing.assert_array_equal(out, np.r_[act.force, act.backlash])
     assert not np.array_equal(out[:3], out[3:])           # faults make u differ from b
+
+
+@pytest.mark.parametrize("j", [0, 1, 2])
+def test_the_compiled_step_names_a_force_that_overflows_and_a_bad_command(j):
+    from actuator.hydraulic import DIRECTIONS
+    params = ActuatorParameters(slope=(10.0, 10.0, 10.0), gap_right=0.0, gap_left=0.0,
+                                effectiveness=1.0, fault_amplitude=0.0)
+    act = Actuator(params, kernel=True)
+    act.reset(0.0)
+    command = [1.0, 1.0, 1.0]
+    command[j] = 1e308
+    with pytest.raises(ValueError) as error:
+        act.step(command, 0.1)
+    assert str(error.value) == (f"force_{DIRECTIONS[j]}: not finite (command too large for "
+                                f"the parameters?)")
+    command[j] = float("nan")
+    with pytest.raises(ValueError) as error:
+        act.step(command, 0.1)
+    assert str(error.value) == f"command_{DIRECTIONS[j]} = nan: must be finite"

@@ -166,3 +166,36 @@ def test_a_state_given_as_integers_is_taken_as_floats():
     q[0, 10] = 2
     model.set_state(q=q, t=3)
     assert model.tip()[0] == 2.0 and model.t == 3.0 and isinstance(model.t, float)
+
+
+def test_measured_rates_pass_through_without_differentiation_and_name_bad_entries():
+    from controller.interface import MEASUREMENT_NAMES
+    sensors = Measurements(differentiate=False)
+    meas = np.arange(12.0)
+    parts = sensors.update(0.0, meas)
+    meas[:] = -1.0  # the caller reuses its vector: the parts are the controller's own
+    assert [x.tolist() for x in parts] == [[0.0, 1.0, 2.0], [3.0, 4.0, 5.0],
+                                           [6.0, 7.0, 8.0], [9.0, 10.0, 11.0]]
+    bad = np.arange(12.0)
+    bad[[1, 4]] = np.inf
+    with pytest.raises(ValueError) as error:
+        sensors.update(3.0, bad)
+    assert str(error.value) == (f"non-finite measurement at t = 3.0: {MEASUREMENT_NAMES[1]}, "
+                                f"{MEASUREMENT_NAMES[4]}")
+
+
+def test_differentiated_rates_are_zero_over_no_time():
+    sensors = Measurements(differentiate=True)
+    sensors.update(1.0, np.arange(12.0))
+    _, vel, _, rate = sensors.update(1.0, np.arange(12.0) + 5.0)  # the same t again
+    assert vel.tolist() == [0.0] * 3 and rate.tolist() == [0.0] * 3
+    _, vel, _, rate = sensors.update(1.5, np.arange(12.0) + 6.0)  # from the last update
+    assert vel.tolist() == [2.0] * 3 and rate.tolist() == [2.0] * 3
+
+
+def test_a_backward_difference_over_no_time_is_zero():
+    from controller.interface import BackwardDifference
+    rate_of = BackwardDifference()
+    assert rate_of(1.0, np.array([1.0, 2.0, 3.0])).tolist() == [0.0] * 3  # the first call
+    assert rate_of(1.0, np.array([5.0, 5.0, 5.0])).tolist() == [0.0] * 3  # the same t
+    assert rate_of(1.5, np.array([6.0, 6.0, 6.0])).tolist() == [2.0] * 3
