@@ -227,6 +227,19 @@ def test_the_worker_answers_a_call_it_does_not_know_with_its_error(test_fmus, in
         proxy.instantiate()
         proxy.setupExperiment(startTime=0.0)
         proxy.enterInitializationMode()
+        vr = {v.name: v.valueReference for v in md.modelVariables}
+        assert proxy.getReal([vr["k"]]) == [2.0] and proxy.getInteger([vr["n"]]) == [3]
+        # an interrupt between a request and its answer: the next call reads past the
+        # stale answer to its own
+        wait = proxy._wait
+
+        def interrupted(call, timeout):
+            proxy._wait = wait
+            raise KeyboardInterrupt
+        proxy._wait = interrupted
+        with pytest.raises(KeyboardInterrupt):
+            proxy.getReal([vr["k"]])
+        assert proxy.getInteger([vr["n"]]) == [3] and proxy.getBoolean([vr["on"]]) == [True]
         proxy.exitInitializationMode()
         assert proxy.dll.fmi2DoStep(proxy.component, 0.0, 0.1, 1) == 0
     finally:
