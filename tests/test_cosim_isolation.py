@@ -9,6 +9,7 @@ import pickle
 import signal
 import socket
 import subprocess
+import sys
 import threading
 import types
 from multiprocessing.connection import Connection
@@ -19,7 +20,7 @@ import pytest
 from ssp.cli import main
 from ssp.cosim import Settings, Simulation, isolation, read_csv
 from ssp.description import Override, load_system
-from ssp.errors import SimulationError
+from ssp.errors import SimulationError, UserError
 from systems import build_test_fmus, write_loop_ssd
 
 pytestmark = pytest.mark.integration
@@ -40,7 +41,7 @@ class ThreadWorker:
     at_step = None
 
     def __init__(self, args, pass_fds, stdin):
-        self.args = args
+        self.args, self.pass_fds, self.stdin = args, pass_fds, stdin
         self._conn = Connection(os.dup(pass_fds[0]))  # the proxy closes its copy
         self._cut = threading.Event()
         self.returncode = None
@@ -136,8 +137,11 @@ def test_a_worker_in_a_thread_gives_the_same_rows_as_in_process(loop, in_thread)
             with Simulation(system, settings) as sim:
                 rows.append(sim.run().table())
         np.testing.assert_array_equal(rows[0], rows[1])
-    assert len(in_thread) == 4 and "from ssp.cosim.isolation import serve" in \
-        in_thread[0].args[-1]
+    assert len(in_thread) == 4
+    for worker in in_thread:  # as a worker process would be started
+        assert worker.args[:2] == [sys.executable, "-c"] and len(worker.args) == 3
+        assert f"serve({worker.pass_fds[0]})" in worker.args[2]
+        assert worker.stdin == subprocess.DEVNULL and len(worker.pass_fds) == 1
 
 
 @pytest.fixture(scope="module")
@@ -208,6 +212,28 @@ def test_a_worker_in_a_thread_reports_errors_as_in_process(tmp_path, test_fmus, 
     assert messages[0] == messages[1]
     assert "component 'gain' (flaky.fmu)" in messages[0]
     assert "state overflowed at t = 1" in messages[0]
+
+
+@pytest.mark.parametrize("call, function", [("do_raw_get", "fmi2GetReal"),
+                                            ("do_raw_set", "fmi2SetReal")])
+@pytest.mark.parametrize("status", [1, 2, 3])
+def test_an_isolated_initialisation_call_fails_above_warning_with_fmpys_text(
+        loop, in_thread, monkeypatch, call, function, status):
+    real = getattr(isolation._Worker, call)
+
+    def reporting(self, *args):
+        result = real(self, *args)
+        return (status, result[1]) if call == "do_raw_get" else status
+    monkeypatch.setattr(isolation._Worker, call, reporting)
+    settings = Settings(isolate=True, timeout=10.0)
+    if status == 1:  # a warning: fmpy's checked calls go on
+        with Simulation(load_system(loop), settings) as sim:
+            assert sim.run().rows == 21
+        return
+    with pytest.raises(UserError) as info:
+        with Simulation(load_system(loop), settings) as sim:
+            sim.run()
+    assert str(info.value).endswith(f"{function} failed with status {status}"), info.value
 
 
 def test_the_worker_answers_a_call_it_does_not_know_with_its_error(test_fmus, in_thread,
