@@ -1,4 +1,6 @@
 """Result files: folders made on the way, the streamed .partial file and its flushes."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -63,3 +65,21 @@ def test_a_discarded_stream_leaves_nothing(tmp_path):
     stream.partial.unlink()  # gone already (a user's clean-up): discard still ends quietly
     stream.discard()
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_result_file_is_written_under_a_hidden_csv_tmp_name_beside_it(tmp_path,
+                                                                        monkeypatch):
+    from ssp.cosim import files
+    renamed = []
+    replace = files.os.replace
+
+    def recording(src, dst):
+        renamed.append((src, dst))
+        replace(src, dst)
+    monkeypatch.setattr(files.os, "replace", recording)
+    target = tmp_path / "r.csv"
+    observers.write_csv(target, ["a"], np.array([0.0, 0.5]), np.array([[1.0], [2.0]]))
+    (src, dst), = renamed
+    assert dst == target and Path(src).parent == tmp_path
+    assert Path(src).name.startswith(".r.csv.") and Path(src).name.endswith(".csv.tmp")
+    assert target.read_bytes() == b"time,a\n0.0,1.0\n0.5,2.0\n"
