@@ -199,3 +199,47 @@ def test_a_backward_difference_over_no_time_is_zero():
     assert rate_of(1.0, np.array([1.0, 2.0, 3.0])).tolist() == [0.0] * 3  # the first call
     assert rate_of(1.0, np.array([5.0, 5.0, 5.0])).tolist() == [0.0] * 3  # the same t
     assert rate_of(1.5, np.array([6.0, 6.0, 6.0])).tolist() == [2.0] * 3
+
+
+@pytest.mark.parametrize("field, value, reason", [
+    ("n_segments", 2.5, "must be an integer"),
+    ("n_segments", True, "must be an integer"),
+    ("n_segments", 1, "must be an integer from 2 to {max}"),
+    ("n_segments", "{max+1}", "must be an integer from 2 to {max}"),
+    ("kernel", True, "must be 0 (numpy) or 1 (compiled)"),
+    ("kernel", 2, "must be 0 (numpy) or 1 (compiled)"),
+    ("kernel", 1.0, "must be 0 (numpy) or 1 (compiled)"),
+    ("integrator", 2, "must be 0 (explicit) or 1 (IMEX)"),
+    ("integrator", False, "must be 0 (explicit) or 1 (IMEX)"),
+    ("EA", "7e8", "must be a real number"),
+    ("EA", True, "must be a real number"),
+    ("EI", float("inf"), "must be finite"),
+    ("T", 0.0, "must be positive"),
+    ("drag_coefficient", -0.1, "must be >= 0"),
+    ("drag_relative_velocity", 1.5, "must be in [0, 1]"),
+    ("drag_relative_velocity", -0.5, "must be in [0, 1]"),
+    ("stability_safety", 0.0, "must be in (0, 1]"),
+    ("stability_safety", 1.01, "must be in (0, 1]"),
+])
+def test_each_refused_plant_parameter_is_named_with_its_value_and_reason(field, value,
+                                                                         reason):
+    top = plant.parameters.MAX_SEGMENTS
+    value = top + 1 if value == "{max+1}" else value
+    reason = reason.format(max=top)
+    with pytest.raises(plant.parameters.ParameterError) as error:
+        RiserParameters(**{field: value}).validate()
+    assert (error.value.name, error.value.value, error.value.reason) == (field, value, reason)
+    assert str(error.value) == f"parameter {field!r} = {value!r}: {reason}"
+
+
+def test_the_edges_of_the_plant_parameter_ranges_are_accepted():
+    top = plant.parameters.MAX_SEGMENTS
+    for values in ({"n_segments": 2}, {"n_segments": top}, {"stability_safety": 1.0},
+                   {"drag_relative_velocity": 0.0}, {"drag_relative_velocity": 1.0},
+                   {"drag_coefficient": 0.0}, {"kernel": 0, "integrator": 1}):
+        RiserParameters(**values).validate()
+    # the fields after the integer ones are checked too
+    with pytest.raises(plant.parameters.ParameterError, match="'water_density' = -1.0"):
+        RiserParameters(n_segments=10, water_density=-1.0).validate()
+    with pytest.raises(plant.parameters.ParameterError, match="'implicit_step' = -1.0"):
+        RiserParameters(integrator=1, implicit_step=-1.0).validate()
