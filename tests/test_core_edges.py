@@ -243,3 +243,31 @@ def test_the_edges_of_the_plant_parameter_ranges_are_accepted():
         RiserParameters(n_segments=10, water_density=-1.0).validate()
     with pytest.raises(plant.parameters.ParameterError, match="'implicit_step' = -1.0"):
         RiserParameters(integrator=1, implicit_step=-1.0).validate()
+
+
+def _largest_omega2(model):
+    """The largest eigenvalues of M^-1 K of the linear stiffness, (transverse, axial)."""
+    import scipy.linalg
+    found = []
+    for bands in model.linear_stiffness():
+        m = bands.shape[1]
+        k = np.zeros((m, m))
+        for off in range(bands.shape[0]):
+            idx = np.arange(m - off)
+            k[idx, idx + off] = k[idx + off, idx] = bands[off, :m - off]
+        found.append(scipy.linalg.eigh(k[1:, 1:], np.diag(model._mass[1:]),
+                                       eigvals_only=True).max())
+    return found
+
+
+@pytest.mark.parametrize("extra", [{}, {"EA": 1.0}, {"EA": 1.0, "EI": "T dz^2 / 4"}],
+                         ids=["axial", "tension", "tension-and-bending"])
+def test_the_explicit_step_limit_is_two_over_the_largest_frequency(extra):
+    """The Gershgorin bound of the explicit limit against the eigenvalues of the linear
+    stiffness: within 0.5 % of 2 / omega_max for 50 segments, never above it."""
+    p = RiserParameters(n_segments=50, current_load=0.0, kernel=0)
+    if extra.get("EI") == "T dz^2 / 4":  # the bending term as large as the tension term
+        extra = {**extra, "EI": p.T * (p.L / 50) ** 2 / 4}
+    model = RiserModel(RiserParameters(n_segments=50, current_load=0.0, kernel=0, **extra))
+    exact = 2.0 / np.sqrt(max(_largest_omega2(model)))
+    assert 0.995 * exact <= model._stability_limit() <= exact
