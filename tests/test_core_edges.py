@@ -271,3 +271,61 @@ def test_the_explicit_step_limit_is_two_over_the_largest_frequency(extra):
     model = RiserModel(RiserParameters(n_segments=50, current_load=0.0, kernel=0, **extra))
     exact = 2.0 / np.sqrt(max(_largest_omega2(model)))
     assert 0.995 * exact <= model._stability_limit() <= exact
+
+
+@pytest.mark.parametrize("params, name, value, reason", [
+    ({"no_such_gain": 1.0}, "no_such_gain", 1.0, "unknown controller parameter"),
+    ({"c_pi": "fast"}, "c_pi", "fast", "must be a number"),
+    ({"r_decay": -0.1}, "r_decay", -0.1, "must be non-negative"),
+    ({"slope_min_e": 2.0, "slope_max_e": 2.0}, "slope_min_e", 2.0,
+     "must be below slope_max_e = 2.0"),
+    ({"gap_left_init_f": 1.0}, "gap_left_init_f", 1.0, None),  # above its maximum
+])
+def test_each_refused_controller_parameter_is_named(params, name, value, reason):
+    from controller.parameters import ParameterError, resolve
+    with pytest.raises(ParameterError) as error:
+        resolve(params)
+    if reason is None:  # the initial value outside its box
+        values = resolve()
+        reason = (f"must lie in [gap_left_min_f, gap_left_max_f] = "
+                  f"[{values['gap_left_min_f']!r}, {values['gap_left_max_f']!r}]")
+    assert (error.value.name, error.value.value, error.value.reason) == (name, value, reason)
+
+
+def test_an_initial_estimate_may_sit_on_either_end_of_its_box():
+    from controller.parameters import resolve
+    for end in ("min", "max"):
+        values = resolve({"slope_init_d": resolve()[f"slope_{end}_d"], "r_decay": 0.0})
+        assert values["slope_init_d"] == values[f"slope_{end}_d"]
+
+
+def test_a_variant_is_made_as_named_with_the_measurements_it_asks_for():
+    from controller.afftc import AfftcController
+    from controller.backlash_inverse import NoInverse, NonsmoothInverse, SmoothInverse
+    from controller.parameters import ParameterError
+    from controller.variants import VARIANTS, make_controller
+    for name, kind in (("afftc", SmoothInverse), ("afftc_nonsmooth", NonsmoothInverse),
+                       ("afftc_no_inverse", NoInverse)):
+        made = make_controller(name)
+        assert type(made) is AfftcController and type(made.inverse) is kind
+    for name, kind in (("pd", PdController), ("none", ZeroController)):
+        for flag in (0.0, 1.0):
+            made = make_controller(name, {"differentiate": flag})
+            assert type(made) is kind and made.sensors.differentiate is bool(flag)
+    with pytest.raises(ParameterError) as error:
+        make_controller("lqr")
+    assert (error.value.name, error.value.value) == ("variant", "lqr")
+    assert error.value.reason == f"must be one of {', '.join(VARIANTS)}"
+
+
+def test_an_afftc_controller_starts_smooth_in_numpy_at_t0_zero():
+    from controller.afftc import AfftcController, AfftcGains
+    from controller.backlash_inverse import SmoothInverse
+    from controller.parameters import resolve
+    gains = AfftcGains.from_values(resolve())
+    made = AfftcController(gains)
+    assert type(made.inverse) is SmoothInverse and made.kernel_in_use == "numpy"
+    assert made.kernel_note == ""
+    with pytest.raises(ValueError) as error:
+        AfftcController(gains, inverse="exact")
+    assert str(error.value) == "unknown backlash inverse 'exact'"
