@@ -1,4 +1,5 @@
 """Result files: folders made on the way, the streamed .partial file and its flushes."""
+import os
 from pathlib import Path
 
 import numpy as np
@@ -83,3 +84,22 @@ def test_a_result_file_is_written_under_a_hidden_csv_tmp_name_beside_it(tmp_path
     assert dst == target and Path(src).parent == tmp_path
     assert Path(src).name.startswith(".r.csv.") and Path(src).name.endswith(".csv.tmp")
     assert target.read_bytes() == b"time,a\n0.0,1.0\n0.5,2.0\n"
+
+
+def test_the_umask_is_read_without_changing_it(monkeypatch):
+    from ssp.cosim import files
+    old = os.umask(0o027)
+    try:
+        def refused(mask):
+            raise AssertionError("the umask was changed")
+        with monkeypatch.context() as m:
+            m.setattr(files.os, "umask", refused)
+            assert files._umask() == 0o027  # read from /proc/self/status
+        def unreadable(*args, **kwargs):  # no /proc (another system)
+            raise OSError("no such file")
+        monkeypatch.setattr(files, "open", unreadable, raising=False)
+        assert files._umask() == 0o027  # the fallback sets it and puts it back
+        assert os.umask(0o027) == 0o027
+        assert files.default_mode() == 0o640
+    finally:
+        os.umask(old)

@@ -152,3 +152,38 @@ def test_units_convert_by_dimensions_and_name_them_when_they_cannot():
     assert resolve("m/s", {"m/s": m_s}, "w") is m_s
     with pytest.raises(UserError, match=r"^w: unit 'ft' is not defined"):
         resolve("ft", {"m/s": m_s}, "w")
+
+
+def test_an_fmus_unit_definition_is_read_with_its_base_unit():
+    from types import SimpleNamespace as Ns
+
+    from ssp.description.units import unit_from_fmpy
+    km_h = Ns(name="km/h", baseUnit=Ns(m=1, s=-1, factor=1 / 3.6, offset=0.0))
+    assert unit_from_fmpy(km_h) == Unit("km/h", (0, 1, -1, 0, 0, 0, 0, 0), 1 / 3.6, 0.0)
+    deg_c = Ns(name="degC", baseUnit=Ns(K=1, offset=273.15))  # no factor given: 1
+    assert unit_from_fmpy(deg_c) == Unit("degC", (0, 0, 0, 0, 1, 0, 0, 0), 1.0, 273.15)
+    unset = Ns(name="rpm", baseUnit=Ns(kg=None, rad=1, s=-1, factor=None, offset=None))
+    assert unit_from_fmpy(unset) == Unit("rpm", (0, 0, -1, 0, 0, 0, 0, 1), 1.0, 0.0)
+    assert unit_from_fmpy(Ns(name="-")) == Unit("-")  # no base unit
+
+
+@pytest.mark.parametrize("kind, start, shape, values", [
+    ("Real", "1.5", (), [1.5]),
+    ("Real", None, (), [0.0]),
+    ("Float64", "2", (2, 3), [0.0] * 6),  # arrays start at zero
+    ("Integer", "3", (), [3]),
+    ("Integer", "x", (), [0]),
+    ("Integer", None, (), [0]),
+    ("Boolean", "true", (), [True]),
+    ("Boolean", "1", (), [True]),
+    ("Boolean", "false", (), [False]),
+    ("Boolean", None, (), [False]),
+    ("String", "abc", (), ["abc"]),
+    ("String", None, (), [""]),
+    ("Enumeration", "2", (), [2]),
+])
+def test_a_typed_connector_starts_from_its_start_value(kind, start, shape, values):
+    from ssp.cosim.exchange import _start_values
+    from ssp.description.interface import Variable
+    found = _start_values(Variable("x", 0, kind, "input", "discrete", start, shape=shape))
+    assert found == values and [type(v) for v in found] == [type(v) for v in values]
