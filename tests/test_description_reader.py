@@ -202,3 +202,36 @@ def test_a_corrupt_archive_member_names_itself_and_leaves_nothing(tmp_path):
                                         r"for file 'SystemStructure\.ssd'$"):
         ssd.load_system(archive)
     assert set(Path(ssd.tempfile.gettempdir()).glob("riser_ssp_*")) == left
+
+
+SSV = ('<?xml version="1.0" encoding="UTF-8"?>\n<ssv:ParameterSet version="1.0" name="p" '
+       'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues">'
+       '<ssv:Parameters><ssv:Parameter name="k"><ssv:Real value="2.5"/></ssv:Parameter>'
+       '</ssv:Parameters></ssv:ParameterSet>\n')
+
+
+@pytest.mark.parametrize("text, message", [
+    (None, "{ssv}: parameter set not found"),
+    (SSV.replace("</ssv:Parameters>", "</ssv:Parameter>"), "{ssv}: malformed XML at line 2, "),
+    (SSV.replace("ssv:ParameterSet", "ssv:ParameterSets"),
+     "{ssv}: not an SSP parameter set (root element 'ParameterSets', expected "
+     "ssv:ParameterSet)"),
+    (SSV.replace(' name="k"', ""), "{ssv}: not valid against the SSP schema"),
+    (SSV.replace('value="2.5"', 'value="2.5" unit="m"'),
+     "{ssv}: parameter 'k': the unit attribute of a parameter value is not supported"),
+])
+def test_an_ssv_file_error_names_the_file(tmp_path, text, message):
+    path = tmp_path / "p.ssv"
+    if text is not None:
+        path.write_text(text)
+    with pytest.raises(UserError) as info:
+        ssd.read_ssv(path)
+    assert str(info.value).startswith(message.format(ssv=path)), info.value
+
+
+def test_an_ssv_file_is_read_with_its_path_as_origin_and_source(tmp_path):
+    path = tmp_path / "p.ssv"
+    path.write_text(SSV)
+    pset = ssd.read_ssv(path)
+    assert (pset.name, pset.origin, pset.source) == ("p", str(path), str(path))
+    assert [(q.name, q.kind, q.value) for q in pset.parameters] == [("k", "Real", 2.5)]
