@@ -76,3 +76,9 @@ def test_the_compiled_step_names_a_force_that_overflows_and_a_bad_command(j):
     with pytest.raises(ValueError) as error:
         act.step(command, 0.1)
     assert str(error.value) == f"command_{DIRECTIONS[j]} = nan: must be finite"
+
+
+@pytest.mark.parametrize("kernel", [False, True])
+def test_an_available_kernel_leaves_no_note(kernel):
+    act = Actuator(kernel=kernel)
+    assert act.kernel_note == "" and act.kernel_in_use == ("compiled" if kernel else "numpy")

@@ -33,6 +33,10 @@ def test_compiled_step_equals_numpy(variant, differentiate):
             c.step(0.06 * k, 0.06, meas)
         a, b = (np.r_[c.command, c.monitors()] for c in pair)
         np.testing.assert_allclose(b, a, rtol=1e-12, atol=0.0)
+        for name in ("command", "pi", "pi_rate", "s"):  # the attributes users read
+            assert getattr(pair[1], name).shape == (3,)
+            np.testing.assert_allclose(getattr(pair[1], name), getattr(pair[0], name),
+                                       rtol=1e-12, atol=0.0)
     for key in pair[0].state:
         np.testing.assert_allclose(pair[1].state[key], pair[0].state[key], rtol=1e-12)
 

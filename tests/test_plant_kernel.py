@@ -112,3 +112,23 @@ def test_compiled_step_checks_its_inputs():
     twin.step([1e5, 0.0, 2.0], 0.06)
     assert model.t == twin.t == 0.06
     np.testing.assert_array_equal(model.outputs(), twin.outputs())
+
+
+def test_divergence_after_a_change_of_step_is_reported_with_its_time():
+    model = RiserModel(RiserParameters(n_segments=10))
+    model.step([0.0, 0.0, 0.0], 0.06)
+    with pytest.raises(DivergenceError, match="non-finite") as caught:
+        model.step([1e308, 0.0, 0.0], 0.05)  # a new step size: a new internal step
+    dt = model.dt_last
+    k = round((caught.value.time - 0.06) / dt)
+    assert 1 <= k <= round(0.05 / dt) and caught.value.time == 0.06 + k * dt
+    assert model.t == caught.value.time
+
+
+@pytest.mark.parametrize("kernel", [0, 1])
+def test_a_force_of_the_wrong_length_is_named(kernel):
+    model = RiserModel(RiserParameters(n_segments=10, kernel=kernel))
+    with pytest.raises(ValueError) as error:
+        model.step([0.0, 0.0], 0.06)
+    assert str(error.value).startswith("force: expected 3 values (force_d, force_e, "
+                                       "force_f), ")
