@@ -1,6 +1,7 @@
 """Shared test setup: loud numerics, the built FMUs, the riser system and the test FMUs."""
 import faulthandler
 import os
+import sys
 import tempfile
 
 import numpy as np
@@ -85,10 +86,10 @@ def pytest_configure(config):
     mutant = os.environ.get("MUTANT_UNDER_TEST")
     if mutant == "stats":
         del os.environ["MUTANT_UNDER_TEST"]
-    elif mutant:
+    elif "__mutmut_" in (mutant or ""):
         # mutmut's timeout counts CPU time: a mutant that leaves a test waiting on a
         # socket would wait for ever; it is ended (and so detected) after 5 minutes
-        faulthandler.dump_traceback_later(300, exit=True)
+        faulthandler.dump_traceback_later(300, exit=True, file=sys.__stderr__)
 
 
 def pytest_unconfigure(config):
