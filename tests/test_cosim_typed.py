@@ -458,3 +458,35 @@ def test_a_typed_warning_is_reported_once_and_the_run_goes_on(typed_fmus, tmp_pa
     err = capsys.readouterr().err.splitlines()
     assert err == ["riser-cosim: warning: component 'b' (typed.fmu) returned fmi2Warning "
                    "from getOutputs at t = 0 s; further warnings of it are not reported"]
+
+
+def test_an_fmi1_fmu_unreadable_before_initialisation_gets_its_inputs_at_t0(
+        typed_fmus, tmp_path, monkeypatch):
+    """FMI 1.0 has no initialisation mode: an FMU may refuse reads before
+    fmiInitializeSlave. It then misses the exchange in initialisation mode; under Jacobi
+    the master repeats that exchange at t0 for its inputs and reads it again."""
+    from ssp.cosim import slaves
+    comps = {"t3": "typed3", "id": "identity", "t2": "typed"}
+    ssd = write_system(tmp_path / "sys", typed_fmus, comps, [c[:5] for c in MIXED], stop=0.5)
+    readable, _ = _ours(ssd)
+    get = slaves.Slave.get
+    refused = []
+
+    def refusing(self, kind, vrs, n=None):
+        if self.version == "1.0" and not self.initialized:
+            refused.append(kind)
+            raise RuntimeError("fmiGetReal failed with status 3")
+        return get(self, kind, vrs, n)
+    monkeypatch.setattr(slaves.Slave, "get", refusing)
+    late, _ = _ours(ssd)
+    assert refused  # the FMI 1.0 FMU did refuse
+    assert late.names == readable.names
+    # the late exchange set the identity FMU's inputs at t0 and read it again: its
+    # outputs at t0 are those inputs
+    for kind in ("integer", "real", "boolean"):
+        assert late.column(f"id.{kind}Out")[0] == late.column(f"id.{kind}In")[0], kind
+    # at t0 (row 0) the FMI 1.0 FMU's inputs are its sources' outputs, as in every row
+    for rec in (readable, late):
+        np.testing.assert_array_equal(rec.column("id.realIn"), 2 * rec.column("t2.ro") + 1)
+        np.testing.assert_array_equal(rec.column("id.integerIn"), rec.column("t3.c32"))
+        np.testing.assert_array_equal(rec.column("id.booleanIn"), rec.column("t3.flag"))
