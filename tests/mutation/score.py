@@ -9,6 +9,13 @@ mutants are those of tests/mutation/equivalent.txt (one per line: name, then its
 other outcome (survived, no tests, suspicious, not checked) counts against the score
 and is listed. The cores are plant, actuator, controller; the engine ssp.cosim and
 ssp.description.
+
+    ... | python tests/mutation/score.py --previous EARLIER.txt GLOB...
+
+takes the outcome of every mutant this run did not check from EARLIER.txt (lines
+"name: outcome", as ``mutmut results --all true`` prints them, saved from a complete run
+of the same source): a rerun of some mutants after tests were added (mutmut then forgets
+the others) scores with the complete run's outcomes for the rest.
 """
 from __future__ import annotations
 
@@ -30,12 +37,23 @@ def equivalents(path: Path) -> dict[str, str]:
     return found
 
 
-def main(globs: list[str]) -> int:
-    status = {}
-    for line in sys.stdin:
+def read_outcomes(lines) -> dict[str, str]:
+    found = {}
+    for line in lines:
         name, sep, state = line.strip().rpartition(": ")
         if sep:
-            status[name] = state
+            found[name] = state
+    return found
+
+
+def main(globs: list[str]) -> int:
+    status = read_outcomes(sys.stdin)
+    if globs[:1] == ["--previous"]:
+        earlier = read_outcomes(Path(globs[1]).read_text().splitlines())
+        globs = globs[2:] or ["*"]
+        for name, state in status.items():
+            if state == "not checked" and name in earlier:
+                status[name] = earlier[name]
     equivalent = equivalents(Path(__file__).with_name("equivalent.txt"))
     fresh = Path("mutants/fresh-kills.txt")
     for name in (fresh.read_text().split() if fresh.is_file() else ()):
