@@ -283,6 +283,8 @@ def test_the_log_decodes_what_an_fmu_sends_and_hands_it_to_its_sink():
     log = FmiLog(sink=sink)
     log._log(None, b"plant", 3, b"logError", b"tension \xff negative")
     log._log(None, None, 1, b"", None)  # no instance name, no text
-    assert sink == [("plant", 3, "tension \ufffd negative"), ("?", 1, "")]
+    log._log(None, b"pl\xffnt", 2, b"logError", b"bad name")
+    assert sink == [("plant", 3, "tension \ufffd negative"), ("?", 1, ""),
+                    ("pl\ufffdnt", 2, "bad name")]
     assert log.last_error("plant") == "tension \ufffd negative"
     assert log.last_warning("?") == ""

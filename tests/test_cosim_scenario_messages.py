@@ -201,3 +201,10 @@ def test_the_largest_double_as_an_integer_is_a_number_and_one_more_is_not(tmp_pa
     with pytest.raises(UserError, match=r"the number 1000000000000000000000000000000000000000"
                                         r"\.\.\. is too large"):
         read_scenario(path)
+
+
+def test_an_event_after_the_run_does_not_hide_the_events_after_it_in_the_file():
+    events = _schedule([{"time": 5.0, "variable": "eta", "value": 0.1},   # after the run
+                        {"time": 0.5, "variable": "eta", "value": 0.2}])
+    assert list(events) == [5]
+    assert [(c, v.name, x) for c, v, x in events[5]] == [("a", "eta", 0.2)]
