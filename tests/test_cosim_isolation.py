@@ -104,6 +104,20 @@ def in_thread(monkeypatch):
         assert all(w.returncode == 0 for w in started)  # each was asked to quit, and did
 
 
+def error_messages(system, flaky: str, isolation) -> list[str]:
+    """The error of a run whose ``flaky`` component raises at t = 1 s (mode 3), for each
+    of ``isolation`` (isolated or not)."""
+    messages = []
+    for isolate in isolation:
+        settings = Settings(isolate=isolate, timeout=10.0 if isolate else None,
+                            params=[Override.parse(f"{flaky}.mode=3")])
+        with pytest.raises(SimulationError) as info:
+            with Simulation(system, settings) as sim:
+                sim.run()
+        messages.append(str(info.value))
+    return messages
+
+
 def one_error(capsys, argv, code):
     status = main(argv)
     err = capsys.readouterr().err
@@ -201,17 +215,10 @@ def test_a_worker_in_a_thread_reports_errors_as_in_process(tmp_path, test_fmus, 
     # was started last, which the proxy then serves (a worker process has one FMU)
     loop = write_loop_ssd(tmp_path / "sys", test_fmus, k=None)
     system = load_system(loop).with_source("gain", test_fmus["flaky"])
-    messages = []
-    for isolate in (True, False):
-        settings = Settings(isolate=isolate, timeout=10.0 if isolate else None,
-                            params=[Override.parse("gain.mode=3")])
-        with pytest.raises(SimulationError) as info:
-            with Simulation(system, settings) as sim:
-                sim.run()
-        messages.append(str(info.value))
-    assert messages[0] == messages[1]
-    assert "component 'gain' (flaky.fmu)" in messages[0]
-    assert "state overflowed at t = 1" in messages[0]
+    isolated, in_process = error_messages(system, "gain", (True, False))
+    assert isolated == in_process
+    assert "component 'gain' (flaky.fmu)" in isolated
+    assert "state overflowed at t = 1" in isolated
 
 
 @pytest.mark.parametrize("call, function", [("do_raw_get", "fmi2GetReal"),
@@ -327,15 +334,9 @@ def test_an_isolated_nan_output_is_reported(loop, test_fmus):
 @pytest.mark.processes
 def test_isolated_fmu_errors_read_as_in_process(loop, test_fmus):
     system = load_system(loop).with_source("integrator", test_fmus["flaky"])
-    messages = []
-    for isolate in (False, True):
-        settings = Settings(isolate=isolate, params=[Override.parse("integrator.mode=3")])
-        with pytest.raises(SimulationError) as info:
-            with Simulation(system, settings) as sim:
-                sim.run()
-        messages.append(str(info.value))
-    assert messages[0] == messages[1]
-    assert "state overflowed at t = 1" in messages[1]
+    in_process, isolated = error_messages(system, "integrator", (False, True))
+    assert isolated == in_process
+    assert "state overflowed at t = 1" in isolated
 
 
 def test_timeout_needs_isolate(capsys, loop):
