@@ -16,6 +16,8 @@ from fmus.build import FMI3_FOLDER, RECIPES
 from fmus.loader import REAL_SUFFIX, RUNTIME_MEMBER
 from host_runs import STEP, STOP, TIMES, _fmpy_run, _inputs, _real_outputs
 from ssp import Settings, load_system, simulate
+from ssp.description import Override
+from ssp.errors import SimulationError
 from ssp.riser import builds
 
 pytestmark = pytest.mark.integration
@@ -148,3 +150,20 @@ def test_the_riser_system_with_fmi3_fmus_runs_in_our_master_like_fmi2(
     for column in result.names:
         np.testing.assert_array_equal(result.column(column),
                                       reference.column(fmi2_name(column)))
+
+
+@pytest.mark.parametrize("param, message", [
+    ("actuator.slope_d=-1", "component 'actuator' (actuator.fmu) rejected its parameters in "
+     "exitInitializationMode: parameter 'slope_d' = -1.0: must be positive"),
+    ("plant.EA=-5", "component 'plant' (riser_plant.fmu) rejected its parameters in "
+     "exitInitializationMode: parameter 'EA' = -5.0: must be positive")])
+def test_an_fmi3_fmus_own_error_message_names_the_failure_like_fmi2(
+        built_fmus, built_fmus_fmi3, tmp_path, param, message):
+    """The FMU's message reaches the master's log through fmi3's logMessage callback,
+    under its instance name and status, as through fmi2's logger."""
+    settings = Settings(stop=1.0, params=[Override.parse(param)])
+    for edition, fmus in (("fmi2", built_fmus), ("fmi3", built_fmus_fmi3)):
+        system = load_system(builds.write_folder(tmp_path / edition, fmus.values()))
+        with pytest.raises(SimulationError) as info:
+            simulate(system, settings)
+        assert str(info.value) == message, edition
