@@ -235,3 +235,22 @@ def test_an_ssv_file_is_read_with_its_path_as_origin_and_source(tmp_path):
     pset = ssd.read_ssv(path)
     assert (pset.name, pset.origin, pset.source) == ("p", str(path), str(path))
     assert [(q.name, q.kind, q.value) for q in pset.parameters] == [("k", "Real", 2.5)]
+
+
+def test_an_ssv_file_gives_every_kind_of_value_as_the_schema_reads_it(tmp_path):
+    values = [("r", '<ssv:Real value=" -1.5e3 "/>'), ("i", '<ssv:Integer value="+7"/>'),
+              ("t", '<ssv:Boolean value="true"/>'), ("one", '<ssv:Boolean value="1"/>'),
+              ("f", '<ssv:Boolean value="false"/>'), ("zero", '<ssv:Boolean value="0"/>'),
+              ("spaced", '<ssv:Boolean value=" true "/>'),  # xs:boolean collapses it
+              ("s", '<ssv:String value=" a b "/>'), ("empty", '<ssv:String value=""/>')]
+    parameters = "".join(f'<ssv:Parameter name="{name}">{value}</ssv:Parameter>'
+                         for name, value in values)
+    path = tmp_path / "p.ssv"
+    path.write_text(SSV.replace(
+        '<ssv:Parameter name="k"><ssv:Real value="2.5"/></ssv:Parameter>', parameters))
+    got = [(q.name, q.kind, q.value) for q in ssd.read_ssv(path).parameters]
+    assert got == [("r", "Real", -1500.0), ("i", "Integer", 7), ("t", "Boolean", True),
+                   ("one", "Boolean", True), ("f", "Boolean", False),
+                   ("zero", "Boolean", False), ("spaced", "Boolean", True),
+                   ("s", "String", " a b "), ("empty", "String", "")]
+    assert [type(v) for _, _, v in got] == [float, int] + [bool] * 5 + [str] * 2

@@ -168,10 +168,10 @@ def _number(kind: str, text: str | None, name: str, origin: str):
             return float(text)
         if kind == "Integer":
             return int(text)
-        if kind == "Boolean":
-            if text in ("true", "1"):
+        if kind == "Boolean":  # xs:boolean, its white space collapsed
+            if text.strip() in ("true", "1"):
                 return True
-            if text in ("false", "0"):
+            if text.strip() in ("false", "0"):
                 return False
             raise ValueError(text)
         if kind == "String":
