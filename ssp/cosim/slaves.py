@@ -50,8 +50,6 @@ class Slave:
         cls = raw_class or {"1.0": FMU1Slave, "2.0": FMU2Slave, "3.0": FMU3Slave}[self.version]
         self.raw = cls(guid=fmu.guid, unzipDirectory=unzipdir,
                        modelIdentifier=fmu.identifier, instanceName=name)
-        self._getters = {}
-        self._setters = {}
 
     @property
     def readable_in_init(self) -> bool:

@@ -10,6 +10,12 @@ and the fast tests of their module (its own test file, else its package's room, 
 [tool.mutmut]'s test selection) run with -x in mutants/. The names whose tests fail are
 added to mutants/fresh-kills.txt (one a line), which tests/mutation/score.py counts as
 detected.
+
+The surviving mutants of the code that runs in processes the tests start (the isolated
+FMUs' workers, the command line under signals) are rechecked the same way under the fast
+tests marked ``processes`` of their own test file (PROCESS_TESTS): the mutation run leaves
+those tests out (mutmut would start them for every mutant of the master), but they are
+fast tests, and with MUTANT_UNDER_TEST set the processes they start run the mutant too.
 """
 from __future__ import annotations
 
@@ -24,6 +30,25 @@ ROOMS = {"plant": ("test_plant_", "test_core_edges"),
          "actuator": ("test_actuator_",),
          "controller": ("test_controller_", "test_core_edges"),
          "ssp": ("test_cosim_", "test_description_", "test_cli_")}
+
+
+TIMEOUT = 150  # seconds; each recheck takes under 60 with the original code
+
+# the code run in processes the tests start -> the test file of its `processes` tests
+PROCESS_TESTS = {
+    "ssp.cosim.isolation.": "tests/test_cosim_isolation.py",
+    "ssp.cosim.master.xǁSimulationǁ_isolated_": "tests/test_cosim_isolation.py",
+    "ssp.cosim.master.x__release_": "tests/test_cosim_isolation.py",
+    "ssp.cosim.master.xǁSimulationǁclose_": "tests/test_cosim_isolation.py",
+    "ssp.cosim.master.x_run_to_csv_": "tests/test_cli_signals.py",
+    "ssp.cosim.master.xǁ_Interruptsǁ": "tests/test_cli_signals.py",
+}
+
+
+def process_tests(name: str) -> str | None:
+    """The test file whose ``processes`` tests run the code of mutant ``name``, if any."""
+    return next((path for prefix, path in PROCESS_TESTS.items() if name.startswith(prefix)),
+                None)
 
 
 def room_tests(name: str, selection: list[str]) -> list[str]:
@@ -61,14 +86,21 @@ def main(names: list[str]) -> int:
     config = tomllib.loads(Path("pyproject.toml").read_text())["tool"]["mutmut"]
     args = config["pytest_add_cli_args"]
     selection = config["pytest_add_cli_args_test_selection"]
+    marker = args.index("-m") + 1
+    in_processes = [*args[:marker], "processes and not slow", *args[marker + 1:]]
+    runs = [(n, args, room_tests(n, selection)) for n in names if at_import(n)]
+    runs += [(n, in_processes, [process_tests(n)]) for n in names if process_tests(n)]
     killed = []
-    for name in [n for n in names if at_import(n)]:
+    for name, options, tests in runs:
         env = {**os.environ, "MUTANT_UNDER_TEST": name}
-        run = subprocess.run([sys.executable, "-m", "pytest", "-x", *args,
-                              *room_tests(name, selection)],
-                             cwd="mutants", env=env, capture_output=True, text=True)
-        verdict = "killed" if run.returncode not in (0, 5) else "survived"
-        print(f"    fresh process: {verdict}: {name}", flush=True)
+        try:
+            run = subprocess.run([sys.executable, "-m", "pytest", "-x", *options, *tests],
+                                 cwd="mutants", env=env, capture_output=True, text=True,
+                                 timeout=TIMEOUT)
+            verdict = "killed" if run.returncode not in (0, 5) else "survived"
+        except subprocess.TimeoutExpired:  # the mutant hangs them: detected, as by mutmut
+            verdict = "killed"
+        print(f"    fresh process ({' '.join(tests)}): {verdict}: {name}", flush=True)
         if verdict == "killed":
             killed.append(name)
     with open("mutants/fresh-kills.txt", "a") as out:  # xargs may call in several batches
