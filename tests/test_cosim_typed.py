@@ -490,3 +490,34 @@ def test_an_fmi1_fmu_unreadable_before_initialisation_gets_its_inputs_at_t0(
         np.testing.assert_array_equal(rec.column("id.realIn"), 2 * rec.column("t2.ro") + 1)
         np.testing.assert_array_equal(rec.column("id.integerIn"), rec.column("t3.c32"))
         np.testing.assert_array_equal(rec.column("id.booleanIn"), rec.column("t3.flag"))
+
+
+def test_an_integer_mapping_without_entry_after_initialisation_names_its_time(typed_fmus,
+                                                                              tmp_path):
+    """a.io = a.ii + 1 and b.io = b.ii + 1 around the loop: a.io = 1 maps to 5 in
+    initialisation, b.io = 6 reaches a, and a.io = 7, which the mapping does not hold,
+    is exchanged for the first step, from t = 0 (not "initialisation")."""
+    mapping = INT_MAP.replace('source="2" target="7"', 'source="6" target="6"')
+    ssd = write_system(tmp_path / "mid", typed_fmus, {"a": "typed", "b": "typed"},
+                       [("a", "io", "b", "ii", mapping), ("b", "io", "a", "ii")])
+    with pytest.raises(SimulationError) as info:
+        _ours(ssd, algorithm="gauss-seidel")
+    error = info.value
+    assert str(error) == ("connection a.io -> b.ii: no mapping entry for source value 7 "
+                          "at t = 0 s")
+    assert (error.component, error.time, error.last_good_time) == ("b", 0.0, 0.0)
+
+
+@pytest.mark.parametrize("i64, value", [(1073741824, 2147483648), (-1073741825, -2147483650)])
+def test_a_value_outside_the_inputs_type_stops_the_run(typed_fmus, tmp_path, i64, value):
+    """typed3's Int64 output c64 = 2 i64 into an Int32 input."""
+    binding = _n_binding(i64).replace('name="n"', 'name="i64"')
+    ssd = write_system(tmp_path / "range", typed_fmus, {"a": "typed3", "b": "typed3"},
+                       [("a", "c64", "b", "i32")], bindings={"a": binding})
+    with pytest.raises(SimulationError) as info:
+        _ours(ssd)
+    error = info.value
+    assert str(error) == (f"connection a.c64 -> b.i32: the value {value} is outside the "
+                          "range of the input's type Int32 at t = initialisation")
+    assert (error.component, error.time, error.last_good_time) == ("b", 0.0, None)
+
