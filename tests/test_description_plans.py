@@ -187,3 +187,67 @@ def test_a_typed_connector_starts_from_its_start_value(kind, start, shape, value
     from ssp.description.interface import Variable
     found = _start_values(Variable("x", 0, kind, "input", "discrete", start, shape=shape))
     assert found == values and [type(v) for v in found] == [type(v) for v in values]
+
+
+# -- coerce: a value as the FMU variable needs it ---------------------------------------
+
+def _var(kind, causality="parameter", variability="tunable", shape=()):
+    from ssp.description.interface import Variable
+    return Variable("v", 1, kind, causality, variability, None, shape=shape)
+
+
+@pytest.mark.parametrize("kind, value, expected", [
+    ("Int64", "9007199254740993", 9007199254740993),  # not through a double
+    ("Integer", "1E3", 1000), ("Integer", "2.0e1", 20), ("Int8", -128, -128),
+    ("UInt8", "255", 255), ("Enumeration", 3.0, 3),
+    ("Real", "1e-3", 0.001), ("Float64", 2, 2.0), ("String", 7, "7"), ("String", "a b", "a b"),
+    ("Boolean", " TRUE ", True), ("Boolean", "1", True), ("Boolean", "False", False),
+    ("Boolean", "0", False), ("Boolean", 0, False), ("Boolean", 2, True)])
+def test_coerce_gives_the_value_the_variable_needs(kind, value, expected):
+    from ssp.description.plans import coerce
+    got = coerce(value, _var(kind), "--param c.v")
+    assert got == expected and type(got) is type(expected)
+
+
+@pytest.mark.parametrize("kind, value, message", [
+    ("Integer", "abc", "'abc' is not an integer"),
+    ("Integer", "1.5", "'1.5' is not an integer"),
+    ("Int8", "128", "'128' is outside the 8-bit Int8 range (-128 to 127)"),
+    ("Int8", -129, "-129 is outside the 8-bit Int8 range (-128 to 127)"),
+    ("UInt64", -1, "-1 is outside the 64-bit UInt64 range (0 to 18446744073709551615)"),
+    ("Real", "x", "'x' is not a number"),
+    ("Real", 10 ** 400, f"{10 ** 400!r} is too large for a Real (a double)"),
+    ("Real", "nan", "nan is not a finite number"),
+    ("Float64", "-inf", "-inf is not a finite number"),
+    ("Boolean", "yes", "'yes' is not a boolean (true/false/1/0)"),
+    ("Binary", "00", "variables of type Binary cannot be set")])
+def test_coerce_refuses_a_value_the_variable_cannot_take(kind, value, message):
+    from ssp.description.plans import coerce
+    with pytest.raises(UserError) as info:
+        coerce(value, _var(kind), "--param c.v")
+    assert str(info.value) == f"--param c.v: {message}"
+
+
+def test_coerce_refuses_an_array():
+    from ssp.description.plans import coerce
+    with pytest.raises(UserError) as info:
+        coerce("1", _var("Float64", shape=(3,)), "--param c.v")
+    assert str(info.value) == "--param c.v: 'v' is an array; setting arrays is not supported"
+
+
+@pytest.mark.parametrize("causality, variability, settable", [
+    ("parameter", "tunable", True), ("parameter", "fixed", True), ("input", "continuous", True),
+    ("parameter", "constant", False), ("output", "continuous", False),
+    ("local", "discrete", False), ("calculatedParameter", "fixed", False)])
+def test_only_parameters_and_inputs_that_are_not_constant_can_be_set(causality, variability,
+                                                                      settable):
+    from ssp.description.plans import settable as check
+    var = _var("Real", causality, variability)
+    if settable:
+        check(var, "--param c.v")
+        return
+    with pytest.raises(UserError) as info:
+        check(var, "--param c.v")
+    article = "an" if causality == "output" else "a"
+    assert str(info.value) == (f"--param c.v: 'v' is {article} {causality} ({variability}); "
+                               "only parameters and inputs can be set")

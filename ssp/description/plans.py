@@ -99,7 +99,8 @@ def _integer(value: object, where: str) -> int:
 
 def settable(var: Variable, where: str) -> None:
     if var.causality not in SETTABLE or var.variability == "constant":
-        raise UserError(f"{where}: '{var.name}' is an {var.causality} "
+        article = "an" if var.causality[:1] in ("o", "i") else "a"  # output, independent
+        raise UserError(f"{where}: '{var.name}' is {article} {var.causality} "
                         f"({var.variability}); only parameters and inputs can be set")
 
 
