@@ -140,3 +140,35 @@ def test_a_mapping_reference_error_names_the_binding(tmp_path, test_fmus, edit, 
 def test_an_inline_mapping_error_names_the_binding(tmp_path, test_fmus, edit, message):
     ssd, error = _mapping_error(tmp_path, test_fmus, INLINE.replace(*edit))
     assert error == f"{WHERE.format(ssd=ssd)} (inline parameter mapping): {message}", error
+
+
+@pytest.mark.parametrize("binding", [INLINE, FROM_FILE], ids=["inline", "ssm-file"])
+def test_a_mapped_parameter_set_keeps_its_order_kinds_name_and_origin(tmp_path, test_fmus,
+                                                                      binding):
+    """An unmapped parameter first, then the mapped ones; the linear map with an offset."""
+    binding = binding.replace(
+        '<ssv:Parameters>', '<ssv:Parameters><ssv:Parameter name="k0"><ssv:Real value="1.5"/>'
+        '</ssv:Parameter>').replace('factor="2" offset="0"', 'factor="2" offset="0.75"')
+    ssd = _loop(tmp_path, test_fmus, binding)
+    (tmp_path / "gain.ssm").write_text(SSM.replace('offset="0"', 'offset="0.75"'))
+    pset = load_system(ssd).component("gain").bindings[0]
+    assert [(p.name, p.kind, p.value) for p in pset.parameters] == [
+        ("k0", "Real", 1.5), ("k", "Real", 0.25), ("on", "Boolean", True),
+        ("n", "Integer", 3)]
+    assert (pset.name, pset.origin, pset.source) == (
+        "gain_values", f"{ssd} (inline parameter set 'gain_values')", None)
+
+
+def test_a_mapped_parameter_set_from_a_file_keeps_its_file_as_origin_and_source(tmp_path,
+                                                                               test_fmus):
+    values = VALUES.replace("<ssd:ParameterValues>", "").replace("</ssd:ParameterValues>", "")
+    (tmp_path / "gain.ssv").write_text(
+        '<?xml version="1.0" encoding="UTF-8"?>\n' + values.replace(
+            '<ssv:ParameterSet version="1.0"', '<ssv:ParameterSet version="1.0" xmlns:ssv='
+            '"http://ssp-standard.org/SSP1/SystemStructureParameterValues"'))
+    ssd = _loop(tmp_path, test_fmus, '<ssd:ParameterBinding source="gain.ssv">'
+                '<ssd:ParameterMapping source="gain.ssm"/></ssd:ParameterBinding>')
+    pset = load_system(ssd).component("gain").bindings[0]
+    assert [(p.name, p.value) for p in pset.parameters] == [("k", -0.5), ("on", True), ("n", 3)]
+    ssv = str(tmp_path / "gain.ssv")
+    assert (pset.name, pset.origin, pset.source) == ("gain_values", ssv, ssv)
