@@ -92,6 +92,8 @@ def _mapping_error(tmp_path, test_fmus, binding, ssm=None):
 
 
 WHERE = "{ssd}: ParameterBinding 1 of 'gain'"
+ANNOTATION = ('<ssm:Annotations><ssc:Annotation type="com.opensimulationplatform"><x/>'
+              '</ssc:Annotation></ssm:Annotations>')
 INT_MAP = ('<ssc:IntegerMappingTransformation><ssc:MapEntry source="7" target="3"/>'
            '</ssc:IntegerMappingTransformation>')
 
@@ -136,6 +138,22 @@ def test_a_mapping_reference_error_names_the_binding(tmp_path, test_fmus, edit, 
       'target="false"/></ssc:BooleanMappingTransformation>'),
      "mapping of 'count' to 'n': BooleanMappingTransformation needs a Boolean value, "
      "not Integer"),
+    ((INT_MAP, INT_MAP.replace("</ssc:Integer", '<ssc:MapEntry source="7" target="4"/>'
+                                                '</ssc:Integer')),
+     "IntegerMappingTransformation maps source value '7' twice"),
+    (('factor="2"', 'factor="x"'),
+     "not valid against the SSP schema SystemStructureParameterMapping.xsd: ERROR (line 1, "
+     "column 0): Element 'ssc:LinearTransformation', attribute 'factor': 'x' is not a "
+     "valid value of the atomic type 'xs:double'."),
+    (('</ssm:ParameterMapping>', ANNOTATION + '</ssm:ParameterMapping>'),
+     "the OSP annotation on ParameterMapping '' is not supported (only "
+     "osp:FixedStepAlgorithm on DefaultExperiment)"),
+    (('offset="0"/>', 'offset="0"/>' + ANNOTATION),
+     "the OSP annotation on MappingEntry '' is not supported (only osp:FixedStepAlgorithm "
+     "on DefaultExperiment)"),
+    (('<ssm:MappingEntry source="count"', ANNOTATION + '<ssm:MappingEntry source="count"'),
+     "not valid against the SSP schema SystemStructureParameterMapping.xsd: ERROR (line 1, "
+     "column 0): Element 'ssm:MappingEntry': This element is not expected."),
 ])
 def test_an_inline_mapping_error_names_the_binding(tmp_path, test_fmus, edit, message):
     ssd, error = _mapping_error(tmp_path, test_fmus, INLINE.replace(*edit))

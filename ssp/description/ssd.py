@@ -142,8 +142,9 @@ def _validate(data: bytes | ET.Element, schema: str, origin: str) -> None:
         validate_tree(root, schema)
     except Exception as error:  # fmpy raises a bare Exception with one line per problem
         lines = [ln for ln in str(error).splitlines()[1:] if ln.strip()] or [str(error)]
-        first = lines[0].replace("{%s}" % NS["ssd"], "ssd:").replace(
-            "{%s}" % NS["ssv"], "ssv:").replace("{%s}" % NS["ssc"], "ssc:")
+        first = lines[0]
+        for prefix in ("ssd", "ssv", "ssc", "ssm"):
+            first = first.replace("{%s}" % NS[prefix], f"{prefix}:")
         more = f" (and {len(lines) - 1} more)" if len(lines) > 1 else ""
         raise UserError(f"{origin}: not valid against the SSP schema {schema}: "
                         f"{first}{more}") from None
