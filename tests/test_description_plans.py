@@ -142,6 +142,12 @@ def test_units_convert_by_dimensions_and_name_them_when_they_cannot():
     ratio = Unit("1")
     assert conversion(km_h, m_s, "w") == pytest.approx((1 / 3.6, 0.0))
     assert conversion(m_s, m_s, "w") is None and conversion(None, m_s, "w") is None
+    assert conversion(m_s, None, "w") is None
+    kelvin = Unit("K", (0, 0, 0, 0, 1, 0, 0, 0))
+    assert conversion(kelvin, deg_c, "w") == pytest.approx((1.0, -273.15))
+    assert conversion(deg_c, kelvin, "w") == pytest.approx((1.0, 273.15))
+    # another name of the same unit: nothing to convert
+    assert conversion(m_s, Unit("meter/second", m_s.exponents), "w") is None
     with pytest.raises(UserError, match=r"^w: unit 'km/h' \(m s\^-1\) cannot be converted to "
                                         r"'degC' \(K\)$"):
         conversion(km_h, deg_c, "w")
@@ -165,6 +171,8 @@ def test_an_fmus_unit_definition_is_read_with_its_base_unit():
     unset = Ns(name="rpm", baseUnit=Ns(kg=None, rad=1, s=-1, factor=None, offset=None))
     assert unit_from_fmpy(unset) == Unit("rpm", (0, 0, -1, 0, 0, 0, 0, 1), 1.0, 0.0)
     assert unit_from_fmpy(Ns(name="-")) == Unit("-")  # no base unit
+    km = Ns(name="km", baseUnit=Ns(m=1, factor=1000.0))  # no offset given: 0
+    assert unit_from_fmpy(km) == Unit("km", (0, 1, 0, 0, 0, 0, 0, 0), 1000.0, 0.0)
 
 
 @pytest.mark.parametrize("kind, start, shape, values", [
