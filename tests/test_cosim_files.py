@@ -103,3 +103,70 @@ def test_the_umask_is_read_without_changing_it(monkeypatch):
         assert files.default_mode() == 0o640
     finally:
         os.umask(old)
+
+
+def test_ensure_folder_names_an_error_it_cannot_place(tmp_path, monkeypatch):
+    def refuse(self, *args, **kwargs):
+        raise PermissionError(13, "Permission denied")
+    monkeypatch.setattr(Path, "mkdir", refuse)
+    with pytest.raises(UserError) as info:
+        ensure_folder(tmp_path / "x")
+    assert str(info.value) == f"cannot make the folder {tmp_path}/x: Permission denied"
+
+    def exists(self, *args, **kwargs):  # nothing in the way is found: the folder named
+        raise FileExistsError(17, "File exists")
+    monkeypatch.setattr(Path, "mkdir", exists)
+    with pytest.raises(UserError) as info:
+        ensure_folder(tmp_path / "y")
+    assert str(info.value) == (f"cannot write into {tmp_path}/y: {tmp_path}/y is a file, "
+                               "not a folder")
+
+
+def test_check_writable_refuses_a_folder_for_a_file_and_a_file_for_a_folder(tmp_path):
+    from ssp.cosim.files import check_writable
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(UserError) as info:
+        check_writable(tmp_path, "--out")
+    assert str(info.value) == f"--out {tmp_path}: is a folder; give a file name"
+    with pytest.raises(UserError) as info:
+        check_writable(tmp_path / "f", "--out-dir", folder=True)
+    assert str(info.value) == f"--out-dir {tmp_path}/f: not a folder"
+    assert check_writable(tmp_path / "f", "--out") == tmp_path / "f"
+
+
+@pytest.mark.parametrize("folder, name, checked", [
+    (True, "d", "d"), (False, "d/r.csv", "d"), (True, "d/new/deeper", "d")])
+def test_check_writable_tries_to_write_where_the_target_goes(tmp_path, monkeypatch,
+                                                             folder, name, checked):
+    """An existing folder target is tried itself; a file, or a folder yet to be made, in
+    the nearest existing folder on its way."""
+    from ssp.cosim import files
+    (tmp_path / "d").mkdir()
+    tried = []
+    real = files.tempfile.TemporaryFile
+
+    def record(dir=None):  # noqa: A002 (tempfile's own name)
+        tried.append(Path(dir))
+        return real(dir=dir)
+    monkeypatch.setattr(files.tempfile, "TemporaryFile", record)
+    files.check_writable(tmp_path / name, "--out", folder=folder)
+    assert tried == [tmp_path / checked]
+
+
+def test_check_writable_names_a_folder_it_cannot_write_in_and_a_read_only_file(tmp_path,
+                                                                                monkeypatch):
+    from ssp.cosim import files
+
+    def refuse(dir=None):  # noqa: A002
+        raise PermissionError(13, "Permission denied")
+    monkeypatch.setattr(files.tempfile, "TemporaryFile", refuse)
+    with pytest.raises(UserError) as info:
+        files.check_writable(tmp_path / "r.csv", "--out")
+    assert str(info.value) == f"--out {tmp_path}/r.csv: cannot write in {tmp_path}: " \
+                              "Permission denied"
+    monkeypatch.undo()
+    (tmp_path / "r.csv").write_text("old")
+    monkeypatch.setattr(files.os, "access", lambda path, mode: False)  # as root: pretend
+    with pytest.raises(UserError) as info:
+        files.check_writable(tmp_path / "r.csv", "--out")
+    assert str(info.value) == f"--out {tmp_path}/r.csv: the file is not writable"
