@@ -111,6 +111,20 @@ def test_the_log_keeps_the_last_error_and_warning_per_instance():
     assert log.last_error("other") is None and log.last_warning("nobody") is None
 
 
+def test_the_log_keeps_the_last_20_messages_and_falls_back_to_pythonfmus_text():
+    log = FmiLog()
+    for k in range(25):
+        log._log(None, b"p", 0, b"", f"m{k}".encode())
+    assert [text for _, text in log.messages["p"]] == [f"m{k}" for k in range(5, 25)]
+    log._log(None, b"p", 5, b"", b"pending")  # fmi2Pending: not an error
+    assert log.last_error("p") is None
+    log._log(None, b"p", 4, b"", b"Fatal py exception encountered: [Error] "
+                                 b"PyObject_CallMethod RuntimeError('bad')")
+    assert log.last_error("p") == "RuntimeError('bad')"
+    log._log(None, b"p", 3, b"", b"p: doStep at t = 2 s: the FMU's own words")
+    assert log.last_error("p") == "the FMU's own words"
+
+
 def test_a_warning_names_the_fmus_own_message_once(loop, capsys):
     sim = Simulation(loop, Settings())
     sim._log = FmiLog()
