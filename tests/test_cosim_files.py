@@ -170,3 +170,18 @@ def test_check_writable_names_a_folder_it_cannot_write_in_and_a_read_only_file(t
     with pytest.raises(UserError) as info:
         files.check_writable(tmp_path / "r.csv", "--out")
     assert str(info.value) == f"--out {tmp_path}/r.csv: the file is not writable"
+
+
+def test_a_stream_closes_its_file_once_whichever_way_it_ends(tmp_path):
+    def open_files():
+        return len(os.listdir("/proc/self/fd"))
+    before = open_files()
+    finished = CsvStream(tmp_path / "a.csv", ["a"])
+    discarded = CsvStream(tmp_path / "b.csv", ["b"])
+    assert open_files() == before + 2
+    finished.finish()
+    discarded.discard()
+    assert open_files() == before
+    finished.discard()  # after finish (a clean-up that runs anyway): nothing left to close
+    discarded.discard()
+    assert open_files() == before and (tmp_path / "a.csv").is_file()
