@@ -99,6 +99,8 @@ def test_integer_parameter_at_the_edge_passes(capsys, loop, tmp_path):
 
 @pytest.mark.parametrize("text, needle", [
     ("[" * 100 + "]" * 100, "deeper than 32 levels"),
+    ("X" * 5 + "[" * 35, "deeper than 32 levels"),  # only brackets count
+    ("X" * 40, "not valid JSON: Expecting value at line 1 column 1"),
     ('{"events": [{"time": 1e400, "model": "gain", "variable": "k", "value": 1}]}',
      "too large for a double"),
     ('{"events": [{"time": 1, "model": "gain", "variable": "k", "value": 1' + "0" * 400

@@ -254,3 +254,19 @@ def test_an_ssv_file_gives_every_kind_of_value_as_the_schema_reads_it(tmp_path):
                    ("zero", "Boolean", False), ("spaced", "Boolean", True),
                    ("s", "String", " a b "), ("empty", "String", "")]
     assert [type(v) for _, _, v in got] == [float, int] + [bool] * 5 + [str] * 2
+
+
+def test_a_swapped_source_is_named_by_what_was_given_and_a_component_by_its_name(tmp_path):
+    from ssp.description.interface import read_interface
+    system = ssd.read_ssd(_write(tmp_path, loop_ssd_text(), "loop.ssd"))
+    swapped = system.with_source("gain", "elsewhere/none.fmu")
+    gain = swapped.component("gain")
+    assert (gain.source, gain.source_text) == (Path("elsewhere/none.fmu"), "elsewhere/none.fmu")
+    assert swapped.component("integrator") == system.component("integrator")
+    with pytest.raises(UserError) as info:
+        read_interface(gain)
+    assert str(info.value) == ("component 'gain': FMU not found: elsewhere/none.fmu (source "
+                               "'elsewhere/none.fmu'); run 'riser-cosim build' or fix the source")
+    with pytest.raises(KeyError) as missing:
+        system.component("nobody")
+    assert missing.value.args == ("nobody",)
