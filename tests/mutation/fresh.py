@@ -1,6 +1,7 @@
 """Recheck surviving mutants of functions that run at import, each in a fresh process.
 
     python tests/mutation/fresh.py NAME...     (from the project root, after mutmut run)
+    python tests/mutation/fresh.py --tests FILE[,FILE...] NAME...
 
 mutmut forks each mutant's test run from a process that imported the code already, so a
 mutant of a function called at module level (a table such as plant.riser's
@@ -16,6 +17,9 @@ FMUs' workers, the command line under signals) are rechecked the same way under 
 tests marked ``processes`` of their own test file (PROCESS_TESTS): the mutation run leaves
 those tests out (mutmut would start them for every mutant of the master), but they are
 fast tests, and with MUTANT_UNDER_TEST set the processes they start run the mutant too.
+
+With ``--tests`` the named mutants (survivors of a run) are rechecked under those test
+files' fast tests alone: tests written after the run, without running it again.
 """
 from __future__ import annotations
 
@@ -86,10 +90,14 @@ def main(names: list[str]) -> int:
     config = tomllib.loads(Path("pyproject.toml").read_text())["tool"]["mutmut"]
     args = config["pytest_add_cli_args"]
     selection = config["pytest_add_cli_args_test_selection"]
-    marker = args.index("-m") + 1
-    in_processes = [*args[:marker], "processes and not slow", *args[marker + 1:]]
-    runs = [(n, args, room_tests(n, selection)) for n in names if at_import(n)]
-    runs += [(n, in_processes, [process_tests(n)]) for n in names if process_tests(n)]
+    if names[:1] == ["--tests"]:  # the named mutants under these test files only
+        tests, names = names[1].split(","), names[2:]
+        runs = [(n, args, tests) for n in names]
+    else:
+        marker = args.index("-m") + 1
+        in_processes = [*args[:marker], "processes and not slow", *args[marker + 1:]]
+        runs = [(n, args, room_tests(n, selection)) for n in names if at_import(n)]
+        runs += [(n, in_processes, [process_tests(n)]) for n in names if process_tests(n)]
     killed = []
     for name, options, tests in runs:
         env = {**os.environ, "MUTANT_UNDER_TEST": name}
