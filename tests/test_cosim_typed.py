@@ -449,15 +449,27 @@ def test_an_fmu_that_asks_to_end_names_the_step(typed_fmus, tmp_path):
     assert (error.component, error.time, error.last_good_time) == ("b", 0.2, 0.2)
 
 
-def test_a_typed_warning_is_reported_once_and_the_run_goes_on(typed_fmus, tmp_path, capsys):
+@pytest.mark.parametrize("call, function, first", [
+    ("get", "getOutputs", "0"), ("do_step", "doStep", "0.1"), ("set", "setInputs", "0.1")])
+def test_a_typed_warning_is_reported_once_and_the_run_goes_on(typed_fmus, tmp_path, capsys,
+                                                              call, function, first):
     with Simulation(_typed_pair(typed_fmus, tmp_path)) as sim:
         sim.initialize()
-        sim.units["b"].adapter.get = _failing("fmi2GetInteger failed with status 1")
+        adapter = sim.units["b"].adapter
+        real, calls = getattr(adapter, call), []
+
+        def warn_from_the_second(*args):
+            calls.append(args)
+            if len(calls) >= 2:
+                raise RuntimeError("x failed with status 1")
+            return real(*args)
+        setattr(adapter, call, warn_from_the_second)
         rec = sim.run()
     assert rec.rows == 6
     err = capsys.readouterr().err.splitlines()
-    assert err == ["riser-cosim: warning: component 'b' (typed.fmu) returned fmi2Warning "
-                   "from getOutputs at t = 0 s; further warnings of it are not reported"]
+    assert err == [f"riser-cosim: warning: component 'b' (typed.fmu) returned fmi2Warning "
+                   f"from {function} at t = {first} s; further warnings of it are not "
+                   "reported"]
 
 
 def test_an_fmi1_fmu_unreadable_before_initialisation_gets_its_inputs_at_t0(
@@ -521,3 +533,20 @@ def test_a_value_outside_the_inputs_type_stops_the_run(typed_fmus, tmp_path, i64
                           "range of the input's type Int32 at t = initialisation")
     assert (error.component, error.time, error.last_good_time) == ("b", 0.0, None)
 
+
+
+def test_a_typed_output_that_overflows_is_named_with_its_time(typed_fmus, tmp_path):
+    """ro = k ri + t with k = 1e300 around the loop a -> b -> a: inf by the third step."""
+    binding = _n_binding(0).replace('name="n"><ssv:Integer value="0"/>',
+                                    'name="k"><ssv:Real value="1e300"/>')
+    ssd = write_system(tmp_path / "inf", typed_fmus, {"a": "typed", "b": "typed"},
+                       [("a", "ro", "b", "ri"), ("b", "ro", "a", "ri")],
+                       bindings={"a": binding, "b": binding})
+    with Simulation(load_system(ssd), Settings(algorithm="gauss-seidel")) as sim:
+        with pytest.raises(SimulationError) as info:
+            sim.run()
+        rows = sim.result.rows
+    error = info.value
+    assert str(error) == ("component 'a' (typed.fmu) returned the non-finite output 'ro' = "
+                          "inf at t = 0.2 s")
+    assert (error.component, error.time, error.last_good_time, rows) == ("a", 0.2, 0.1, 2)
