@@ -105,6 +105,8 @@ INT_MAP = ('<ssc:IntegerMappingTransformation><ssc:MapEntry source="7" target="3
      "{ssm}: not an SSP parameter mapping (root element 'ParameterMappings', expected "
      "ssm:ParameterMapping)"),
     (SSM.replace('target="k"', ""), "{ssm}: not valid against the SSP schema"),
+    ('<ParameterMapping version="1.0"/>', "{ssm}: not an SSP parameter mapping (root "
+     "element 'ParameterMapping', expected ssm:ParameterMapping)"),  # no namespace
     (SSM.replace('source="count"', 'source="gain_value"'),
      "{ssm}: parameter 'gain_value' is mapped twice"),
     (SSM.replace('factor="2"', 'factor="x"'), "{ssm}: not valid against the SSP schema"),

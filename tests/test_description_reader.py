@@ -217,6 +217,8 @@ SSV = ('<?xml version="1.0" encoding="UTF-8"?>\n<ssv:ParameterSet version="1.0" 
      "{ssv}: not an SSP parameter set (root element 'ParameterSets', expected "
      "ssv:ParameterSet)"),
     (SSV.replace(' name="k"', ""), "{ssv}: not valid against the SSP schema"),
+    ('<ParameterSet version="1.0" name="p"/>', "{ssv}: not an SSP parameter set (root "
+     "element 'ParameterSet', expected ssv:ParameterSet)"),  # no namespace
     (SSV.replace('value="2.5"', 'value="2.5" unit="m"'),
      "{ssv}: parameter 'k': the unit attribute of a parameter value is not supported"),
 ])
