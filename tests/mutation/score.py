@@ -15,7 +15,13 @@ ssp.description.
 takes the outcome of every mutant this run did not check from EARLIER.txt (lines
 "name: outcome", as ``mutmut results --all true`` prints them, saved from a complete run
 of the same source): a rerun of some mutants after tests were added (mutmut then forgets
-the others) scores with the complete run's outcomes for the rest.
+the others) scores with the complete run's outcomes for the rest. Several files,
+``--previous LATER.txt,EARLIER.txt``, are read newest first.
+
+    ... | python tests/mutation/score.py --outcomes [--previous ...] GLOB...
+
+prints the combined outcomes instead (one "name: outcome" line each, fresh-process kills
+included), for tests/mutation/outcomes/.
 """
 from __future__ import annotations
 
@@ -48,18 +54,24 @@ def read_outcomes(lines) -> dict[str, str]:
 
 def main(globs: list[str]) -> int:
     status = read_outcomes(sys.stdin)
+    outcomes = globs[:1] == ["--outcomes"]
+    globs = globs[1:] if outcomes else globs
     if globs[:1] == ["--previous"]:
-        earlier = read_outcomes(Path(globs[1]).read_text().splitlines())
+        for path in globs[1].split(","):  # newest first: each fills what is still open
+            earlier = read_outcomes(Path(path).read_text().splitlines())
+            for name, state in status.items():
+                if state == "not checked" and name in earlier:
+                    status[name] = earlier[name]
         globs = globs[2:] or ["*"]
-        for name, state in status.items():
-            if state == "not checked" and name in earlier:
-                status[name] = earlier[name]
     equivalent = equivalents(Path(__file__).with_name("equivalent.txt"))
     fresh = Path("mutants/fresh-kills.txt")
     for name in (fresh.read_text().split() if fresh.is_file() else ()):
         if status.get(name) == "survived":
             status[name] = "killed in a fresh process"
     wanted = [n for n in status if any(fnmatch.fnmatchcase(n, g) for g in globs)]
+    if outcomes:
+        print("".join(f"{n}: {status[n]}\n" for n in sorted(wanted)), end="")
+        return 0
     for group, patterns in GROUPS.items():
         names = [n for n in wanted if any(fnmatch.fnmatchcase(n, p) for p in patterns)]
         if not names:
