@@ -15,7 +15,7 @@ from ssp.cosim import master
 from ssp.cosim.master import _Interrupts, _one_line, _progress, check_scenario, run_to_csv
 from ssp.cosim.observers import read_csv
 from ssp.cosim.scenario import parse_scenario
-from ssp.description import ssd
+from ssp.description import Override, ssd
 from ssp.description.interface import read_interfaces
 from ssp.description.ssd import extract_ssp, load_system
 from ssp.errors import SimulationError, UserError
@@ -302,3 +302,34 @@ def test_the_log_decodes_what_an_fmu_sends_and_hands_it_to_its_sink():
                     ("pl\ufffdnt", 2, "bad name")]
     assert log.last_error("plant") == "tension \ufffd negative"
     assert log.last_warning("?") == ""
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_a_nan_output_mid_run_stops_it_at_the_step_that_made_it(loop, test_fmus, algorithm):
+    """crashy's mode 5: y is NaN after the step from 1.0 s, so the last good point is 1.0."""
+    system = loop.with_source("integrator", test_fmus["crashy"])
+    settings = Settings(algorithm=algorithm, params=[Override.parse("integrator.mode=5")])
+    with Simulation(system, settings) as sim:
+        with pytest.raises(SimulationError) as info:
+            sim.run()
+        rows = sim.result.rows
+    error = info.value
+    assert str(error) == ("component 'integrator' (crashy.fmu) returned the non-finite output "
+                          "'y' = nan at t = 1.1 s")
+    assert (error.component, error.time, error.last_good_time, error.code, rows) == \
+        ("integrator", 1.1, 1.0, 1, 11)
+
+
+def test_the_progress_bar_of_a_short_run_moves_every_step(loop, monkeypatch):
+    calls = []
+
+    class Bar:
+        def update(self, n):
+            calls.append(n)
+
+        def close(self):
+            calls.append("closed")
+
+    monkeypatch.setattr(master, "_progress", lambda n, wanted: calls.append((n, wanted)) or Bar())
+    simulate(loop, Settings(stop=1.5, step=0.1, progress=True))
+    assert calls == [(15, True)] + [1] * 15 + ["closed"]
