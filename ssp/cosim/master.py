@@ -323,6 +323,7 @@ class Simulation:
         for name, unit in self.units.items():
             fmu = unit.interface
             where = f"component '{name}' ({fmu.path})"
+            raw_class = self._isolated(fmu, name)  # refuses before anything is unzipped
             try:
                 with zipfile.ZipFile(fmu.path) as archive:  # its size, before extracting
                     check_archive_size(archive, where)
@@ -333,7 +334,7 @@ class Simulation:
                     NotImplementedError, RuntimeError) as error:
                 raise UserError(f"{where}: corrupt FMU archive: {_one_line(error)}") from None
             try:
-                slave = make_slave(fmu, unit.unzipdir, name, self._isolated(fmu, name))
+                slave = make_slave(fmu, unit.unzipdir, name, raw_class)
             except Exception as error:  # no binary for this platform, a broken library
                 raise UserError(f"{where}: cannot load the FMU's binary: "
                                 f"{_one_line(error)}") from None
