@@ -56,6 +56,7 @@ from __future__ import annotations
 import ctypes
 import fnmatch
 import functools
+import os
 import shutil
 import signal
 import sys
@@ -333,9 +334,11 @@ class Simulation:
             except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError, ValueError,
                     NotImplementedError, RuntimeError) as error:
                 raise UserError(f"{where}: corrupt FMU archive: {_one_line(error)}") from None
+            cwd = os.getcwd()
             try:
                 slave = make_slave(fmu, unit.unzipdir, name, raw_class)
             except Exception as error:  # no binary for this platform, a broken library
+                os.chdir(cwd)  # fmpy changes into the binary's folder and stays there
                 raise UserError(f"{where}: cannot load the FMU's binary: "
                                 f"{_one_line(error)}") from None
             try:
