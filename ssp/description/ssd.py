@@ -20,6 +20,7 @@ loose ``ssp/riser/riser.ssd`` runs straight from the repository.
 from __future__ import annotations
 
 import atexit
+import math
 import shutil
 import sys
 import tempfile
@@ -249,6 +250,7 @@ def _bindings(parent: ET.Element, base: Path, origin: str) -> list[ParameterSet]
             pset = _parameter_set(inline, label, None)
         if mapping is not None:
             pset = _mapped(pset, _parameter_mapping(mapping, base, where))
+        _annotations(binding, where)
         sets.append(pset)
     return sets
 
@@ -264,7 +266,7 @@ def _transformation(parent: ET.Element, origin: str):
             return LinearTransformation(float(element.get("factor", "1")),
                                         float(element.get("offset", "0")))
         kind = tag[: -len("MappingTransformation")]
-        convert = {"Boolean": lambda t: t in ("true", "1"), "Integer": int,
+        convert = {"Boolean": lambda t: t.strip() in ("true", "1"), "Integer": int,
                    "Enumeration": str}[kind]
         entries = []
         for entry in element.findall("ssc:MapEntry", NS):
@@ -356,6 +358,8 @@ def _mapped(pset: ParameterSet, entries: dict) -> ParameterSet:
 def _local_path(uri: str, base: Path, where: str) -> Path:
     parsed = urlparse(uri)
     if parsed.scheme == "file":
+        if parsed.netloc not in ("", "localhost"):  # a file on another host
+            raise UserError(f"{where}: source {uri!r}: only local files are supported")
         return Path(unquote(parsed.path))
     if parsed.scheme and len(parsed.scheme) > 1:
         raise UserError(f"{where}: source {uri!r}: only local files are supported")
@@ -495,6 +499,10 @@ def _units(root: ET.Element, origin: str) -> dict[str, Unit]:
                         float(attrs.get("factor", "1")), float(attrs.get("offset", "0")))
         except ValueError:
             raise UserError(f"{origin}: unit '{u.get('name')}': malformed BaseUnit") from None
+        if not (math.isfinite(unit.factor) and unit.factor != 0.0
+                and math.isfinite(unit.offset)):
+            raise UserError(f"{origin}: unit '{unit.name}': BaseUnit factor {unit.factor!r} "
+                            f"and offset {unit.offset!r} must be finite, the factor not 0")
         if unit.name in units:
             raise UserError(f"{origin}: unit '{unit.name}' is defined twice")
         _annotations(u, origin)
@@ -591,7 +599,7 @@ def _connections(system: ET.Element, names: list[str], origin: str) -> list[Conn
         connection = Connection(c.get("startElement", ""), c.get("startConnector"),
                                 c.get("endElement", ""), c.get("endConnector"),
                                 _transformation(c, origin),
-                                c.get("suppressUnitConversion") in ("true", "1"))
+                                (c.get("suppressUnitConversion") or "").strip() in ("true", "1"))
         _annotations(c, f"{origin}: connection {connection}")
         for element in (connection.start_element, connection.end_element):
             if element == "":
