@@ -132,6 +132,7 @@ def test_a_part_of_the_system_that_is_refused_names_the_file(tmp_path, old, new,
 @pytest.mark.parametrize("source, expected", [
     ("resources/my%20gain.fmu", "{base}/resources/my gain.fmu"),
     ("file://{base}/fmus/my%20gain.fmu", "{base}/fmus/my gain.fmu"),
+    ("file://localhost{base}/fmus/gain.fmu", "{base}/fmus/gain.fmu"),
     ("/opt/fmus/gain.fmu", "/opt/fmus/gain.fmu"),
     ("C:/fmus/gain.fmu", "{base}/C:/fmus/gain.fmu"),  # a drive letter, not a URI scheme
 ])
