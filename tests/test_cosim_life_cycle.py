@@ -21,7 +21,7 @@ from ssp.cosim.scenario import parse_scenario
 from ssp.description import Override
 from ssp.description.ssd import load_system
 from ssp.errors import SimulationError, UserError
-from systems import write_loop_ssd, write_ssd
+from systems import build_test_fmus, write_loop_ssd, write_ssd
 from test_cosim_isolation import in_thread  # noqa: F401 (a fixture)
 from typed_systems import copy_thirdparty, write_system
 
@@ -151,7 +151,7 @@ def test_a_corrupt_fmu_archive_is_named_and_leaves_nothing(tmp_path, loop, work)
 
 def test_a_binary_that_does_not_load_is_named_and_leaves_nothing(tmp_path, loop, work, life,
                                                                  monkeypatch):
-    monkeypatch.chdir(tmp_path)  # fmpy leaves the process in the library's folder
+    monkeypatch.chdir(tmp_path)
     fmu = tmp_path / "resources" / "gain.fmu"
     _rewrite(fmu, {"binaries/linux64/gain.so": b"not a shared library"})
     with pytest.raises(UserError) as info:
@@ -168,6 +168,8 @@ def test_a_binary_that_does_not_load_is_named_and_leaves_nothing(tmp_path, loop,
 
 
 def test_a_binary_that_does_not_load_leaves_the_working_directory(tmp_path, loop, monkeypatch):
+    """fmpy changes into the library's folder to load it and stays there if that fails;
+    close then removes that folder."""
     monkeypatch.chdir(tmp_path)
     _rewrite(tmp_path / "resources" / "gain.fmu",
              {"binaries/linux64/gain.so": b"not a shared library"})
@@ -179,10 +181,11 @@ def test_a_binary_that_does_not_load_leaves_the_working_directory(tmp_path, loop
 
 def _broken_script(tmp_path):
     """The loop's gain with a model script that raises as pythonfmu imports it (a
-    module name of its own: pythonfmu finds a module imported before by its name)."""
+    module name of its own: pythonfmu finds a module imported before by its name). The
+    message has a %%, which the FMU's log message, a printf format, gives as %."""
     _rewrite(tmp_path / "resources" / "gain.fmu",
              {"resources/slavemodule.txt": b"broken_gain",
-              "resources/broken_gain.py": b"raise RuntimeError('no model here')\n"})
+              "resources/broken_gain.py": b"raise RuntimeError('no model here (100%% sure)')\n"})
 
 
 def test_an_instantiate_that_fails_is_bad_input(tmp_path, loop, work, life):
@@ -192,7 +195,7 @@ def test_an_instantiate_that_fails_is_bad_input(tmp_path, loop, work, life):
             sim.run()
     assert str(info.value) == ("component 'gain' (gain.fmu) failed in instantiate at t = "
                                "0.5 s: Fatal py exception encountered: [ctor] findClass "
-                               "RuntimeError('no model here')")
+                               "RuntimeError('no model here (100% sure)')")
     error = info.value
     assert (error.code, error.component, error.time, error.last_good_time) == (
         2, "gain", 0.5, None)
@@ -221,22 +224,10 @@ def test_isolation_refuses_an_fmu_of_another_fmi_version(tmp_path, work):
     with pytest.raises(UserError) as info:
         with Simulation(system, Settings(isolate=True, workdir=str(work))) as sim:
             sim.instantiate()
-    assert str(info.value).endswith(
-        "component 'a' (identity.fmu) is FMI 1.0; --isolate runs FMI 2.0 FMUs only")
-    assert info.value.code == 2
-    assert list(work.iterdir()) == []
-
-
-def test_isolation_refuses_an_fmu_of_another_fmi_version_in_its_own_words(tmp_path):
-    fmu = copy_thirdparty("fmi1/identity.fmu", tmp_path / "identity.fmu")
-    system = load_system(write_system(tmp_path / "sys", {"identity": fmu},
-                                      {"a": "identity", "b": "identity"},
-                                      [("a", "realOut", "b", "realIn")]))
-    with pytest.raises(UserError) as info:
-        with Simulation(system, Settings(isolate=True)) as sim:
-            sim.instantiate()
     assert str(info.value) == ("component 'a' (identity.fmu) is FMI 1.0; --isolate runs "
                                "FMI 2.0 FMUs only")
+    assert info.value.code == 2
+    assert list(work.iterdir()) == []
 
 
 def test_an_unknown_algorithm_names_the_choices(loop):
@@ -421,3 +412,22 @@ def test_a_record_pattern_that_matches_nothing_is_named(loop):
     assert str(info.value) == (f"--record 'plant.*': no output or connected input of "
                                f"{loop.origin} matches it")
     assert info.value.code == 2
+
+
+@pytest.fixture(scope="module")
+def typed_fmu(tmp_path_factory):
+    return build_test_fmus(tmp_path_factory.mktemp("typed"), names=("typed",))["typed"]
+
+
+def test_outputs_of_other_types_than_real_are_recorded_exactly(tmp_path, typed_fmu):
+    """Two FMUs with Integer, Boolean and String outputs, connected by a Real only (the
+    typed exchange runs them): io = ii + n = 1, bo = not bi, ro = k ri + t + h."""
+    system = load_system(write_system(tmp_path / "sys", {"typed": typed_fmu},
+                                      {"a": "typed", "b": "typed"}, [("a", "ro", "b", "ri")],
+                                      stop=0.3))
+    rec = simulate(system, Settings(algorithm="jacobi"))
+    assert rec.names == ["a.ro", "a.io", "a.bo", "b.ri", "b.ro", "b.io", "b.bo"]
+    np.testing.assert_allclose(rec.table(), [[0.0, 1, 1, 0.0, 0.0, 1, 1],
+                                             [0.1, 1, 1, 0.1, 0.1, 1, 1],
+                                             [0.2, 1, 1, 0.2, 0.3, 1, 1],
+                                             [0.3, 1, 1, 0.3, 0.5, 1, 1]], rtol=1e-12)
