@@ -224,3 +224,12 @@ def test_a_rejected_parameter_is_bad_input(loop, test_fmus):
     assert info.value.code == 2 and info.value.last_good_time is None
     assert str(info.value).startswith("component 'integrator' (flaky.fmu) rejected its "
                                       "parameters in exitInitializationMode: ")
+
+
+def test_a_work_folder_that_does_not_exist_is_named(loop, tmp_path):
+    missing = tmp_path / "no" / "such"
+    with pytest.raises(UserError) as info:
+        simulate(loop, Settings(workdir=str(missing)))
+    assert str(info.value) == (f"cannot make a folder to unzip the FMUs into in {missing}: "
+                               "No such file or directory")
+    assert info.value.code == 2

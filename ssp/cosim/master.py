@@ -325,11 +325,10 @@ class Simulation:
             fmu = unit.interface
             where = f"component '{name}' ({fmu.path})"
             raw_class = self._isolated(fmu, name)  # refuses before anything is unzipped
+            unit.unzipdir = self._work_folder()
             try:
                 with zipfile.ZipFile(fmu.path) as archive:  # its size, before extracting
                     check_archive_size(archive, where)
-                unit.unzipdir = tempfile.mkdtemp(prefix="riser_cosim_",
-                                                 dir=self.settings.workdir)
                 extract(str(fmu.path), unzipdir=unit.unzipdir)
             except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError, ValueError,
                     NotImplementedError, RuntimeError) as error:
@@ -348,6 +347,17 @@ class Simulation:
                 raise
             unit.adapter = slave
             unit.slave = slave.raw
+
+    def _work_folder(self) -> str:
+        """A new folder to unzip one FMU into, in ``Settings.workdir`` (else the system's
+        temporary folder); a UserError naming the folder when it cannot be made."""
+        parent = self.settings.workdir
+        try:
+            return tempfile.mkdtemp(prefix="riser_cosim_", dir=parent)
+        except OSError as error:
+            raise UserError(f"cannot make a folder to unzip the FMUs into in "
+                            f"{parent or tempfile.gettempdir()}: "
+                            f"{error.strerror or _one_line(error)}") from None
 
     def _isolated(self, fmu: FmuInterface, name: str):
         """With ``Settings.isolate``: the class of an FMI 2.0 FMU's slave, a proxy of
