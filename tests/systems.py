@@ -160,3 +160,15 @@ def write_ssd(folder: Path | str, fmus: dict[str, Path], components, connections
     target = folder / name
     target.write_text(ssd_text(components, connections, **kwargs))
     return target
+
+
+def damage_binary(fmu: Path, member: str = "binaries/linux64/gain.so") -> None:
+    """Overwrite 64 bytes inside ``member`` of the archive ``fmu``: its CRC no longer
+    matches, so extracting it fails."""
+    import zipfile
+    with zipfile.ZipFile(fmu) as z:
+        info = z.getinfo(member)
+    data = bytearray(fmu.read_bytes())
+    start = info.header_offset + 30 + len(info.filename) + len(info.extra) + 1000
+    data[start:start + 64] = bytes(64)
+    fmu.write_bytes(bytes(data))

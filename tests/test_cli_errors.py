@@ -4,7 +4,7 @@ import zipfile
 import pytest
 
 from ssp.cli import main
-from systems import loop_ssd_text, write_loop_ssd
+from systems import damage_binary, loop_ssd_text, write_loop_ssd
 
 
 @pytest.fixture
@@ -214,12 +214,7 @@ def test_parameter_rejected_at_initialisation_is_bad_input(capsys, loop, test_fm
 
 def test_corrupt_fmu_names_component_and_file(capsys, loop):
     fmu = loop.parent / "resources" / "gain.fmu"
-    with zipfile.ZipFile(fmu) as z:
-        info = z.getinfo("binaries/linux64/gain.so")
-    data = bytearray(fmu.read_bytes())
-    start = info.header_offset + 30 + len(info.filename) + len(info.extra) + 1000
-    data[start:start + 64] = bytes(64)  # damage the binary: its CRC no longer matches
-    fmu.write_bytes(bytes(data))
+    damage_binary(fmu)
     out = loop.parent / "r.csv"
     line = fails(capsys, ["run", str(loop), "--no-build", "--out", str(out)],
                  "component 'gain'", "gain.fmu", code=2, out=out)

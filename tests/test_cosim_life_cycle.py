@@ -21,7 +21,8 @@ from ssp.cosim.scenario import parse_scenario
 from ssp.description import Override
 from ssp.description.ssd import load_system
 from ssp.errors import SimulationError, UserError
-from systems import build_test_fmus, write_loop_ssd, write_ssd
+from systems import build_test_fmus, damage_binary, write_loop_ssd, write_ssd
+from test_cosim_recording import _CountedReads
 from test_cosim_isolation import in_thread  # noqa: F401 (a fixture)
 from typed_systems import copy_thirdparty, write_system
 
@@ -70,24 +71,6 @@ class _Returns:
         return call
 
 
-class _CountedReads:
-    """A stand-in for a unit's library that notes how many values each fmi2GetReal of
-    the step loop asks for."""
-
-    def __init__(self, dll):
-        self._dll, self.counts = dll, []
-
-    def __getattr__(self, name):
-        real = getattr(self._dll, name)
-        if name != "fmi2GetReal":
-            return real
-
-        def get_real(component, vr, nvr, value):
-            self.counts.append(nvr)
-            return real(component, vr, nvr, value)
-        return get_real
-
-
 @pytest.fixture
 def life(monkeypatch):
     """The terminate and free calls of every slave, in order: (instance, call)."""
@@ -133,12 +116,7 @@ def test_closing_twice_is_harmless(loop, work, life):
 
 def test_a_corrupt_fmu_archive_is_named_and_leaves_nothing(tmp_path, loop, work):
     fmu = tmp_path / "resources" / "gain.fmu"
-    with zipfile.ZipFile(fmu) as z:
-        info = z.getinfo("binaries/linux64/gain.so")
-    data = bytearray(fmu.read_bytes())
-    start = info.header_offset + 30 + len(info.filename) + len(info.extra) + 1000
-    data[start:start + 64] = bytes(64)  # damage the binary: its CRC no longer matches
-    fmu.write_bytes(bytes(data))
+    damage_binary(fmu)
     with pytest.raises(UserError) as info:
         with Simulation(loop, Settings(workdir=str(work))) as sim:
             sim.instantiate()
