@@ -29,7 +29,8 @@ import fnmatch
 import sys
 from pathlib import Path
 
-DETECTED = {"killed", "timeout", "segfault", "killed in a fresh process"}
+DETECTED = {"killed", "timeout", "segfault", "killed in a fresh process",
+            "killed (targeted)", "timeout (targeted)"}  # the last two: tests/mutation/targeted.py
 GROUPS = {"cores": ("plant.*", "actuator.*", "controller.*"),
           "engine": ("ssp.cosim.*", "ssp.description.*")}
 
