@@ -7,7 +7,6 @@ import pytest
 from ssp.description import ssd
 from ssp.description.model import (Connection, Connector, DefaultExperiment,
                                    LinearTransformation, MappingTransformation, Unit)
-from ssp.description.units import conversion
 from ssp.errors import UserError
 from systems import default_experiment, loop_ssd_text
 
@@ -129,9 +128,14 @@ def test_suppress_unit_conversion_is_read_as_xs_boolean(tmp_path, value, suppres
     assert system.connections[0].suppress_unit_conversion is False
 
 
-def test_suppress_unit_conversion_with_white_space_is_true(tmp_path):
-    system = _read(tmp_path, _second(attributes=' suppressUnitConversion=" true "'))
-    assert system.connections[1].suppress_unit_conversion is True
+@pytest.mark.parametrize("value, suppressed", [(" true ", True), ("\t1\n", True),
+                                               (" false ", False)])
+def test_suppress_unit_conversion_is_read_with_white_space_as_the_schema_does(
+        tmp_path, value, suppressed):
+    """xs:boolean collapses white space: the schema accepts ' true ' (the white space
+    tolerance came with commit 7df2666, after the mutation run's tree)."""
+    text = _second(attributes=f' suppressUnitConversion="{value}"')
+    assert _read(tmp_path, text).connections[1].suppress_unit_conversion is suppressed
 
 
 @pytest.mark.parametrize("attributes, factor, offset", [
@@ -168,9 +172,11 @@ def test_a_mapping_transformation_is_read_in_file_order(tmp_path, kind, pairs, e
     assert {type(v) for pair in transformation.entries for v in pair} == {types}
 
 
-def test_a_boolean_map_entry_with_white_space_is_read_as_xs_boolean(tmp_path):
-    system = _read(tmp_path, _second(_mapping("Boolean", [(" true ", "false")])))
-    assert system.connections[1].transformation.entries == ((True, False),)
+def test_a_boolean_map_entry_is_read_with_white_space_as_the_schema_does(tmp_path):
+    """As suppressUnitConversion: an xs:boolean (since commit 7df2666)."""
+    system = _read(tmp_path, _second(_mapping("Boolean", [(" true ", "false"),
+                                                          ("0", " 1 ")])))
+    assert system.connections[1].transformation.entries == ((True, False), (False, True))
 
 
 @pytest.mark.parametrize("kind, pairs, twice", [
@@ -368,14 +374,24 @@ def test_a_unit_defined_twice_is_refused(tmp_path):
     assert message == f"{path}: unit 'cm' is defined twice"
 
 
-@pytest.mark.parametrize("source, target", [("1", "0"), ("NaN", "1"), ("INF", "1")])
-def test_a_unit_factor_that_converts_nothing_is_refused(tmp_path, source, target):
-    text = _before_experiment(
-        f'<ssd:Units><ssc:Unit name="a"><ssc:BaseUnit m="1" factor="{source}"/></ssc:Unit>'
-        f'<ssc:Unit name="b"><ssc:BaseUnit m="1" factor="{target}"/></ssc:Unit></ssd:Units>')
-    with pytest.raises(UserError):
-        units = _read(tmp_path, text).units
-        conversion(units["a"], units["b"], "a -> b")
+@pytest.mark.parametrize("attributes, factor, offset", [
+    ('factor="0"', "0.0", "0.0"),
+    ('factor="-0"', "-0.0", "0.0"),
+    ('factor="NaN"', "nan", "0.0"),
+    ('factor="INF"', "inf", "0.0"),
+    ('factor="-INF" offset="1"', "-inf", "1.0"),
+    ('factor="2" offset="NaN"', "2.0", "nan"),
+    ('factor="2" offset="-INF"', "2.0", "-inf"),
+])
+def test_a_unit_factor_or_offset_that_converts_nothing_is_refused(tmp_path, attributes,
+                                                                   factor, offset):
+    """A zero factor made units.conversion divide by zero, NaN and INF made NaN values
+    (refused since commit 7df2666, after the mutation run's tree)."""
+    message, path = _error(tmp_path, _before_experiment(
+        '<ssd:Units><ssc:Unit name="m"><ssc:BaseUnit m="1"/></ssc:Unit>'
+        f'<ssc:Unit name="b"><ssc:BaseUnit m="1" {attributes}/></ssc:Unit></ssd:Units>'))
+    assert message == (f"{path}: unit 'b': BaseUnit factor {factor} and offset {offset} "
+                       "must be finite, the factor not 0")
 
 
 def test_enumerations_are_read_by_name_with_their_items(tmp_path):

@@ -32,7 +32,7 @@ FILES = {
     "ssp.cosim.settings.": ["test_cosim_times.py", "test_cosim_settings.py"],
     "ssp.cosim.timeline.": ["test_cosim_times.py", "test_cosim_timeline.py"],
     "ssp.cosim.slaves.": ["test_cosim_slaves.py", "test_cosim_life_cycle.py",
-                          "test_cosim_typed.py"],
+                          "test_cosim_typed.py", "test_fmus_fmi3.py"],
     "ssp.cosim.": ["test_cosim_life_cycle.py", "test_cosim_master.py",
                    "test_cosim_engine_edges.py", "test_cosim_typed.py",
                    "test_cosim_recording.py", "test_cosim_order_and_initialisation.py",
