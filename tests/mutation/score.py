@@ -3,8 +3,9 @@
     python -m mutmut results --all true | python tests/mutation/score.py GLOB...
 
 score = detected / (mutants - equivalent), where detected is killed, timeout or segfault
-(a mutant that makes the tests hang or crash is caught too), or killed in a fresh
-process (mutants/fresh-kills.txt, from tests/mutation/fresh.py), and the equivalent
+(a mutant that makes the tests hang or crash is caught too), killed in a fresh process
+(mutants/fresh-kills.txt, from tests/mutation/fresh.py), or killed or timed out under
+tests/mutation/targeted.py (marked "(targeted)" in combined outcomes), and the equivalent
 mutants are those of tests/mutation/equivalent.txt (one per line: name, then its reason). Every
 other outcome (survived, no tests, suspicious, not checked) counts against the score
 and is listed. The cores are plant, actuator, controller; the engine ssp.cosim and
