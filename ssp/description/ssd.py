@@ -164,18 +164,20 @@ def _read_bytes(path: Path, what: str) -> bytes:
 
 # -- parameter sets -----------------------------------------------------------------
 
+def _xs_boolean(text: str) -> bool:
+    """An xs:boolean the schema has already accepted: true or 1, false or 0, with the
+    white space around it collapsed as the schema does."""
+    return text.strip() in ("true", "1")
+
+
 def _number(kind: str, text: str | None, name: str, origin: str):
     try:
         if kind == "Real":
             return float(text)
         if kind == "Integer":
             return int(text)
-        if kind == "Boolean":  # xs:boolean, its white space collapsed
-            if text.strip() in ("true", "1"):
-                return True
-            if text.strip() in ("false", "0"):
-                return False
-            raise ValueError(text)
+        if kind == "Boolean":
+            return _xs_boolean(text)
         if kind == "String":
             if text is None:
                 raise ValueError(text)
@@ -266,7 +268,7 @@ def _transformation(parent: ET.Element, origin: str):
             return LinearTransformation(float(element.get("factor", "1")),
                                         float(element.get("offset", "0")))
         kind = tag[: -len("MappingTransformation")]
-        convert = {"Boolean": lambda t: t.strip() in ("true", "1"), "Integer": int,
+        convert = {"Boolean": _xs_boolean, "Integer": int,
                    "Enumeration": str}[kind]
         entries = []
         for entry in element.findall("ssc:MapEntry", NS):
@@ -599,7 +601,7 @@ def _connections(system: ET.Element, names: list[str], origin: str) -> list[Conn
         connection = Connection(c.get("startElement", ""), c.get("startConnector"),
                                 c.get("endElement", ""), c.get("endConnector"),
                                 _transformation(c, origin),
-                                (c.get("suppressUnitConversion") or "").strip() in ("true", "1"))
+                                _xs_boolean(c.get("suppressUnitConversion", "false")))
         _annotations(c, f"{origin}: connection {connection}")
         for element in (connection.start_element, connection.end_element):
             if element == "":
