@@ -93,7 +93,8 @@ def main(globs: list[str]) -> int:
         for n in missed:
             if status[n] != "not checked":
                 print(f"    {status[n]}: {n}")
-    stale = sorted(set(equivalent) - set(status))
+    stale = sorted(n for n in set(equivalent) - set(status)
+                   if any(fnmatch.fnmatchcase(n, g) for g in globs))
     if stale:
         print(f"equivalent.txt names {len(stale)} mutants mutmut no longer makes: "
               + ", ".join(stale[:5]))
