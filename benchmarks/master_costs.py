@@ -7,8 +7,9 @@ the slaves' FMI calls in-process (``set_real``, ``do_step``, ``get_real`` of the
 value references, no pythonfmu binary) against their cores' step and output write.
 Per run (medians of 5): the communication points, reading the model descriptions,
 unzipping and deleting the three FMUs, and instantiating and initialising the three slave
-classes in-process. It reads the master's internals (``Simulation.units``,
-``_check_finite``) as of this tree. Wall and CPU, with the load average.
+classes in-process. It reads the execution's units (``Simulation.units``) and calls
+``Simulation.check_finite`` and ``Recorder.step_complete`` as the run does. Wall and
+CPU, with the load average.
 
     python -m benchmarks.master_costs
 """
@@ -60,13 +61,14 @@ def main() -> int:
         units = list(sim.units.values())
         y, zeros = sim.y, np.zeros(len(sim.y))
         glob = dict(sim=sim, units=units, rec=recorder, y=y, zeros=zeros)
-        lines.append(("master: _check_finite of the 3 units", per_call(
-            "for u in units: sim._check_finite(u, 1.0, 1.0)", glob)))
+        lines.append(("master: check_finite of the 3 units", per_call(
+            "for u in units: sim.check_finite(u, 1.0, 1.0)", glob)))
         lines.append(("master: one dot over the signal vector", per_call(
             "y.dot(zeros)", glob)))
         lines.append(("master: gather the inputs of the 3 units", per_call(
             "for u in units: u.y.take(u.in_src, out=u.u)", glob)))
-        lines.append(("master: recorder row copy", per_call("rec.record(5, y)", glob)))
+        lines.append(("master: recorder row copy (and rows reset)", per_call(
+            "rec.rows = 1; rec.step_complete(5, 0.3)", glob)))
         connected = {u.name: len({c.start_connector for c in sim.system.connections
                                   if c.start_element == u.name}) for u in units}
         slaves = in_process_slaves(sim)

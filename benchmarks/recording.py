@@ -1,17 +1,28 @@
 """What recording costs: the paper scenario run with every output recorded at every step
 against --interval and --record (only the connected outputs read between recorded
-points), in the same process, medians of repeats.
+points), in the same process, medians of repeats; then what writing the CSV of the
+default recording costs against the run (CPU seconds of its steps, same process), for
+the writer (repr of whole blocks) and the other ways of formatting its rows it was
+chosen from, each checked to give the former writer's text byte for byte.
 
     python -m benchmarks.recording [--repeat 5] [--interval 1.2] [--record 'plant.tip_*']
+                                   [--only recording|csv]
 """
 from __future__ import annotations
 
 import argparse
+import csv
+import io
 import os
 import statistics
+import tempfile
 import time
+from pathlib import Path
+
+import numpy as np
 
 from ssp import Settings, load_system, simulate
+from ssp.cosim.observers import CsvStream, format_rows_repr, header_line, row_line
 from ssp.riser import builds
 
 
@@ -21,19 +32,11 @@ def timed(system, settings) -> tuple[float, float]:
     return time.perf_counter() - wall, time.process_time() - cpu
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=5)
-    parser.add_argument("--interval", type=float, default=1.2)
-    parser.add_argument("--record", default="plant.tip_*")
-    args = parser.parse_args()
-    system = builds.ensure_built(load_system(builds.DEFAULT_SSD,
-                                             fallbacks=(builds.fmus_folder(),)))
+def recording(system, args) -> None:
     runs = {"every output, every step": Settings(progress=False),
             f"--interval {args.interval:g}": Settings(progress=False, interval=args.interval),
             f"--interval {args.interval:g} --record {args.record}":
                 Settings(progress=False, interval=args.interval, record=(args.record,))}
-    timed(system, Settings(progress=False, stop=6.0))  # warm up: imports, libraries
     results = {name: [] for name in runs}
     for _ in range(args.repeat):
         for name, settings in runs.items():
@@ -46,6 +49,93 @@ def main() -> None:
         wall = statistics.median(w for w, _ in values)
         cpu = statistics.median(c for _, c in values)
         print(f"{name:<44} {wall:8.3f} {cpu:8.3f} {cpu / base:10.2f}")
+
+
+# -- writing the CSV -------------------------------------------------------------------------
+
+def rows_former(names, block: np.ndarray) -> str:
+    """The former writer: one ``repr`` join per row."""
+    return header_line(names) + "".join(row_line(row[0], row[1:]) for row in block.tolist())
+
+
+def rows_csv_module(names, block: np.ndarray) -> str:
+    """The csv module over the rows as lists (it writes a float as ``repr``)."""
+    buffer = io.StringIO()
+    buffer.write(header_line(names))
+    csv.writer(buffer, lineterminator="\n").writerows(block.tolist())
+    return buffer.getvalue()
+
+
+def in_blocks(format_block):
+    def rows(names, block: np.ndarray) -> str:
+        step = CsvStream.BLOCK_ROWS
+        return header_line(names) + "".join(format_block(block[i:i + step])
+                                            for i in range(0, len(block), step))
+    return rows
+
+
+rows_repr_blocks = in_blocks(format_rows_repr)  # repr of blocks as nested lists (the writer)
+
+
+def streamed(names, block: np.ndarray, folder: Path) -> None:
+    """What a run with --out does: a CsvStream fed row by row, finished (fsync, rename)."""
+    stream = CsvStream(folder / "r.csv", names)
+    index = np.arange(1, block.shape[1])
+    for row in block:  # as a CsvWriter does: the values taken from the signal vector
+        stream.write_from(row[0], row, index)
+    stream.finish()
+
+
+def best_cpu(function, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        cpu = time.process_time()
+        function()
+        times.append(time.process_time() - cpu)
+    return min(times)
+
+
+def csv_costs(system, args) -> None:
+    settings = Settings(progress=False)
+    run_cpu = statistics.median(timed(system, settings)[1] for _ in range(args.repeat))
+    recorder = simulate(system, settings)
+    block = np.column_stack([recorder.time, recorder.table()])
+    names = recorder.names
+    expected = rows_former(names, block)
+    ways = {"rows one by one, repr joined (former)": lambda: rows_former(names, block),
+            "csv module over row lists": lambda: rows_csv_module(names, block),
+            "repr of blocks of rows (the writer)": lambda: rows_repr_blocks(names, block)}
+    for name, way in ways.items():
+        assert way() == expected, f"{name}: not the former text"
+    former = best_cpu(ways["rows one by one, repr joined (former)"], args.repeat)
+    print(f"\nwriting the CSV of the default recording: {block.shape[0]} rows x "
+          f"{block.shape[1]} columns ({len(expected) / 1e6:.1f} MB); the run: "
+          f"{run_cpu:.3f} cpu s (median of {args.repeat}); best of {args.repeat}")
+    print(f"{'formatting':<44} {'cpu s':>8} {'/ former':>9} {'/ run':>7}")
+    for name, way in ways.items():
+        cpu = best_cpu(way, args.repeat)
+        print(f"{name:<44} {cpu:8.4f} {cpu / former:9.2f} {cpu / run_cpu:7.3f}")
+    with tempfile.TemporaryDirectory() as folder:
+        cpu = best_cpu(lambda: streamed(names, block, Path(folder)), args.repeat)
+        assert (Path(folder) / "r.csv").read_text() == expected
+    print(f"{'the stream of a run (rows fed one by one)':<44} {cpu:8.4f} {cpu / former:9.2f} "
+          f"{cpu / run_cpu:7.3f}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--interval", type=float, default=1.2)
+    parser.add_argument("--record", default="plant.tip_*")
+    parser.add_argument("--only", choices=("recording", "csv"))
+    args = parser.parse_args()
+    system = builds.ensure_built(load_system(builds.DEFAULT_SSD,
+                                             fallbacks=(builds.fmus_folder(),)))
+    timed(system, Settings(progress=False, stop=6.0))  # warm up: imports, libraries
+    if args.only != "csv":
+        recording(system, args)
+    if args.only != "recording":
+        csv_costs(system, args)
 
 
 if __name__ == "__main__":

@@ -1,106 +1,176 @@
-"""Speed-up of a sweep on a two-worker Dask LocalCluster over a one-worker one.
+"""Sweeps: the parallel efficiency of two workers, and the memory of many cases.
 
-By default eight cases (effectiveness_d x gap_right_d), 30 s of simulated time each (500
-steps of 0.06 s), on the paper system. ``--goal``: the sweep of the speed goal, 100 cases
-(effectiveness_d x gap_right_d, 10 values each) of the whole paper scenario (200 s).
+Default: a 100-case sweep (effectiveness_d x gap_right_d, 10 values each) of the paper
+system, ``--stop`` seconds simulated per case, on a Dask LocalCluster of one worker and
+of ``--workers`` workers, started in this process. Each cluster runs the sweep once cold
+(the workers import the packages and load the FMUs) and then ``--repeats`` times warm;
+the best warm time counts (timings on a shared machine only get slower than the work
+needs). Prints the times, the speed-up and the parallel efficiency, time(1) / (n x
+time(n)) (goal: at least 0.85 for two workers), and checks that both clusters give the
+same metrics.
 
-Each cluster is started (timed), then the sweep runs once cold (timed: the workers import
-the packages and load the FMUs; cluster start plus this first sweep is what a user of
-``riser-cosim sweep`` waits for), then ``--repeats`` times warm; the best warm time counts
-as the sweep's cost (timings on a shared machine only get slower, never faster, than the
-work needs). Prints the times, the CPU seconds of this process, the ratio of the workers,
-the load average, and checks that both clusters give the same metrics.
+``--memory``: the peak resident memory of ``riser-cosim sweep`` on a tiny system (the
+tests' integrator/gain loop, one step of 0.06 s per case) for 1,000 and for 10,000
+random cases (``--workers 0``), each in a process of its own; prints the ratio (the
+goal: within 1.10). With ``--runner-only`` the cases run no FMU: a task gives a row of
+metrics at once, so the figures are those of the sweep's own machinery (the batch
+runner's window, the results file, sweep.md), apart from what the engine keeps per case.
 
-    python -m benchmarks.sweep [--stop 30] [--workers 2] [--repeats 3] [--goal]
+    python -m benchmarks.sweep [--stop 1.2] [--workers 2] [--repeats 2]
+    python -m benchmarks.sweep --memory [--cases 1000,10000] [--runner-only]
 """
 from __future__ import annotations
 
 import argparse
 import os
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
-from ssp.riser import builds
 from ssp.cosim import Settings
-from ssp.riser.metrics import METRIC_COLUMNS
 from ssp.description.ssd import load_system
-from ssp.riser.sweep import absolute_sources, grid_cases, local_cluster, parse_grid, run_on_client
+from ssp.riser import builds
+from ssp.riser.batch import Batch
+from ssp.riser.metrics import METRIC_COLUMNS
+from ssp.riser.sweep import absolute_sources, grid_cases, parse_grid, run_sweep
 
-GRID = ["actuator.effectiveness_d=0.25,0.5,0.75,1", "actuator.gap_right_d=2e5,3e5"]
-GOAL_GRID = ["actuator.effectiveness_d=" + ",".join(f"{0.1 * k:.1f}" for k in range(1, 11)),
-             "actuator.gap_right_d=" + ",".join(f"{v:.0f}e3" for v in range(210, 400, 20))]
+ROOT = Path(__file__).resolve().parents[1]
+GRID = ["actuator.effectiveness_d=" + ",".join(f"{0.1 * k:.1f}" for k in range(1, 11)),
+        "actuator.gap_right_d=" + ",".join(f"{v:.0f}e3" for v in range(210, 400, 20))]
 
 
 def timed_sweep(system, settings, cases, workers: int, repeats: int) -> dict:
     """Seconds of the cluster start, the cold sweep and each warm sweep, the rows of the
     last sweep, on a fresh LocalCluster."""
     started = time.perf_counter()
-    cluster, client = local_cluster(workers)
-    try:
+    with Batch(workers=workers) as local:
         out = {"start": time.perf_counter() - started}
         started = time.perf_counter()
-        rows = run_on_client(client, system, settings, cases)
+        rows = run_sweep(system, settings, cases, client=local.client)
         out["cold"] = time.perf_counter() - started
         out["warm"] = []
         for _ in range(repeats):
             started = time.perf_counter()
-            rows = run_on_client(client, system, settings, cases)
+            rows = run_sweep(system, settings, cases, client=local.client)
             out["warm"].append(time.perf_counter() - started)
         out["rows"] = rows
         return out
-    finally:
-        client.close()
-        cluster.close()
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--stop", type=float, default=None,
-                        help="simulated time per case, s (default 30; --goal: the scenario's)")
-    parser.add_argument("--workers", type=int, default=2, help="workers of the faster cluster")
-    parser.add_argument("--repeats", type=int, default=3, help="warm sweeps per cluster")
-    parser.add_argument("--goal", action="store_true",
-                        help="100 cases of the whole paper scenario (the speed goal)")
-    args = parser.parse_args()
-    stop = args.stop if args.stop is not None or args.goal else 30.0
+def efficiency(args) -> None:
     system = builds.ensure_built(load_system(builds.DEFAULT_SSD,
                                              fallbacks=(builds.fmus_folder(),)),
                                  builds.stderr_say)
     system = absolute_sources(system)
-    cases = grid_cases([parse_grid(text) for text in (GOAL_GRID if args.goal else GRID)])
-    settings = Settings(stop=stop)
+    cases = grid_cases([parse_grid(text) for text in GRID])
+    settings = Settings(stop=args.stop)
     load_start = os.getloadavg()
-    cpu0 = time.process_time()
     results = {n: timed_sweep(system, settings, cases, n, args.repeats)
                for n in (1, args.workers)}
-    cpu = time.process_time() - cpu0
     rows_one, rows_many = results[1]["rows"], results[args.workers]["rows"]
     failed = [r["error"] for r in rows_one + rows_many if r["status"] != "ok"]
     if failed:
         raise SystemExit(f"a case failed: {failed[0]}")
     same = all({m: a[m] for m in METRIC_COLUMNS} == {m: b[m] for m in METRIC_COLUMNS}
                for a, b in zip(rows_one, rows_many))
-    simulated = "the scenario's stop time" if stop is None else f"{stop:g} s"
-    print(f"{len(cases)} cases x {simulated} simulated, {os.cpu_count()} CPUs; load average "
-          f"(1, 5, 15 min) at the start " + " ".join(f"{x:.2f}" for x in load_start)
+    print(f"{len(cases)} cases x {args.stop:g} s simulated, {os.cpu_count()} CPUs; load "
+          f"average (1, 5, 15 min) at the start " + " ".join(f"{x:.2f}" for x in load_start)
           + ", at the end " + " ".join(f"{x:.2f}" for x in os.getloadavg()))
     if os.getloadavg()[0] > 0.5 * (os.cpu_count() or 1) + args.workers:
         print("note: other work is running on this machine; times are inflated and the "
-              "speed-up is understated")
-    print(f"{'workers':>7} {'start s':>8} {'cold s':>8} {'start+cold':>10} {'warm s':>8}  "
-          f"(warm runs)")
+              "efficiency is understated")
+    print(f"{'workers':>7} {'start s':>8} {'cold s':>8} {'warm s':>8}  (warm runs)")
     for n, r in results.items():
         warm = min(r["warm"]) if r["warm"] else r["cold"]
-        print(f"{n:7d} {r['start']:8.2f} {r['cold']:8.2f} {r['start'] + r['cold']:10.2f} "
-              f"{warm:8.2f}  ({', '.join(f'{t:.2f}' for t in r['warm'])})")
+        print(f"{n:7d} {r['start']:8.2f} {r['cold']:8.2f} {warm:8.2f}  "
+              f"({', '.join(f'{t:.2f}' for t in r['warm'])})")
     best = {n: min(r["warm"]) if r["warm"] else r["cold"] for n, r in results.items()}
-    print(f"speed-up of {args.workers} workers over 1 (warm): {best[1] / best[args.workers]:.2f}x "
-          f"(metrics identical: {'yes' if same else 'NO'}); CPU of this process (the "
-          f"client): {cpu:.2f} s")
-    if args.goal:
-        many = results[args.workers]
-        print(f"goal: {len(cases)} cases on {args.workers} workers in at most 30 s: "
-              f"cold start + sweep {many['start'] + many['cold']:.1f} s, warm sweep "
-              f"{best[args.workers]:.1f} s")
+    speed_up = best[1] / best[args.workers]
+    print(f"speed-up of {args.workers} workers over 1 (warm): {speed_up:.2f}x; parallel "
+          f"efficiency {speed_up / args.workers:.2f} (goal >= 0.85); metrics identical: "
+          f"{'yes' if same else 'NO'}")
+
+
+def tiny_system(folder: Path) -> Path:
+    """The tests' integrator/gain loop, its FMUs built into ``folder``."""
+    sys.path.insert(0, str(ROOT / "tests"))
+    from systems import build_test_fmus, write_loop_ssd  # the tests' own systems
+
+    fmus = build_test_fmus(folder / "fmus", ["integrator", "gain"])
+    return write_loop_ssd(folder / "system", fmus)
+
+
+def peak_rss(ssd: Path, cases: int, out: Path, runner_only: bool) -> tuple[float, float]:
+    """(peak resident memory in MB, seconds) of one sweep command of ``cases`` cases (or,
+    ``runner_only``, of :func:`runner_sweep` in a process of its own)."""
+    argv = [sys.executable, "-m", "ssp.cli", "sweep", str(ssd), "--samples", str(cases),
+            "--range", "gain.k=-1:-0.1", "--stop", "0.06", "--step", "0.06",
+            "--workers", "0", "--no-plots", "--out", str(out)]
+    if runner_only:
+        argv = [sys.executable, "-m", "benchmarks.sweep", "--run-without-fmus", str(cases),
+                "--cases", str(out)]
+    started = time.perf_counter()
+    process = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.DEVNULL,
+                               env={**os.environ, "PYTHONPATH": str(ROOT)})
+    _, status, usage = os.wait4(process.pid, 0)
+    process.returncode = os.waitstatus_to_exitcode(status)
+    if process.returncode != 0:
+        raise SystemExit(f"the sweep of {cases} cases ended with {process.returncode}")
+    return usage.ru_maxrss / 1024.0, time.perf_counter() - started
+
+
+def _metrics(case, workdir) -> dict:
+    return {name: float(case.number) for name in METRIC_COLUMNS}
+
+
+def runner_sweep(cases: int, out: Path) -> None:
+    """A sweep of ``cases`` cases whose task is a row of metrics, streamed as the sweep
+    command streams it: the batch here, the results file, sweep.md."""
+    from ssp.riser import sweep
+
+    axes = [sweep.parse_range("gain.k=-1:-0.1")]
+    all_cases = sweep.sample_cases([], axes, cases, 0)
+    results = sweep.ResultsFile(out / "sweep.csv", axes)
+    with Batch(workers=0) as here:
+        for done in here.imap(_metrics, all_cases):
+            results.add(done.task, sweep.case_row(done))
+    sweep.finish_results(results, all_cases, axes, plots=False)
+
+
+def memory(args) -> None:
+    counts = [int(text) for text in args.cases.split(",")]
+    with tempfile.TemporaryDirectory(prefix="sweep_memory_") as folder:
+        ssd = tiny_system(Path(folder))
+        figures = {n: peak_rss(ssd, n, Path(folder) / f"out{n}", args.runner_only)
+                   for n in counts}
+    for n, (mb, seconds) in figures.items():
+        print(f"{n:7d} cases: peak RSS {mb:7.1f} MB, {seconds:7.1f} s")
+    low, high = counts[0], counts[-1]
+    print(f"peak RSS of {high} cases over {low}: {figures[high][0] / figures[low][0]:.3f} "
+          f"(goal <= 1.10)")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--stop", type=float, default=1.2, help="simulated time per case, s")
+    parser.add_argument("--workers", type=int, default=2, help="workers of the faster cluster")
+    parser.add_argument("--repeats", type=int, default=2, help="warm sweeps per cluster")
+    parser.add_argument("--memory", action="store_true",
+                        help="peak memory of many short cases instead")
+    parser.add_argument("--cases", default="1000,10000",
+                        help="--memory: the case counts, comma-separated")
+    parser.add_argument("--runner-only", action="store_true",
+                        help="--memory: cases that run no FMU (the sweep's own memory)")
+    parser.add_argument("--run-without-fmus", type=int, help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.run_without_fmus:
+        runner_sweep(args.run_without_fmus, Path(args.cases))
+    elif args.memory:
+        memory(args)
+    else:
+        efficiency(args)
 
 
 if __name__ == "__main__":

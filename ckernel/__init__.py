@@ -2,12 +2,17 @@
 
 A kernel is one C file beside the numpy code it mirrors. Its shared library is named after
 a hash of the source, the compiler flags and the platform (``kernel-<hash>.so``), so a
-library never outlives its source: ``riser-cosim build`` compiles it into the package
-folder, from where it is packed into the FMU with the package; loaded from anywhere else
-(the source tree, an FMU unpacked on another platform) a missing library is compiled once
-with the system C compiler into the package folder, or the user cache when that is read
-only, and found there by every later run. Without a compiler and without the library,
-:func:`load` returns the reason and the caller keeps its numpy path.
+library never outlives its source. A library is compiled once, with the system C compiler,
+into the per-user cache (:func:`library_folder`: one folder per compiler, so that a change
+of compiler compiles afresh), never beside its source, and found there by every later run.
+``riser-cosim build`` packs the library into each FMU, flat in its resources folder beside
+the core package; the FMU's copy of this module finds it there, in any process, without a
+compiler. Without a compiler and without the library, :func:`load` returns the reason and
+the caller keeps its numpy path.
+
+The cache is ``$RISER_COSIM_CACHE`` when that is set, else the user cache folder of
+platformdirs (``~/.cache/riser-cosim`` on Linux); inside an FMU, whose Python may lack
+platformdirs, ``$XDG_CACHE_HOME/riser-cosim`` or ``~/.cache/riser-cosim``.
 
 Flags: -O3 and -ffp-contract=off (no fused multiply-add: each operation is rounded as
 numpy rounds it); no -march, so a packed library runs on any x86-64.
@@ -17,6 +22,7 @@ from __future__ import annotations
 import ctypes
 import functools
 import hashlib
+import importlib
 import os
 import platform
 import shutil
@@ -29,6 +35,9 @@ FLAGS = ("-O3", "-std=c99", "-D_DEFAULT_SOURCE", "-ffp-contract=off", "-fno-fast
          "-fno-math-errno",
          "-fPIC", "-shared")
 SUFFIX = ".dll" if sys.platform == "win32" else ".dylib" if sys.platform == "darwin" else ".so"
+APP = "riser-cosim"
+#: set to a folder: the cache of built FMUs and compiled kernels (tests, CI)
+CACHE_VARIABLE = "RISER_COSIM_CACHE"
 
 
 class KernelUnavailableError(RuntimeError):
@@ -53,14 +62,47 @@ def library_name(source: Path) -> str:
     return f"{Path(source).stem}-{digest.hexdigest()[:12]}{SUFFIX}"
 
 
-def cache_folder() -> Path:
-    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(base) / "riser-cosim" / "kernels"
+def cache_root() -> Path:
+    """The per-user cache of riser-cosim (built FMUs, compiled kernels): see above."""
+    chosen = os.environ.get(CACHE_VARIABLE)
+    if chosen:
+        return Path(chosen).expanduser().resolve()
+    try:
+        # optional: an FMU packs this module and declares numpy and scipy only
+        platformdirs = importlib.import_module("platformdirs")
+    except ImportError:
+        base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+        return Path(base) / APP
+    return Path(platformdirs.user_cache_dir(APP, appauthor=False))
+
+
+@functools.lru_cache(maxsize=None)
+def _compiler_identity(cc: str) -> str:
+    """A short hash of the compiler command and the first line of its ``--version``."""
+    try:
+        done = subprocess.run([*cc.split(), "--version"], capture_output=True, text=True,
+                              timeout=60)
+        version = done.stdout.strip().splitlines()[:1]
+    except (OSError, subprocess.SubprocessError):
+        version = []
+    return hashlib.sha256(repr((cc, version)).encode()).hexdigest()[:12]
+
+
+def library_folder() -> Path | None:
+    """The cache folder of the libraries that this compiler compiles, or None without
+    a compiler."""
+    cc = compiler()
+    if cc is None:
+        return None
+    return cache_root() / "kernels" / f"cc-{_compiler_identity(cc)}"
 
 
 def _candidates(source: Path) -> list[Path]:
+    """Where a library is looked for: flat beside the core package (an FMU's resources
+    folder, where ``riser-cosim build`` packs it), then the cache."""
     name = library_name(source)
-    return [source.parent / name, source.parent.parent / name, cache_folder() / name]
+    folder = library_folder()
+    return [source.parent.parent / name, *([folder / name] if folder is not None else [])]
 
 
 def find_library(source: Path) -> Path | None:
@@ -69,21 +111,16 @@ def find_library(source: Path) -> Path | None:
 
 
 def build_library(source: Path, folder: Path | None = None) -> Path:
-    """Compile ``source`` into ``folder`` (default: beside it, or the user cache when that
-    is not writable); remove that folder's libraries of older versions of the source.
-    Returns the library's path; KernelUnavailableError without a compiler or on its error."""
+    """Compile ``source`` into ``folder`` (default: :func:`library_folder`), unless it is
+    there already. Returns the library's path; KernelUnavailableError without a compiler
+    or on its error."""
     source = Path(source).resolve()
     cc = compiler()
     if cc is None:
         raise KernelUnavailableError("no C compiler found (cc, gcc, clang or $CC)")
-    if folder is None:
-        folder = source.parent if os.access(source.parent, os.W_OK) else cache_folder()
-    folder = Path(folder)
+    folder = Path(folder) if folder is not None else library_folder()
     folder.mkdir(parents=True, exist_ok=True)
     target = folder / library_name(source)
-    for old in folder.glob(f"{source.stem}-*{SUFFIX}"):
-        if old != target:
-            old.unlink(missing_ok=True)
     if target.is_file():
         return target
     fd, partial = tempfile.mkstemp(prefix=f".{target.name}.", dir=folder)
@@ -93,7 +130,7 @@ def build_library(source: Path, folder: Path | None = None) -> Path:
         done = subprocess.run(command, capture_output=True, text=True)
         if done.returncode != 0:
             raise KernelUnavailableError(f"compiling {source.name} failed: "
-                                    f"{done.stderr.strip().splitlines()[-1:]}")
+                                         f"{done.stderr.strip().splitlines()[-1:]}")
         os.replace(partial, target)     # atomic: a concurrent compile writes the same bytes
     finally:
         Path(partial).unlink(missing_ok=True)

@@ -13,9 +13,12 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import hashlib
 import importlib.util
 import io
 import logging
+import os
+import re
 import shutil
 import sys
 import tempfile
@@ -78,21 +81,18 @@ def kernel_sources(recipe: Recipe) -> list[Path]:
 
 def kernel_files(recipe: Recipe) -> list[Path]:
     """Project files for the compiled kernel: the ``ckernel`` loader and, when the core's
-    ``kernel.c`` compiles here, its library (built into the package folder, which is packed
-    whole; or into the user cache, then packed flat into resources/, where the loader
-    looks too). Without a compiler the FMU runs numpy and says so in its log."""
+    ``kernel.c`` compiles here, its library (compiled into the user cache, never beside
+    the source), packed flat into resources/, beside the core package, where the
+    loader looks first. Without a compiler the FMU runs numpy and says so in its log."""
     kernel = ROOT / recipe.package / "kernel.c"
     if not kernel.is_file():
         return []
     files = [ROOT / "ckernel"]
     try:
-        library = ckernel.build_library(kernel)
+        files.append(ckernel.build_library(kernel))
     except ckernel.KernelUnavailableError as error:
         logging.getLogger(__name__).warning("%s: no compiled kernel packed (%s)",
                                             recipe.file, error)
-        return files
-    if library.parent != kernel.parent:
-        files.append(library)
     return files
 
 
@@ -105,8 +105,32 @@ def is_stale(fmu: Path, name: str) -> bool:
     return any(f.stat().st_mtime > built for f in sources(RECIPES[name]))
 
 
+def source_checkout() -> Path | None:
+    """The project folder when this package runs from a source checkout, else None.
+
+    A source checkout (a clone, installed editable or not at all) is recognised by the
+    folder that holds this package: it has a ``pyproject.toml`` whose project is
+    riser-cosim, and this package's folder is writable. An installed copy (site-packages,
+    a ``--target`` folder) has no ``pyproject.toml`` there; a read-only clone counts as
+    installed."""
+    try:
+        text = (ROOT / "pyproject.toml").read_text()
+    except (OSError, UnicodeDecodeError):
+        return None
+    if not re.search(r"""(?m)^name\s*=\s*["']riser-cosim["']\s*$""", text):
+        return None
+    return ROOT if os.access(HERE, os.W_OK) else None
+
+
 def default_folder() -> Path:
-    return HERE
+    """Where FMUs are built by default: this folder (``fmus/``) in a source checkout,
+    else ``fmus/<hash of the installation's folder>`` in the user cache
+    (``ckernel.cache_root()``), one folder per installation so that two installed
+    versions never use each other's FMUs."""
+    if source_checkout() is not None:
+        return HERE
+    where = hashlib.sha256(str(ROOT).encode()).hexdigest()[:12]
+    return ckernel.cache_root() / "fmus" / where
 
 
 def _variant_script(recipe: Recipe) -> str:
@@ -190,9 +214,22 @@ def build_slave(script: Path, target: Path, project_files=(), documentation=None
             FmuBuilder.build_FMU(script, dest=partial, project_files=project_files,
                                  documentation_folder=documentation)
         _strip_caches(partial)
-        target.parent.mkdir(parents=True, exist_ok=True)
-        shutil.move(str(partial), target)  # a half-built FMU never lands in dest
+        _land(partial, target)
     return target
+
+
+def _land(built: Path, target: Path) -> None:
+    """Put the finished FMU ``built`` at ``target`` with one rename, from a copy beside
+    it: a half-built or half-copied FMU never lands in the folder, where a concurrent
+    run may read it, even when the temporary folder is on another file system."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, partial = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
+    os.close(fd)
+    try:
+        shutil.copy2(built, partial)
+        os.replace(partial, target)
+    finally:
+        Path(partial).unlink(missing_ok=True)
 
 
 def _pythonfmu_builder():
@@ -234,21 +271,31 @@ def _builder_at(folder: Path):
     return module
 
 
+#: a compiled kernel inside a packed package folder: left beside its source by an older
+#: build; the FMU's own library lies flat in resources/ (:func:`kernel_files`)
+_LEFT_KERNEL = re.compile(r"resources/.+/[^/]+-[0-9a-f]{12}" + re.escape(ckernel.SUFFIX))
+
+
+def _left_behind(name: str) -> bool:
+    return "__pycache__" in name or _LEFT_KERNEL.fullmatch(name) is not None
+
+
 def _strip_caches(fmu: Path) -> None:
-    """Drop __pycache__ entries that copying a package folder brings along."""
+    """Drop what copying a package folder brings along: __pycache__ entries and compiled
+    kernels that older builds left beside their sources."""
     with zipfile.ZipFile(fmu) as zin:
         names = zin.namelist()
-        if not any("__pycache__" in n for n in names):
+        if not any(_left_behind(n) for n in names):
             return
         items = [(info, zin.read(info)) for info in zin.infolist()
-                 if "__pycache__" not in info.filename]
+                 if not _left_behind(info.filename)]
     with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as zout:
         for info, data in items:
             zout.writestr(info, data)
 
 
 def build_all(dest: Path | None = None, names=None) -> dict[str, Path]:
-    """Build the FMUs ``names`` (default: all) into ``dest`` (default: this folder)."""
+    """Build the FMUs ``names`` (default: all) into ``dest`` (default: :func:`default_folder`)."""
     names = list(RECIPES) if names is None else list(names)
     unknown = [n for n in names if n not in RECIPES]
     if unknown:
@@ -341,7 +388,7 @@ def build_one_fmi3(name: str, dest: Path | None = None) -> Path:
         built = partial.parent / f"{recipe.identifier}.fmu"  # named after the class
         _strip_caches(built)
         add_loader(built, recipe.identifier, fmi_major=3)
-        shutil.move(str(built), target)  # a half-built FMU never lands in dest
+        _land(built, target)
     return target
 
 

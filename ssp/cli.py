@@ -8,32 +8,34 @@ non-zero exit (2 for bad input, 1 for a run that failed); never a traceback.
 from __future__ import annotations
 
 import argparse
-import json
+import contextlib
 import math
 import os
+import signal
 import sys
-import traceback
 import warnings
 from pathlib import Path
 
-from fmus import hostenv
-from fmus.pythonfmu_compat import arm_exit_fix
+from .errors import (InitializationError, Interrupted, MissingExtraError, SettingsError,
+                     SimulationError, UserError, one_line)
 
-from .cosim import (Settings, Simulation, catch_signals, check_initialization,
-                    communication_points, experiment_times, read_scenario, run_to_csv)
-from .cosim.files import check_writable, write_text
-from .cosim.scenario import late_warning
-from .description import Override
-from .errors import Interrupted, UserError
-from .riser import builds, newcontroller, paper, plot, runs, sweep
-from .riser import tune as tuning
-from .riser.metrics import final_window
-from .riser.report import clear_previous, summary_lines, write_report
-from .riser.systems import default_name, load
-from .riser.variants import apply_swaps, parse_swap, safe_name, variant_labels
+# Building and parsing the arguments imports nothing of the engine, the application or
+# their libraries (numpy, scipy, fmpy, lxml, tqdm, ...): --help, --version and argument
+# errors are quick. Each command imports what it uses (tests/test_cli_startup.py).
 
 PROG = "riser-cosim"
+# the option of each ssp.Settings field, for the engine's messages about a field
+FLAGS = {"start": "--start", "stop": "--stop", "step": "--step", "algorithm": "--algorithm",
+         "record": "--record", "interval": "--interval", "isolate": "--isolate",
+         "timeout": "--timeout", "scenario": "--scenario"}
 TRACEBACK_VARIABLE = "RISER_COSIM_TRACEBACK"  # set to 1: the catch-all prints a traceback
+
+
+def version() -> str:
+    """The installed version of the package, from its metadata."""
+    from importlib import metadata
+
+    return metadata.version("riser-cosim")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -71,17 +73,39 @@ def _count(label, minimum=1):
 
 
 def _param(text):
-    try:
-        return Override.parse(text)
-    except UserError as error:
-        raise argparse.ArgumentTypeError(str(error)) from None
+    """An Override that names its --param in messages (``--param plant.EI=1.5e9``)."""
+    import dataclasses
+
+    from .description import Override
+
+    item = Override.parse(text, where="--param")
+    return dataclasses.replace(item, where=f"--param {item.component}.{item.name}={item.text}")
 
 
 def _swap(text):
+    from .riser.variants import parse_swap
+
     try:
         return parse_swap(text)
     except ValueError as error:
-        raise argparse.ArgumentTypeError(str(error)) from None
+        raise UserError(str(error)) from None
+
+
+# the values read after the parse, as the engine's and the application's classes read
+# them (the parsers import neither); a bad one is worded as argparse words its own errors
+_READ_AFTER_PARSING = {"param": ("--param", _param), "swap": ("--swap", _swap)}
+
+
+def parse_arguments(argv: list[str]) -> argparse.Namespace:
+    """The arguments of a command line, every value read (UserError if one is bad)."""
+    args = make_parser().parse_args(argv)
+    for dest, (option, read) in _READ_AFTER_PARSING.items():
+        if hasattr(args, dest):
+            try:
+                setattr(args, dest, [read(text) for text in getattr(args, dest)])
+            except UserError as error:
+                raise UserError(f"{args.command}: argument {option}: {error}") from None
+    return args
 
 
 # -- parsers: one per subcommand ---------------------------------------------------
@@ -93,10 +117,10 @@ def _system_arguments(p, swap_help):
     p.add_argument("--ssv", metavar="FILE.ssv",
                    help="use this parameter set wherever the system binds an .ssv file "
                         "(e.g. ssp/riser/faults_midrun.ssv)")
-    p.add_argument("--param", action="append", type=_param, default=[],
+    p.add_argument("--param", action="append", default=[],
                    metavar="component.name=value",
                    help="set an FMU parameter after the .ssd/.ssv bindings (repeatable)")
-    p.add_argument("--swap", action="append", type=_swap, default=[],
+    p.add_argument("--swap", action="append", default=[],
                    metavar="component=FILE.fmu", help=swap_help)
 
 
@@ -109,6 +133,7 @@ def _run_arguments(p):
                    help="master algorithm (default gauss-seidel; jacobi is libcosim's)")
     p.add_argument("--no-build", action="store_true",
                    help="do not build missing or stale FMUs of ours first")
+    _fmu_dir_argument(p)
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="show a progress bar (default: on a terminal, for long runs)")
     p.add_argument("--scenario", metavar="FILE.json",
@@ -121,6 +146,12 @@ def _run_arguments(p):
                    help="with --isolate: the longest any one FMI call may take")
 
 
+def _fmu_dir_argument(p):
+    p.add_argument("--fmu-dir", metavar="DIR",
+                   help="build and find the FMUs of ours in DIR (default: fmus/ of a source "
+                        "checkout, else the user cache; see 'riser-cosim build')")
+
+
 def _workers_argument(p):
     p.add_argument("--workers", type=_count("--workers", minimum=0), metavar="N",
                    help="worker processes of the local Dask cluster (default: one per CPU; "
@@ -130,8 +161,11 @@ def _workers_argument(p):
 def _build_parser(sub):
     p = sub.add_parser("build", help="build every FMU and the .ssp archive",
                        description="Build every FMU (plant, actuator, each controller "
-                                   "variant) and riser.ssp into DIR (default: fmus/).")
-    p.add_argument("dir", nargs="?", metavar="DIR", help="destination folder (default fmus/)")
+                                   "variant) and riser.ssp into DIR (default: fmus/ of a "
+                                   "source checkout, else the user cache).")
+    p.add_argument("dir", nargs="?", metavar="DIR",
+                   help="destination folder (default: fmus/ of a source checkout, else "
+                        "the user cache, $RISER_COSIM_CACHE if set)")
     p.add_argument("--fmi", type=int, choices=(2, 3), default=2,
                    help="FMI version: 2 (default) writes DIR/*.fmu, 3 writes the FMI 3.0 "
                         "editions (pythonfmu3) and their riser.ssp into DIR/fmi3/")
@@ -189,7 +223,7 @@ def _sweep_parser(sub):
     _workers_argument(p)
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run on an existing Dask cluster (e.g. tcp://host:8786); its "
-                        "workers must see the FMUs at the same paths")
+                        "workers need this package installed; the FMUs are sent to them")
     p.add_argument("--out", metavar="DIR", help="results folder (default: results/sweep)")
     p.add_argument("--no-plots", action="store_true", help="skip the plot")
 
@@ -199,6 +233,7 @@ def _validate_parser(sub):
                        description="Check the description against the SSP 1.0 schemas and "
                                    "every connection and parameter against the FMUs.")
     _system_arguments(p, "check with this component FMU instead (repeatable)")
+    _fmu_dir_argument(p)
 
 
 def _paper_parser(sub):
@@ -212,6 +247,7 @@ def _paper_parser(sub):
     _workers_argument(p)
     p.add_argument("--no-build", action="store_true",
                    help="do not build missing or stale FMUs of ours first")
+    _fmu_dir_argument(p)
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
 
 
@@ -244,11 +280,13 @@ def _tune_parser(sub):
 
 
 def _y_range_argument(p):
-    p.add_argument("--y-range", choices=plot.Y_RANGES, default="auto",
+    from .riser.choices import SPREAD, Y_RANGES
+
+    p.add_argument("--y-range", choices=Y_RANGES, default="auto",
                    help="time-series figures: one y-range shared by every variant (one "
                         "panel per signal), or each variant on its own (a row of panels "
                         "each); auto: per variant when the peaks differ by more than "
-                        f"{plot.SPREAD:g}x (default)")
+                        f"{SPREAD:g}x (default)")
 
 
 def _plot_parser(sub):
@@ -293,9 +331,24 @@ def _host_env_parser(sub):
                                     "non-Python hosts (fmus.hostenv)", add_help=False)
 
 
+class _Version(argparse.Action):
+    """``--version``: the version line, read from the package metadata only when asked
+    (importing importlib.metadata takes longer than building every parser)."""
+
+    def __init__(self, option_strings, dest, help=None):
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS,
+                         help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(_version_line())
+        parser.exit()
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog=PROG, description="Co-simulate the riser-vessel system (FMI 2.0, "
                                             "SSP 1.0).")
+    parser.add_argument("--version", action=_Version,
+                        help="print the version of the package and exit")
     parser.add_argument("--traceback", action="store_true",
                         help=f"for developers: an unexpected error prints its traceback "
                              f"(also with {TRACEBACK_VARIABLE}=1)")
@@ -315,20 +368,26 @@ def _say(message: str) -> None:
 
 
 def _warn(message: str) -> None:
-    _say(f"{PROG}: warning: {' '.join(message.split())}")
+    _say(f"{PROG}: warning: {one_line(message)}")
 
 
-def _load(args, build: bool, settings: Settings | None = None):
-    """(path, system) of ``args``; the times of ``settings`` are checked before anything
-    is built."""
+def _load(args, build: bool, settings=None):
+    """(path, system) of ``args``; the times of ``settings`` (an ssp.Settings) are
+    checked before anything is built."""
+    from .riser import builds
+    from .riser.systems import load
+
     system_path, system = load(args.system, args.ssv, warn=_warn)
     if settings is not None:
         _warn_late_events(system, settings)
     return system_path, (builds.ensure_built(system, _say) if build else system)
 
 
-def _warn_late_events(system, settings: Settings) -> None:
+def _warn_late_events(system, settings) -> None:
     """Check the times; one warning line for the scenario changes after the run."""
+    from .cosim import experiment_times
+    from .cosim.scenario import late_warning
+
     _, _, h, n = experiment_times(system, settings)
     if settings.scenario is not None:
         message = late_warning(settings.scenario, h, n)
@@ -337,10 +396,15 @@ def _warn_late_events(system, settings: Settings) -> None:
 
 
 def _swapped(system, swaps, build: bool):
+    from .riser.variants import apply_swaps
+
     return apply_swaps(system, swaps, build, say=_say, warn=_warn)
 
 
-def _settings(args, extra_params=()) -> Settings:
+def _settings(args, extra_params=()):
+    """The ssp.Settings of the run options of ``args``."""
+    from .cosim import Settings
+
     return Settings(start=args.start, stop=args.stop, step=args.step,
                     algorithm=args.algorithm, params=[*args.param, *extra_params],
                     progress=args.progress, scenario=_scenario(args),
@@ -369,11 +433,15 @@ def _scenario(args):
     if not getattr(args, "scenario", None):
         return None
     if getattr(args, "_scenario_read", None) is None:
+        from .cosim import read_scenario
+
         args._scenario_read = read_scenario(args.scenario)
     return args._scenario_read
 
 
 def _out_folder(args, default: str, inputs=()) -> Path:
+    from .cosim.files import check_writable
+
     out_dir = Path(args.out) if args.out else Path("results") / default
     check_writable(out_dir, "--out", folder=True)
     for path in inputs:  # a file the report would write over
@@ -384,8 +452,40 @@ def _out_folder(args, default: str, inputs=()) -> Path:
     return out_dir
 
 
+@contextlib.contextmanager
+def _engine_log():
+    """While a command runs, the records of logger ``ssp`` at INFO and above are printed
+    as lines of this program on stderr only (not passed on to the root logger's
+    handlers): ``warning:`` for WARNING and above, ``note:`` below."""
+    import logging  # here: importing it would cost --help more than argparse does
+
+    class LogLines(logging.Handler):
+        """The stream is looked up per record, so a caller's redirection of stderr is
+        followed."""
+
+        def emit(self, record: logging.LogRecord) -> None:
+            try:
+                label = "warning" if record.levelno >= logging.WARNING else "note"
+                print(f"{PROG}: {label}: {one_line(record.getMessage())}", file=sys.stderr)
+            except Exception:  # as logging does: a broken record never stops the command
+                self.handleError(record)
+
+    logger = logging.getLogger("ssp")
+    handler = LogLines(logging.INFO)
+    saved = logger.propagate, logger.level
+    logger.addHandler(handler)
+    logger.propagate = False
+    logger.setLevel(logging.INFO)
+    try:
+        yield
+    finally:
+        logger.removeHandler(handler)
+        logger.propagate = saved[0]
+        logger.setLevel(saved[1])
+
+
 def _one_line(error: BaseException) -> str:
-    return " ".join(str(error).split()) or type(error).__name__
+    return one_line(error) or type(error).__name__
 
 
 def _command_line() -> str:
@@ -395,6 +495,8 @@ def _command_line() -> str:
 # -- commands -----------------------------------------------------------------------
 
 def cmd_build(args) -> int:
+    from .riser import builds
+
     build = builds.build_fmi3 if args.fmi == 3 else builds.build
     built = build(Path(args.dir) if args.dir else None, _say)
     print(f"built {len(built)} FMUs and {builds.ARCHIVE_NAME} in "
@@ -403,6 +505,10 @@ def cmd_build(args) -> int:
 
 
 def cmd_run(args) -> int:
+    from .cosim import Simulation, run_to_csv
+    from .cosim.files import check_writable
+    from .riser.systems import default_name
+
     system_path, system = _load(args, build=not args.no_build, settings=_settings(args))
     system = _swapped(system, args.swap, build=not args.no_build)
     extra = [o for swap in args.swap for o in swap.overrides()]
@@ -411,6 +517,8 @@ def cmd_run(args) -> int:
     check_writable(out, "--out", _inputs(args, system_path, [system]))
     recorder = run_to_csv(Simulation(system, _settings(args, extra)), out)
     if args.interval is None:  # the metrics need every step (the chattering index)
+        from .riser.report import summary_lines  # after the run: not before its first step
+
         for line in summary_lines(recorder):
             print(line)
     print(f"results: {out} ({recorder.rows} rows, {len(recorder.names)} columns)")
@@ -418,6 +526,15 @@ def cmd_run(args) -> int:
 
 
 def cmd_compare(args) -> int:
+    import dataclasses
+
+    from .cosim import Simulation, check_initialization, run_to_csv
+    from .cosim.files import check_outputs
+    from .inputs import read_text
+    from .riser import batch
+    from .riser.report import clear_previous, report_files, write_report
+    from .riser.variants import safe_name, variant_labels
+
     if not args.swap:
         raise UserError("compare: give each variant with --swap component=FILE.fmu")
     base_path, base = _load(args, build=not args.no_build, settings=_settings(args))
@@ -426,23 +543,40 @@ def cmd_compare(args) -> int:
     # FMUs' own initialisation) before any runs
     variants = [(swap, _swapped(base, [swap], build=not args.no_build)) for swap in args.swap]
     labels = variant_labels(variants)
+    csvs = [out_dir / f"{safe_name(label)}.csv" for label in labels]
+    check_outputs([*(("the report", path) for path in report_files(out_dir, not args.no_plots)),
+                   *((f"--swap {swap.text}", csv) for (swap, _), csv in zip(variants, csvs))],
+                  _inputs(args, base_path, [base]))
     sims = [Simulation(system, _settings(args, swap.overrides())) for swap, system in variants]
     for sim in sims:
         check_initialization(sim.system, sim.settings)
     clear_previous(out_dir)  # the files of an earlier comparison in this folder
-    results, csvs = [], [out_dir / f"{safe_name(label)}.csv" for label in labels]
-    for label, sim, csv in zip(labels, sims, csvs):
+    tasks = [(label, sim.system, sim.settings, csv) for label, sim, csv in zip(labels, sims, csvs)]
+
+    def run_variant(task, workdir):
+        """One variant's run, its CSV written as it goes (kept up to a failure)."""
+        label, system, settings, csv = task
         _say(f"riser-cosim: running {label}")
-        results.append((label, run_to_csv(sim, csv)))
+        return run_to_csv(Simulation(system, dataclasses.replace(settings, workdir=workdir)),
+                          csv)
+    # one after the other here; the first variant that fails ends the comparison with
+    # its own error (and exit status)
+    with batch.Batch(workers=0, command="compare") as runner:
+        results = [(done.task[0], done.value)
+                   for done in runner.imap(run_variant, tasks, fail_fast=True)]
     paths = write_report(results, out_dir, plots=not args.no_plots, command=_command_line(),
                          csvs=csvs, warn=_warn, y_range=args.y_range)
-    for line in Path(paths["markdown"]).read_text().splitlines():
+    for line in read_text(paths["markdown"], "report").splitlines():
         print(line)
     print(f"report: {out_dir} ({', '.join(Path(p).name for p in paths.values())})")
     return 0
 
 
 def cmd_sweep(args) -> int:
+    from .cosim import communication_points, experiment_times
+    from .riser import batch, sweep
+    from .riser.metrics import final_window
+
     grids = [sweep.parse_grid(text) for text in args.grid]
     ranges = [sweep.parse_range(text) for text in args.range]
     if args.samples is None:
@@ -457,7 +591,7 @@ def cmd_sweep(args) -> int:
         raise UserError("sweep: --scheduler and --workers exclude each other (the "
                         "cluster at the address has its own workers)")
     if args.workers != 0:
-        sweep.require_dask()
+        batch.require_dask("sweep")
     settings = _settings(args)
     system_path, system = _load(args, build=not args.no_build, settings=settings)
     system = _swapped(system, args.swap, build=not args.no_build)
@@ -469,40 +603,47 @@ def cmd_sweep(args) -> int:
              "this process" if args.workers == 0 else "a local Dask cluster")
     _say(f"riser-cosim: sweep of {len(cases)} cases on {where}")
     on_done, bar = sweep.progress_printer(len(cases), args.progress)
-    finished: list[dict] = []
-
-    def done(row):
-        finished.append(row)
-        if on_done is not None:
-            on_done(row)
     t0, _, h, n = experiment_times(system, settings)
     window = final_window(communication_points(t0, h, n))
+    results = sweep.ResultsFile(out_dir / "sweep.csv", axes)  # grows as the cases end
     try:
-        rows = sweep.run_sweep(system, settings, cases, workers=args.workers,
-                               scheduler=args.scheduler, on_done=done)
-    except KeyboardInterrupt as stop:  # keep the cases that finished
-        signum = getattr(stop, "signum", 2)
-        kept = sorted(finished, key=lambda row: row["case"])
-        if not kept:
-            raise
-        sweep.write_results(kept, cases, axes, out_dir, plots=False,
-                            command=_command_line(), window=window)
-        raise UserError(f"interrupted by {Interrupted(signum).name}; the {len(kept)} of "
-                        f"{len(cases)} cases that finished are in {out_dir / 'sweep.csv'}",
-                        code=128 + signum) from None
-    finally:
+        with contextlib.closing(sweep.sweep_rows(system, settings, cases,
+                                                 workers=args.workers,
+                                                 scheduler=args.scheduler)) as rows:
+            for case, row in rows:
+                results.add(case, row)
+                if on_done is not None:
+                    on_done(row)
+    except BaseException as stop:  # keep the cases that finished
         if bar is not None:
             bar.close()
-    paths = sweep.write_results(rows, cases, axes, out_dir, plots=not args.no_plots,
-                                command=_command_line(), window=window, warn=_warn)
-    for line in Path(paths["markdown"]).read_text().splitlines():
-        print(line)
-    print(f"{sweep.summary(rows)}; results: {out_dir} "
+        if not results.count:
+            results.discard()
+            raise
+        sweep.finish_results(results, cases, axes, plots=False, command=_command_line(),
+                             window=window)
+        if not isinstance(stop, KeyboardInterrupt):
+            raise
+        signum = getattr(stop, "signum", 2)
+        stopped = Interrupted(signum)
+        raise Interrupted(signum, f"interrupted by {stopped.name}; the {results.count} of "
+                          f"{len(cases)} cases that finished are in "
+                          f"{results.path}") from None
+    if bar is not None:
+        bar.close()
+    paths = sweep.finish_results(results, cases, axes, plots=not args.no_plots,
+                                 command=_command_line(), window=window, warn=_warn)
+    with open(paths["markdown"], encoding="utf-8") as table:
+        for line in table:
+            print(line, end="")
+    print(f"{sweep.counts(results.count, results.failed)}; results: {out_dir} "
           f"({', '.join(Path(p).name for p in paths.values())})")
     return 0
 
 
 def cmd_validate(args) -> int:
+    from .cosim import Settings, Simulation
+
     system_path, system = _load(args, build=False)
     system = _swapped(system, args.swap, build=False)
     extra = [o for swap in args.swap for o in swap.overrides()]
@@ -521,8 +662,11 @@ def cmd_validate(args) -> int:
 
 
 def cmd_paper(args) -> int:
+    from .riser import batch, builds, paper
+    from .riser.systems import load
+
     if args.workers != 0:
-        sweep.require_dask()
+        batch.require_dask("paper")
     _, system = load(None, None, warn=_warn)
     if not args.no_build:
         system = builds.ensure_built(system, _say)
@@ -536,16 +680,27 @@ def cmd_paper(args) -> int:
 
 
 def cmd_tune(args) -> int:
+    import json
+
+    from .cosim import experiment_times
+    from .cosim.files import check_writable, write_text
+    from .riser import batch, runs, sweep
+    from .riser import tune as tuning
+
     if not args.tune:
         raise UserError("tune: give at least one --tune NAME[,NAME...]=low:high")
     if args.swap:
         raise UserError("tune: --swap is not used; choose the controller with --controller")
     variables = [tuning.parse_tuned(text) for text in args.tune]
     terms = tuning.parse_objective(args.objective)
+    tuning.check_terms(terms, args.controller)
     if args.workers != 0:
-        sweep.require_dask()
+        batch.require_dask("tune")
     settings = _settings(args)
-    _, system = _load(args, build=not args.no_build, settings=settings)
+    out = Path(args.out) if args.out else Path("results") / f"tune_{args.controller}.json"
+    check_writable(out, "--out", _inputs(args))
+    system_path, system = _load(args, build=not args.no_build, settings=settings)
+    check_writable(out, "--out", _inputs(args, system_path, [system]))
     variant_system = runs.controller_system(system, args.controller, build=not args.no_build,
                                             say=_say)
     t0, stop, h, n = experiment_times(variant_system, settings)
@@ -553,28 +708,16 @@ def cmd_tune(args) -> int:
     axes = [sweep.parse_range(f"controller.{name}={v.low!r}:{v.high!r}")
             for v in variables for name in v.names]
     sweep.check_cases(variant_system, settings, axes, [sweep.Case(1, ())])
-    out = Path(args.out) if args.out else Path("results") / f"tune_{args.controller}.json"
-    if out.is_dir():
-        raise UserError(f"--out {out}: is a folder; give a file name")
     base = tuple((o.component, o.name, o.text) for o in args.param)
-    client = cluster = None
-    if args.workers != 0:
-        n_workers = args.workers if args.workers is not None else None
-        cluster, client = sweep.local_cluster(n_workers or (os.cpu_count() or 1))
-    try:
+    with batch.Batch(workers=args.workers, command="tune") as runner:
         tuner = tuning.Tuner({args.controller: variant_system}, args.controller, variables,
                              terms, base, args.step, args.stop, args.scenario,
-                             run_length=n * h, workers=args.workers, client=client)
+                             run_length=n * h, runner=runner)
         _say(f"riser-cosim: tuning {'; '.join(v.label for v in variables)} of "
              f"{args.controller} (differential evolution, up to {args.maxiter} generations)")
         result = tuning.tune(tuner, args.maxiter, args.popsize, args.seed)
-    finally:
-        if client is not None:
-            client.close()
-            cluster.close()
     result["command"] = _command_line()
     result["note"] = tuning.note(result)
-    out.parent.mkdir(parents=True, exist_ok=True)
     write_text(out, json.dumps(result, indent=1, sort_keys=True) + "\n")
     for name, value in result["parameters"].items():
         print(f"{name} = {value:.6g}")
@@ -586,6 +729,8 @@ def cmd_tune(args) -> int:
 
 
 def cmd_plot(args) -> int:
+    from .riser import plot
+
     plot.require_matplotlib("plot")
     results = plot.read_results(args.results)
     first = Path(args.results[0])
@@ -603,6 +748,8 @@ def cmd_plot(args) -> int:
 
 
 def cmd_new_controller(args) -> int:
+    from .riser import newcontroller
+
     files = newcontroller.write_controller(args.name, args.dir)
     script = files["script"]
     print(f"wrote {', '.join(str(p) for p in files.values())}")
@@ -612,12 +759,18 @@ def cmd_new_controller(args) -> int:
 
 
 def cmd_build_controller(args) -> int:
+    from .riser import newcontroller
+
     fmu = newcontroller.build_controller(args.script, args.out)
     print(f"built {fmu}")
     return 0
 
 
 def cmd_host_env(argv) -> int:
+    from fmus import hostenv
+
+    # its arguments checked first by a parser of ours: a bad one is one error line
+    hostenv.create_command_parser(_Parser(prog=f"{PROG} host-env")).parse_args(list(argv))
     return int(hostenv.main(list(argv)) or 0)
 
 
@@ -627,48 +780,130 @@ COMMANDS = {"build": cmd_build, "run": cmd_run, "compare": cmd_compare,
             "build-controller": cmd_build_controller}
 
 
+def error_line(error: UserError) -> str:
+    """The message of an error as this command line says it: a :class:`SettingsError`
+    names the fields by their options (:data:`FLAGS`), and a missing FMU of ours says
+    how to make it."""
+    if isinstance(error, SettingsError):
+        return error.phrased(FLAGS)
+    # a MissingFmuError comes from the description, imported by the command that raised
+    # it: until then no error is one (and an argument error imports nothing more)
+    interface = sys.modules.get("ssp.description.interface")
+    if interface is not None and isinstance(error, interface.MissingFmuError):
+        from .riser import builds
+
+        if builds.recipe_for(error.path.name) is not None:
+            return f"{error}; run '{PROG} build' or fix the source"
+    return str(error)
+
+
+def _version_line() -> str:
+    from importlib import metadata
+
+    try:
+        return f"{PROG} {version()}"
+    except metadata.PackageNotFoundError:
+        return f"{PROG} (version unknown: the package is not installed; pip install -e .)"
+
+
+def exit_status(error: BaseException) -> int:
+    """The process exit status of a command that ended with ``error``: 128 + n for
+    signal n, 1 for an FMU that failed during the run or a missing extra, 2 for bad
+    input (a bad file, name or value, or an FMU that refused it in initialisation)."""
+    if isinstance(error, Interrupted):
+        return 128 + error.signum
+    if isinstance(error, InitializationError):
+        return 2
+    if isinstance(error, (SimulationError, MissingExtraError)):
+        return 1
+    return 2
+
+
+def _interrupt(signum, frame):
+    raise Interrupted(signum)
+
+
+@contextlib.contextmanager
+def _signals_while_loading():
+    """SIGTERM and SIGHUP raise Interrupted (as SIGINT raises KeyboardInterrupt) while
+    the engine is imported, before :func:`ssp.cosim.catch_signals` takes over: a signal
+    then too ends the command with one line. Only in place of the default handlers."""
+    taken = {}
+    for number in (signal.SIGTERM, signal.SIGHUP):
+        if signal.getsignal(number) == signal.SIG_DFL:
+            with contextlib.suppress(ValueError):  # not the main thread: leave them
+                taken[number] = signal.signal(number, _interrupt)
+    try:
+        yield
+    finally:
+        for number, previous in taken.items():
+            signal.signal(number, previous)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit status.
 
     SIGTERM and SIGHUP end a command like Ctrl-C (temporary folders removed, results so
     far kept, a message naming the signal, exit status 128 + its number)."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["--version"]:  # before the engine is imported: fast, and without it
+        print(_version_line())
+        return 0
     wants_traceback = ("--traceback" in argv[:1]
                        or os.environ.get(TRACEBACK_VARIABLE, "") not in ("", "0"))
     try:
-        with catch_signals():
-            if argv and argv[0] == "host-env":
-                return cmd_host_env(argv[1:])
-            args = make_parser().parse_args(argv)
-            with warnings.catch_warnings():
-                # numpy inside a failing FMU warns before the FMU reports its error: the
-                # error line says it all
-                warnings.simplefilter("ignore", RuntimeWarning)
-                return COMMANDS[args.command](args)
+        if argv[:1] == ["host-env"]:
+            return _run(cmd_host_env, argv[1:])
+        args = parse_arguments(argv)
+        return _run(COMMANDS[args.command], args, getattr(args, "fmu_dir", None))
     except SystemExit as done:  # --help
         return int(done.code or 0) if not isinstance(done.code, str) else 2
     except UserError as error:
-        print(f"{PROG}: error: {error}", file=sys.stderr)
-        return error.code
+        print(f"{PROG}: error: {error_line(error)}", file=sys.stderr)
+        return exit_status(error)
     except OSError as error:  # a file the system refuses: bad input, not a fault of ours
         if wants_traceback:
+            import traceback
+
             traceback.print_exc()
         where = f"{error.filename}: " if error.filename else ""
         print(f"{PROG}: error: {where}{error.strerror or _one_line(error)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as stop:
-        signum = getattr(stop, "signum", 2)
-        print(f"{PROG}: error: interrupted by {Interrupted(signum).name}", file=sys.stderr)
-        return 128 + signum
+        if not isinstance(stop, Interrupted):
+            stop = Interrupted(signal.SIGINT)
+        print(f"{PROG}: error: {stop}", file=sys.stderr)
+        return exit_status(stop)
     except Exception as error:  # never a traceback; keep the message informative
         if wants_traceback:
+            import traceback
+
             traceback.print_exc()
-        message = " ".join(str(error).split()) or "no message"
+        message = one_line(error) or "no message"
         print(f"{PROG}: error: unexpected {type(error).__name__}: {message}", file=sys.stderr)
         return 1
+
+
+def _run(command, args, fmu_dir=None) -> int:
+    """``command(args)`` as every command runs: SIGTERM and SIGHUP as Ctrl-C, the
+    engine's log as lines on stderr, the FMUs of ours in ``fmu_dir``."""
+    with _signals_while_loading():  # a signal while the engine is imported: one line too
+        from .cosim import catch_signals
+        from .riser import builds
+
+    try:
+        with catch_signals(), _engine_log(), warnings.catch_warnings(), \
+                builds.fmus_in(fmu_dir):
+            # numpy inside a failing FMU warns before the FMU reports its error: the
+            # error line says it all
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return command(args)
     finally:
         # pythonfmu 0.7.0 FMUs loaded by this process (ours arm it themselves) would
         # otherwise abort at exit: put their clean-up in order while they are loaded
+        # (imported here, once FMUs may be: it reads the package metadata)
+        from fmus.pythonfmu_compat import arm_exit_fix
+
         arm_exit_fix()
 
 

@@ -51,8 +51,21 @@ def test_entity_declaration(capsys, loop):
 def test_missing_fmu(capsys, loop):
     (loop.parent / "resources" / "gain.fmu").unlink()
     out = loop.parent / "r.csv"
-    fails(capsys, ["run", str(loop), "--no-build", "--out", str(out)],
-          "component 'gain'", "FMU not found", "gain.fmu", out=out)
+    line = fails(capsys, ["run", str(loop), "--no-build", "--out", str(out)],
+                 "component 'gain'", "FMU not found", "gain.fmu", out=out)
+    assert line == (f"riser-cosim: error: component 'gain': FMU not found: "
+                    f"{loop.parent / 'resources' / 'gain.fmu'} (source 'resources/gain.fmu')")
+
+
+def test_a_missing_fmu_of_ours_comes_with_the_command_that_builds_it(capsys, loop,
+                                                                     monkeypatch):
+    from ssp.riser import builds
+    monkeypatch.setattr(builds, "fmus_folder", lambda: loop.parent / "no_builds")
+    loop.write_text(loop.read_text().replace("resources/gain.fmu", "resources/afftc.fmu"))
+    line = fails(capsys, ["validate", str(loop)], "component 'gain'")
+    assert line == (f"riser-cosim: error: component 'gain': FMU not found: "
+                    f"{loop.parent / 'resources' / 'afftc.fmu'} (source "
+                    f"'resources/afftc.fmu'); run 'riser-cosim build' or fix the source")
 
 
 def test_unknown_connector(capsys, loop):
@@ -66,15 +79,17 @@ def test_unknown_component_in_connection(capsys, loop):
     fails(capsys, ["validate", str(loop)], "unknown component 'gian'")
 
 
-@pytest.mark.parametrize("param, needles", [
-    ("gain.kk=1", ["gain.kk", "no variable 'kk'"]),
-    ("gian.k=1", ["unknown component 'gian'"]),
-    ("gain.k=fast", ["gain.k=fast", "'fast' is not a number"]),
-    ("gain.k", ["expected component.name=value"]),
+@pytest.mark.parametrize("param, message", [
+    ("gain.kk=1", "--param gain.kk=1: component 'gain' (gain.fmu) has no variable 'kk'"),
+    ("gian.k=1", "--param gian.k=1: unknown component 'gian' (components: integrator, gain)"),
+    ("gain.k=fast", "--param gain.k=fast: 'fast' is not a number"),
+    (" gain . k = 2x", "--param gain.k=2x: '2x' is not a number"),
+    ("gain.k", "run: argument --param: --param 'gain.k': expected component.name=value"),
 ])
-def test_bad_param(capsys, loop, param, needles):
+def test_bad_param(capsys, loop, param, message):
     out = loop.parent / "r.csv"
-    fails(capsys, ["run", str(loop), "--param", param, "--out", str(out)], *needles, out=out)
+    line = fails(capsys, ["run", str(loop), "--param", param, "--out", str(out)], out=out)
+    assert line == f"riser-cosim: error: {message}"
 
 
 @pytest.mark.parametrize("extra, needle", [
@@ -144,10 +159,10 @@ def test_unknown_command(capsys):
 
 
 def test_host_env_hands_its_arguments_over(monkeypatch):
-    from ssp import cli
+    from fmus import hostenv
 
     seen = []
-    monkeypatch.setattr(cli.hostenv, "main", lambda argv: seen.append(argv) or 0)
+    monkeypatch.setattr(hostenv, "main", lambda argv: seen.append(argv) or 0)
     assert main(["host-env", "--json"]) == 0
     assert seen == [["--json"]]
 
@@ -265,13 +280,13 @@ def test_a_failed_run_leaves_no_unzipped_fmus(capsys, loop, test_fmus, private_t
 def test_an_interrupted_run_leaves_no_unzipped_fmus(capsys, loop, monkeypatch, private_tmp):
     from ssp.cosim.observers import Recorder
 
-    record = Recorder.record
+    record = Recorder.step_complete
 
-    def interrupted(self, k, y):
+    def interrupted(self, k, t):
         if k == 3:
             raise KeyboardInterrupt
-        record(self, k, y)
-    monkeypatch.setattr(Recorder, "record", interrupted)
+        record(self, k, t)
+    monkeypatch.setattr(Recorder, "step_complete", interrupted)
     fails(capsys, ["run", str(loop), "--out", str(loop.parent / "r.csv")], "interrupted",
           code=130)
     assert list(private_tmp.iterdir()) == []

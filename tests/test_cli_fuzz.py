@@ -4,8 +4,10 @@ Each case copies the riser system (the built FMUs, SystemStructure.ssd, the .ssv
 and a short scenario, mutates one of SystemStructure.ssd, paper.ssv and the scenario at
 random (tests/fuzzing.py), and runs it in this process through ``ssp.cli.main`` for
 three steps. Every case must end with exit status 0, 1 or 2; a failing case with one
-``riser-cosim: error:`` line; never a traceback or an "unexpected" error; and nothing
-left behind: no temporary folder (a private tempdir), no partial or temporary file.
+``riser-cosim: error:`` line; never a traceback or an "unexpected" error; every file of
+the case as it was; and nothing left behind: no temporary folder (a private tempdir), no
+partial or temporary file. (The property tests, tests/test_properties_*.py, mutate the
+same files structurally with Hypothesis; this one stays, with its seed, as it was.)
 """
 import contextlib
 import io
@@ -16,7 +18,7 @@ import tempfile
 
 import pytest
 
-from fuzzing import SCENARIO, mutate
+from fuzzing import SCENARIO, hashes, mutate
 from ssp.cli import main
 from ssp.riser import builds
 
@@ -43,6 +45,7 @@ def test_mutated_riser_files(built_fmus, tmp_path, monkeypatch):
         data = target.read_bytes()
         target.unlink()  # a new file: the hard-linked original stays as it is
         target.write_bytes(mutate(data, rng))
+        before = hashes(case_dir)
         out, err = io.StringIO(), io.StringIO()
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             status = main(["run", str(case_dir / "SystemStructure.ssd"), "--no-build",
@@ -55,6 +58,8 @@ def test_mutated_riser_files(built_fmus, tmp_path, monkeypatch):
         assert len(errors) == (0 if status == 0 else 1), where
         assert all(ln.startswith("riser-cosim: ") for ln in err.getvalue().splitlines()), where
         assert list(private.iterdir()) == [], where
+        after = hashes(case_dir)
+        assert {name: after.get(name) for name in before} == before, where  # inputs as they were
         left = [p.name for p in case_dir.iterdir()
                 if p.name.endswith((".partial", ".tmp")) or p.name.startswith(".r.csv")]
         assert left == [], where

@@ -1,6 +1,7 @@
 """riser-cosim new-controller / build-controller: the skeleton builds, swaps in, runs."""
 import importlib.util
 import sys
+from fnmatch import fnmatch
 from pathlib import Path
 
 import numpy as np
@@ -10,7 +11,7 @@ from fmpy.validation import validate_fmu
 
 from ssp.cli import main
 from ssp.cosim.observers import read_csv
-from ssp.riser.newcontroller import contract_table
+from ssp.riser.newcontroller import TEMPLATES, contract_table
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -171,3 +172,15 @@ def test_build_controller_errors(capsys, tmp_path):
 
 def test_the_contract_table_is_in_the_controller_readme():
     assert contract_table() in (ROOT / "controller" / "README.md").read_text()
+
+
+def test_the_file_templates_are_package_data_and_filled_in(skeleton):
+    tomllib = pytest.importorskip("tomllib")
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
+    globs = config["tool"]["setuptools"]["package-data"]["ssp.riser"]
+    names = [p.relative_to(TEMPLATES.parent).as_posix() for p in TEMPLATES.iterdir()]
+    assert {"templates/controller.py.tmpl", "templates/test_controller.py.tmpl",
+            "templates/controller_README.md.tmpl"} <= set(names)
+    assert all(any(fnmatch(name, glob) for glob in globs) for name in names), globs
+    for name in ("mydamper.py", "test_mydamper.py", "README.md"):
+        assert "${" not in (skeleton / name).read_text(), name

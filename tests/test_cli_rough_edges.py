@@ -11,7 +11,7 @@ import pytest
 
 from fmus import hostenv
 from ssp.cli import main
-from ssp.riser import metrics, shipped_scenarios, sweep
+from ssp.riser import batch, metrics, shipped_scenarios
 from ssp.riser.report import MANIFEST
 from systems import write_loop_ssd
 
@@ -137,7 +137,7 @@ def test_host_env_json_path_is_the_shell_lines_path(tmp_path):
 def test_a_dask_traceback_becomes_one_line():
     stream = logging.StreamHandler(stream=__import__("io").StringIO())
     stream.setFormatter(logging.Formatter("%(name)s - %(levelname)s - %(message)s"))
-    stream.addFilter(sweep.OneLineLog())
+    stream.addFilter(batch.OneLineLog())
     log = logging.getLogger("distributed.test_one_line")
     log.addHandler(stream)
     log.propagate = False
@@ -156,18 +156,14 @@ def test_a_dask_traceback_becomes_one_line():
 @pytest.mark.processes
 def test_the_local_cluster_logs_warnings_on_one_line_in_every_worker():
     pytest.importorskip("dask.distributed")
-    cluster, client = sweep.local_cluster(1)
-    try:
+    with batch.Batch(workers=1) as local:
         def state():
             logger = logging.getLogger("distributed")
             handlers = [*logger.handlers, *logging.getLogger().handlers]
             return (logger.level, all(any(type(f).__name__ == "OneLineLog" for f in h.filters)
                                       for h in handlers), bool(handlers))
-        for level, filtered, has_handlers in client.run(state).values():
+        for level, filtered, has_handlers in local.client.run(state).values():
             assert level == logging.WARNING and filtered and has_handlers
-    finally:
-        client.close()
-        cluster.close()
 
 
 # -- settling at the end of the run; results/ ignored ---------------------------------------

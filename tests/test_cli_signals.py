@@ -32,14 +32,21 @@ def start(args, tmp_path):
     return process, private
 
 
-def wait_for_rows(partial: Path, rows: int, process, limit: float = 60.0) -> None:
+def streamed(out: Path) -> list[Path]:
+    """The files a run writes its rows to as it goes: ``<out>.<random>.partial``."""
+    return sorted(out.parent.glob(f"{out.name}.*.partial"))
+
+
+def wait_for_rows(out: Path, rows: int, process, limit: float = 60.0) -> Path:
+    """Wait until the streamed file of ``out`` holds more than ``rows`` rows; return it."""
     deadline = time.monotonic() + limit
     while time.monotonic() < deadline:
         assert process.poll() is None, process.communicate()
-        if partial.exists() and partial.read_text().count("\n") > rows:
-            return
+        found = streamed(out)
+        if found and found[0].read_text().count("\n") > rows:
+            return found[0]
         time.sleep(0.05)
-    raise AssertionError(f"{partial}: no {rows} rows within {limit} s")
+    raise AssertionError(f"{out}: no {rows} rows streamed within {limit} s")
 
 
 def long_run(fmus):
@@ -52,7 +59,7 @@ def long_run(fmus):
 def test_a_signal_keeps_the_rows_and_names_itself(loop, tmp_path, test_fmus, number):
     out = tmp_path / "r.csv"
     process, private = start(["run", str(loop), *long_run(test_fmus), "--out", str(out)], tmp_path)
-    wait_for_rows(out.with_name("r.csv.partial"), 10, process)
+    wait_for_rows(out, 10, process)
     process.send_signal(number)
     _, err = process.communicate(timeout=60)
     name = signal.Signals(number).name
@@ -62,7 +69,7 @@ def test_a_signal_keeps_the_rows_and_names_itself(loop, tmp_path, test_fmus, num
     assert "written to" in lines[0]
     names, data = read_csv(out)
     assert names[0] == "integrator.u" and len(data) > 10
-    assert not out.with_name("r.csv.partial").exists()
+    assert streamed(out) == []
     assert list(private.iterdir()) == []
 
 
@@ -70,7 +77,7 @@ def test_an_isolated_run_interrupted_leaves_nothing(loop, tmp_path, test_fmus):
     out = tmp_path / "r.csv"
     process, private = start(["run", str(loop), *long_run(test_fmus), "--isolate",
                               "--out", str(out)], tmp_path)
-    wait_for_rows(out.with_name("r.csv.partial"), 10, process)
+    wait_for_rows(out, 10, process)
     process.send_signal(signal.SIGTERM)
     _, err = process.communicate(timeout=60)
     assert process.returncode == 143, err
@@ -80,9 +87,8 @@ def test_an_isolated_run_interrupted_leaves_nothing(loop, tmp_path, test_fmus):
 
 def test_rows_are_flushed_every_second_and_survive_sigkill(loop, tmp_path, test_fmus):
     out = tmp_path / "r.csv"
-    partial = out.with_name("r.csv.partial")
     process, _ = start(["run", str(loop), *long_run(test_fmus), "--out", str(out)], tmp_path)
-    wait_for_rows(partial, 1, process)  # the first rows are on disk while it runs
+    partial = wait_for_rows(out, 1, process)  # the first rows are on disk while it runs
     first = partial.read_text().count("\n")
     time.sleep(2.5)
     assert process.poll() is None
@@ -101,7 +107,7 @@ def test_a_successful_run_renames_its_partial_file(loop, tmp_path):
     _, err = process.communicate(timeout=120)
     assert process.returncode == 0, err
     assert len(read_csv(out)[1]) == 21
-    assert not out.with_name("r.csv.partial").exists()
+    assert streamed(out) == []
 
 
 def test_an_interrupted_sweep_keeps_the_finished_cases(loop, tmp_path, test_fmus):
@@ -111,13 +117,14 @@ def test_an_interrupted_sweep_keeps_the_finished_cases(loop, tmp_path, test_fmus
                               "--out", str(out),
                               "--swap", f"integrator={test_fmus['crashy']}",
                               "--grid", "integrator.mode=0,4"], tmp_path)
-    # each case unzips its two FMUs into new riser_cosim_* folders: four names seen
+    # each case unzips its two FMUs into new riser_cosim_* folders (in the sweep's work
+    # folder): four names seen
     # means case 2 runs (and hangs); case 2 hangs until stopped, so past the deadline
     # case 1 has finished too
     names: set[str] = set()
     deadline = time.monotonic() + 30
     while len(names) < 4 and time.monotonic() < deadline:
-        names |= {p.name for p in private.glob("riser_cosim_*")}
+        names |= {p.name for p in private.glob("*/riser_cosim_*")}
         time.sleep(0.01)
     time.sleep(0.5)
     process.send_signal(signal.SIGTERM)

@@ -1,9 +1,9 @@
 """The engine on the tiny loop: a scenario changing a tunable parameter mid-run (and
 check_scenario), the CSV round trip, the FMU log's messages, warnings and the Ctrl-C
 flag; and the description's .ssp archives (unsafe members, messages)."""
+import logging
 import math
 import signal
-import sys
 import zipfile
 
 import numpy as np
@@ -11,14 +11,17 @@ import pytest
 
 from ssp.cosim import Settings, Simulation, simulate
 from ssp.cosim.fmilog import FmiLog, _without_place
-from ssp.cosim import master
-from ssp.cosim.master import _Interrupts, _one_line, _progress, check_scenario, run_to_csv
+from ssp.cosim import observers
+from ssp.cosim.interrupts import Interrupts
+from ssp.cosim.master import check_scenario, run_to_csv
+from ssp.cosim.observers import progress_bar
 from ssp.cosim.observers import read_csv
 from ssp.cosim.scenario import parse_scenario
 from ssp.description import Override, ssd
 from ssp.description.interface import read_interfaces
 from ssp.description.ssd import extract_ssp, load_system
 from ssp.errors import SimulationError, UserError
+from ssp.cli import exit_status
 from systems import write_loop_ssd, write_ssd
 
 K, X0 = -0.5, 1.0
@@ -86,14 +89,16 @@ def test_the_fmus_place_prefix_is_dropped(message, expected):
 def test_a_ctrl_c_is_noted_and_raised_and_the_handler_restored():
     outer = signal.signal(signal.SIGINT, signal.default_int_handler)  # Python's default
     try:
-        with _Interrupts() as interrupts:
+        # a signal is noted (``seen``) as it raises: the run tells by it an FMU that
+        # reports a failure because its Python took the signal
+        with Interrupts() as interrupts:
             assert signal.getsignal(signal.SIGINT) == interrupts._handle
             with pytest.raises(KeyboardInterrupt):
                 interrupts._handle(signal.SIGINT, None)
             assert interrupts.seen
         assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # another handler: left alone
-        with _Interrupts() as interrupts:
+        with Interrupts() as interrupts:
             assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
     finally:
         signal.signal(signal.SIGINT, outer)
@@ -125,23 +130,21 @@ def test_the_log_keeps_the_last_20_messages_and_falls_back_to_pythonfmus_text():
     assert log.last_error("p") == "the FMU's own words"
 
 
-def test_a_warning_names_the_fmus_own_message_once(loop, capsys):
+def test_a_warning_names_the_fmus_own_message_once(loop, caplog, capsys):
+    caplog.set_level(logging.INFO, logger="ssp")
     sim = Simulation(loop, Settings())
-    sim._log = FmiLog()
-    sim._log._log(None, b"integrator", 1, b"", b"integrator: doStep at t = 0.3 s: slow")
+    sim.instances.log = FmiLog()
+    sim.instances.log._log(None, b"integrator", 1, b"", b"integrator: doStep at t = 0.3 s: slow")
     sim._warned(sim.units["integrator"], "fmi2DoStep", 0.3)
     sim._warned(sim.units["integrator"], "fmi2DoStep", 0.4)
     sim._warned(sim.units["gain"], "fmi2SetReal", 0.5)
-    assert capsys.readouterr().err.splitlines() == [
-        "riser-cosim: warning: component 'integrator' (integrator.fmu) returned fmi2Warning "
-        "from fmi2DoStep at t = 0.3 s: slow; further warnings of it are not reported",
-        "riser-cosim: warning: component 'gain' (gain.fmu) returned fmi2Warning from "
-        "fmi2SetReal at t = 0.5 s; further warnings of it are not reported"]
-
-
-def test_one_line_of_an_error():
-    assert _one_line(ValueError("a\n   b ")) == "a b"
-    assert _one_line(KeyError()) == "KeyError"
+    assert [(r.name, r.levelname, r.getMessage()) for r in caplog.records] == [
+        ("ssp.cosim.execution", "WARNING", "component 'integrator' (integrator.fmu) returned "
+         "fmi2Warning from fmi2DoStep at t = 0.3 s: slow; further warnings of it are not "
+         "reported"),
+        ("ssp.cosim.execution", "WARNING", "component 'gain' (gain.fmu) returned fmi2Warning "
+         "from fmi2SetReal at t = 0.5 s; further warnings of it are not reported")]
+    assert capsys.readouterr().err == ""  # the engine writes nothing itself
 
 
 def _ssp(path, members):
@@ -244,11 +247,11 @@ def test_an_interface_lists_its_parameters_and_outputs(loop):
 
 
 def test_the_progress_bar_is_wanted_on_a_terminal_for_long_runs(monkeypatch):
-    monkeypatch.setattr(sys.stderr, "isatty", lambda: False)
-    assert _progress(5000, None) is None and _progress(5000, False) is None
-    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
-    assert _progress(1000, None) is None
-    bar = _progress(1001, None)
+    monkeypatch.setattr(observers.os, "isatty", lambda fd: fd != 2)
+    assert progress_bar(5000, None) is None and progress_bar(5000, False) is None
+    monkeypatch.setattr(observers.os, "isatty", lambda fd: fd == 2)
+    assert progress_bar(1000, None) is None
+    bar = progress_bar(1001, None)
     assert (bar.total, bar.unit, bar.desc, bar.leave) == (1001, "step", "co-simulation", False)
     bar.close()
 
@@ -265,7 +268,8 @@ def _recorded_bar(monkeypatch) -> list:
         def close(self):
             calls.append("closed")
 
-    monkeypatch.setattr(master, "_progress", lambda n, wanted: calls.append((n, wanted)) or Bar())
+    monkeypatch.setattr(observers, "progress_bar",
+                        lambda n, wanted: calls.append((n, wanted)) or Bar())
     return calls
 
 
@@ -323,7 +327,7 @@ def test_a_nan_output_mid_run_stops_it_at_the_step_that_made_it(loop, test_fmus,
     error = info.value
     assert str(error) == ("component 'integrator' (crashy.fmu) returned the non-finite output "
                           "'y' = nan at t = 1.1 s")
-    assert (error.component, error.time, error.last_good_time, error.code, rows) == \
+    assert (error.component, error.time, error.last_good_time, exit_status(error), rows) == \
         ("integrator", 1.1, 1.0, 1, 11)
 
 

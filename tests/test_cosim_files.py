@@ -1,4 +1,4 @@
-"""Result files: folders made on the way, the streamed .partial file and its flushes."""
+"""Result files: folders made on the way, the streamed partial file and its flushes."""
 import os
 from pathlib import Path
 
@@ -41,8 +41,9 @@ def test_a_stream_writes_whole_rows_every_flush_interval(tmp_path, monkeypatch):
     monkeypatch.setattr(observers.time, "monotonic", clock)
     target = tmp_path / "new" / "deeper" / "r.csv"
     stream = CsvStream(target, ["a", "b"])
-    partial = tmp_path / "new" / "deeper" / "r.csv.partial"
-    assert stream.partial == partial
+    partial = stream.temporary  # r.csv.<random>.partial, beside the target
+    assert partial.parent == tmp_path / "new" / "deeper"
+    assert partial.name.startswith("r.csv.") and partial.name.endswith(".partial")
     assert partial.read_text() == "time,a,b\n"  # the header at once
     stream.write(0.0, np.array([1.0, 2.0]))
     clock.now += observers.FLUSH_SECONDS - 0.01
@@ -63,7 +64,7 @@ def test_a_stream_writes_whole_rows_every_flush_interval(tmp_path, monkeypatch):
 def test_a_discarded_stream_leaves_nothing(tmp_path):
     stream = CsvStream(tmp_path / "r.csv", ["a"])
     stream.write(0.0, np.array([1.0]))
-    stream.partial.unlink()  # gone already (a user's clean-up): discard still ends quietly
+    stream.temporary.unlink()  # gone already (a user's clean-up): discard still ends quietly
     stream.discard()
     assert list(tmp_path.iterdir()) == []
 

@@ -4,6 +4,7 @@ the last good step (exit status 1) and leaves nothing in the temporary folder.""
 
 import contextlib
 import ctypes
+import mmap
 import os
 import pickle
 import signal
@@ -40,9 +41,11 @@ class ThreadWorker:
     would, "raise" with an exception (exit status 1); "hang" never answers it."""
     at_step = None
 
-    def __init__(self, args, pass_fds, stdin):
+    def __init__(self, args, pass_fds, stdin, process_group):
         self.args, self.pass_fds, self.stdin = args, pass_fds, stdin
+        self.process_group = process_group
         self._conn = Connection(os.dup(pass_fds[0]))  # the proxy closes its copy
+        self._phase = mmap.mmap(pass_fds[1], 1)  # the call in a step, as a worker says
         self._cut = threading.Event()
         self.returncode = None
         self._thread = threading.Thread(target=self._serve, daemon=True)
@@ -65,7 +68,7 @@ class ThreadWorker:
     def _serve(self):
         code = 1  # an exception in the worker's code ends the worker, as it does a process
         try:
-            isolation.answer(self)
+            isolation.answer(self, self._phase)
             code = -11 if self.at_step == "die" else 0
         finally:
             self._conn.close()
@@ -153,9 +156,10 @@ def test_a_worker_in_a_thread_gives_the_same_rows_as_in_process(loop, in_thread)
         np.testing.assert_array_equal(rows[0], rows[1])
     assert len(in_thread) == 4
     for worker in in_thread:  # as a worker process would be started
-        assert worker.args[:2] == [sys.executable, "-c"] and len(worker.args) == 3
-        assert f"serve({worker.pass_fds[0]})" in worker.args[2]
-        assert worker.stdin == subprocess.DEVNULL and len(worker.pass_fds) == 1
+        assert worker.args[:3] == [sys.executable, "-u", "-c"] and len(worker.args) == 4
+        assert f"serve({worker.pass_fds[0]}, {worker.pass_fds[1]})" in worker.args[3]
+        assert worker.stdin == subprocess.DEVNULL and len(worker.pass_fds) == 2
+        assert worker.process_group == 0  # a Ctrl-C at the terminal reaches the master only
 
 
 @pytest.fixture(scope="module")
@@ -293,7 +297,7 @@ def test_an_fmu_that_kills_its_process(capsys, loop, test_fmus, private_tmp, mod
     assert "results up to t = 1 s" in line
     names, data = read_csv(out)
     assert len(data) == 11 and data[-1, 0] == 1.0  # rows up to the last good step
-    assert not (loop.parent / "r.csv.partial").exists()
+    assert not list(loop.parent.glob("r.csv*.partial"))
     assert list(private_tmp.iterdir()) == []
 
 
@@ -316,7 +320,7 @@ def test_a_hang_in_initialisation_names_the_call(capsys, loop, test_fmus, privat
                               "--swap", f"integrator={test_fmus['crashy']}",
                               "--param", "integrator.hang_in_init=1"], code=2)
     assert "component 'integrator'" in line
-    assert "exitInitializationMode did not return within 1 s" in line
+    assert "fmi2ExitInitializationMode did not return within 1 s" in line
     assert not (loop.parent / "r.csv").exists()
     assert list(private_tmp.iterdir()) == []
 
@@ -390,6 +394,7 @@ def test_the_worker_process_ignores_signals_answers_and_quits(monkeypatch):
 
     def proxy():
         conn = Connection(ours.detach())
+        assert conn.recv_bytes() == b"H"  # the worker has started
         conn.send_bytes(b"C" + pickle.dumps(("noSuchCall", (), {})))
         answers.append(pickle.loads(conn.recv_bytes()[1:]))
         kept.update({number: signal.getsignal(number) for number in handled})

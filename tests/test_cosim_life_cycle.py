@@ -15,12 +15,14 @@ import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 
-from ssp.cosim import Settings, Simulation, master, simulate, slaves
-from ssp.cosim.master import catch_signals
+from ssp.cosim import Settings, Simulation, instances, simulate, slaves
+from ssp.cosim.interrupts import catch_signals
 from ssp.cosim.scenario import parse_scenario
 from ssp.description import Override
 from ssp.description.ssd import load_system
-from ssp.errors import SimulationError, UserError
+from ssp.errors import SettingsError, SimulationError, UserError
+from ssp.cli import exit_status
+from cosim_flags import both_phrasings
 from systems import build_test_fmus, damage_binary, write_loop_ssd, write_ssd
 from test_cosim_recording import _CountedReads
 from test_cosim_isolation import in_thread  # noqa: F401 (a fixture)
@@ -122,7 +124,7 @@ def test_a_corrupt_fmu_archive_is_named_and_leaves_nothing(tmp_path, loop, work)
             sim.instantiate()
     assert str(info.value) == (f"component 'gain' ({sim.interfaces['gain'].path}): corrupt "
                                "FMU archive: Bad CRC-32 for file 'binaries/linux64/gain.so'")
-    assert info.value.code == 2 and type(info.value) is UserError
+    assert exit_status(info.value) == 2 and type(info.value) is UserError
     assert sim.interfaces["gain"].path == fmu
     assert list(work.iterdir()) == []
 
@@ -140,7 +142,7 @@ def test_a_binary_that_does_not_load_is_named_and_leaves_nothing(tmp_path, loop,
         re.escape(f"component 'gain' ({fmu}): cannot load the FMU's binary: Failed to load "
                   "shared library ") + f"{library}. {library}: file too short",
         str(info.value)), str(info.value)
-    assert info.value.code == 2 and type(info.value) is UserError
+    assert exit_status(info.value) == 2 and type(info.value) is UserError
     assert list(work.iterdir()) == []
     assert life == [("integrator", "terminate"), ("integrator", "free")]
 
@@ -175,7 +177,7 @@ def test_an_instantiate_that_fails_is_bad_input(tmp_path, loop, work, life):
                                "0.5 s: Fatal py exception encountered: [ctor] findClass "
                                "RuntimeError('no model here (100% sure)')")
     error = info.value
-    assert (error.code, error.component, error.time, error.last_good_time) == (
+    assert (exit_status(error), error.component, error.time, error.last_good_time) == (
         2, "gain", 0.5, None)
     assert sim.result.rows == 0
     assert list(work.iterdir()) == []
@@ -189,7 +191,7 @@ def test_an_isolated_fmu_whose_instantiate_fails_ends_its_worker(tmp_path, loop,
             sim.instantiate()
     assert str(info.value).startswith("component 'gain' (gain.fmu) failed in instantiate at "
                                       "t = 0 s: ")
-    assert "no model here" in str(info.value) and info.value.code == 2
+    assert "no model here" in str(info.value) and exit_status(info.value) == 2
     assert len(in_thread) == 2  # the integrator's worker, then the gain's
     assert in_thread[1].returncode == 0  # asked to quit as the instantiate failed
 
@@ -199,12 +201,13 @@ def test_isolation_refuses_an_fmu_of_another_fmi_version(tmp_path, work):
     system = load_system(write_system(tmp_path / "sys", {"identity": fmu},
                                       {"a": "identity", "b": "identity"},
                                       [("a", "realOut", "b", "realIn")]))
-    with pytest.raises(UserError) as info:
+    with pytest.raises(SettingsError) as info:
         with Simulation(system, Settings(isolate=True, workdir=str(work))) as sim:
             sim.instantiate()
-    assert str(info.value) == ("component 'a' (identity.fmu) is FMI 1.0; --isolate runs "
-                               "FMI 2.0 FMUs only")
-    assert info.value.code == 2
+    assert both_phrasings(info.value) == (
+        "component 'a' (identity.fmu) is FMI 1.0; isolate runs FMI 2.0 FMUs only",
+        "component 'a' (identity.fmu) is FMI 1.0; --isolate runs FMI 2.0 FMUs only")
+    assert exit_status(info.value) == 2
     assert list(work.iterdir()) == []
 
 
@@ -257,7 +260,7 @@ def test_a_failed_initialisation_call_is_bad_input_named_by_its_call(loop, life,
     assert str(info.value) == (f"component 'integrator' (integrator.fmu) failed in {what} at "
                                f"t = 0.5 s: {function} failed with status 3 (error).")
     error = info.value
-    assert (error.code, error.component, error.time, error.last_good_time) == (
+    assert (exit_status(error), error.component, error.time, error.last_good_time) == (
         2, "integrator", 0.5, None)
     assert sim.result.rows == 0
     assert life == [("integrator", "free"), ("gain", "terminate"), ("gain", "free")]
@@ -273,7 +276,7 @@ def test_a_non_finite_output_at_t0_is_bad_input(tmp_path, test_fmus, algorithm):
     assert str(info.value) == ("component 's2' (settle.fmu) returned the non-finite output "
                                "'y' = inf at t = 0.5 s")
     error = info.value
-    assert (error.code, error.component, error.time, error.last_good_time) == (
+    assert (exit_status(error), error.component, error.time, error.last_good_time) == (
         2, "s2", 0.5, None)
 
 
@@ -284,19 +287,19 @@ def test_a_refused_scenario_change_is_a_failed_run(tmp_path, test_fmus):
                                            "action": "override", "value": -1}]}, "s.json")
     with pytest.raises(SimulationError) as info:
         simulate(system, Settings(scenario=scenario))
-    assert info.value.code == 1
+    assert exit_status(info.value) == 1
 
 
 def test_close_terminates_and_frees_every_instance_after_a_good_run(loop, life):
-    abandoned = len(master._ABANDONED)
+    abandoned = len(instances.ABANDONED)
     simulate(loop, Settings(stop=0.3))
     assert life == [("integrator", "terminate"), ("integrator", "free"),
                     ("gain", "terminate"), ("gain", "free")]
-    assert len(master._ABANDONED) == abandoned
+    assert len(instances.ABANDONED) == abandoned
 
 
 def test_close_only_frees_an_instance_that_failed(loop, life):
-    abandoned = len(master._ABANDONED)
+    abandoned = len(instances.ABANDONED)
     with Simulation(loop, Settings()) as sim:
         sim.instantiate()
         slave = sim.units["gain"].slave
@@ -305,20 +308,20 @@ def test_close_only_frees_an_instance_that_failed(loop, life):
             sim.run()
     assert "fmi2DoStep returned fmi2Error" in str(info.value)
     assert life == [("integrator", "terminate"), ("integrator", "free"), ("gain", "free")]
-    assert len(master._ABANDONED) == abandoned
+    assert len(instances.ABANDONED) == abandoned
 
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")
 def test_close_calls_nothing_after_a_fatal_error_and_keeps_the_log(loop, test_fmus, life):
     """The instances are left to the process exit; their logger must stay alive."""
-    abandoned = len(master._ABANDONED)
+    abandoned = len(instances.ABANDONED)
     system = loop.with_source("integrator", test_fmus["flaky"])
     with pytest.raises(SimulationError) as info:
         simulate(system, Settings(params=[Override("integrator", "mode", "3")]))
     assert "state overflowed at t = 1" in str(info.value)
     assert life == []
-    assert len(master._ABANDONED) == abandoned + 1
-    assert master._ABANDONED[-1].last_error("integrator").startswith("RuntimeError")
+    assert len(instances.ABANDONED) == abandoned + 1
+    assert instances.ABANDONED[-1].last_error("integrator").startswith("RuntimeError")
 
 
 def test_a_signal_context_notes_no_signal_and_can_be_entered_again():
@@ -385,11 +388,12 @@ def test_a_transformed_real_connection_passes_its_value_transformed(tmp_path, te
 
 
 def test_a_record_pattern_that_matches_nothing_is_named(loop):
-    with pytest.raises(UserError) as info:
+    with pytest.raises(SettingsError) as info:
         Simulation(loop, Settings(record=("gain.*", "plant.*")))
-    assert str(info.value) == (f"--record 'plant.*': no output or connected input of "
-                               f"{loop.origin} matches it")
-    assert info.value.code == 2
+    assert both_phrasings(info.value) == tuple(
+        f"{name} 'plant.*': no output or connected input of {loop.origin} matches it"
+        for name in ("record", "--record"))
+    assert exit_status(info.value) == 2
 
 
 @pytest.fixture(scope="module")

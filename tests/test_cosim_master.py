@@ -1,4 +1,5 @@
 """The master on tiny FMUs (a gain, an integrator): algorithms, time, parameters, failure."""
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -6,10 +7,11 @@ import pytest
 
 from ssp.errors import SimulationError, UserError
 from ssp.cosim import Settings, Simulation, communication_points, simulate
-from ssp.cosim.master import exit_order_for, gauss_seidel_order
+from ssp.cosim.algorithms import exit_order_for, gauss_seidel_order
 from ssp.description.ssd import load_system, read_ssd
 from ssp.riser import DEFAULT_SSD
 from ssp.description import Override
+from ssp.cli import exit_status
 from systems import write_loop_ssd
 
 K, X0 = -0.5, 1.0
@@ -182,13 +184,15 @@ def test_any_failed_call_in_the_step_loop_stops_the_run(loop, function, status, 
     assert sim.result.rows == 4  # t = 0 .. 0.3
 
 
-def test_a_warning_is_reported_once_and_the_run_goes_on(loop, capsys):
+def test_a_warning_is_reported_once_and_the_run_goes_on(loop, caplog):
+    caplog.set_level(logging.INFO, logger="ssp")
     rec, error, _ = _run_with_status(loop, "integrator", "fmi2DoStep", 1)
     assert error is None and rec.rows == 11
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1
-    assert err[0].startswith("riser-cosim: warning: component 'integrator' (integrator.fmu) "
-                             "returned fmi2Warning from fmi2DoStep at t = 0 s")
+    assert [(r.name, r.levelno) for r in caplog.records] == [("ssp.cosim.execution",
+                                                              logging.WARNING)]
+    assert caplog.records[0].getMessage().startswith(
+        "component 'integrator' (integrator.fmu) returned fmi2Warning from fmi2DoStep at "
+        "t = 0 s")
 
 
 def test_a_non_finite_output_is_never_recorded(loop, test_fmus):
@@ -201,7 +205,7 @@ def test_a_non_finite_output_is_never_recorded(loop, test_fmus):
             assert sim.result.rows == 11
             assert np.isfinite(sim.result.table()).all()
         assert "output 'y' = nan at t = 1.1 s" in str(info.value)
-        assert info.value.code == 1 and info.value.last_good_time == 1.0
+        assert exit_status(info.value) == 1 and info.value.last_good_time == 1.0
 
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")
@@ -221,7 +225,7 @@ def test_a_rejected_parameter_is_bad_input(loop, test_fmus):
     system = loop.with_source("integrator", test_fmus["flaky"])
     with pytest.raises(SimulationError) as info:
         simulate(system, Settings(params=[Override("integrator", "x0", "-1")]))
-    assert info.value.code == 2 and info.value.last_good_time is None
+    assert exit_status(info.value) == 2 and info.value.last_good_time is None
     assert str(info.value).startswith("component 'integrator' (flaky.fmu) rejected its "
                                       "parameters in exitInitializationMode: ")
 
@@ -232,4 +236,4 @@ def test_a_work_folder_that_does_not_exist_is_named(loop, tmp_path):
         simulate(loop, Settings(workdir=str(missing)))
     assert str(info.value) == (f"cannot make a folder to unzip the FMUs into in {missing}: "
                                "No such file or directory")
-    assert info.value.code == 2
+    assert exit_status(info.value) == 2

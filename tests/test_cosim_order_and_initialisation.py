@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from ssp.cosim import Settings, simulate
-from ssp.cosim.master import exit_order_for, gauss_seidel_order
+from ssp.cosim.algorithms import exit_order_for, gauss_seidel_order
 from ssp.description.ssd import load_system
 from systems import write_ssd
 

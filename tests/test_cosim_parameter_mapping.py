@@ -144,7 +144,7 @@ def test_a_mapping_reference_error_names_the_binding(tmp_path, test_fmus, edit, 
                                                 '</ssc:Integer')),
      "IntegerMappingTransformation maps source value '7' twice"),
     (('factor="2"', 'factor="x"'),
-     "not valid against the SSP schema SystemStructureParameterMapping.xsd: ERROR (line 1, "
+     "not valid against the SSP schema SystemStructureParameterMapping.xsd: ERROR (line {line}, "
      "column 0): Element 'ssc:LinearTransformation', attribute 'factor': 'x' is not a "
      "valid value of the atomic type 'xs:double'."),
     (('</ssm:ParameterMapping>', ANNOTATION + '</ssm:ParameterMapping>'),
@@ -154,11 +154,15 @@ def test_a_mapping_reference_error_names_the_binding(tmp_path, test_fmus, edit, 
      "the OSP annotation on MappingEntry '' is not supported (only osp:FixedStepAlgorithm "
      "on DefaultExperiment)"),
     (('<ssm:MappingEntry source="count"', ANNOTATION + '<ssm:MappingEntry source="count"'),
-     "not valid against the SSP schema SystemStructureParameterMapping.xsd: ERROR (line 1, "
+     "not valid against the SSP schema SystemStructureParameterMapping.xsd: ERROR (line {line}, "
      "column 0): Element 'ssm:MappingEntry': This element is not expected."),
 ])
 def test_an_inline_mapping_error_names_the_binding(tmp_path, test_fmus, edit, message):
     ssd, error = _mapping_error(tmp_path, test_fmus, INLINE.replace(*edit))
+    # a schema problem is placed on its line of the .ssd (the mapping's own line)
+    line = next(n for n, text in enumerate(ssd.read_text().splitlines(), 1)
+                if "<ssm:ParameterMapping" in text)
+    message = message.replace("{line}", str(line))
     assert error == f"{WHERE.format(ssd=ssd)} (inline parameter mapping): {message}", error
 
 

@@ -82,7 +82,8 @@ def test_read_scenario_names_the_file(tmp_path):
     path.write_bytes(b'{"events": [], "description": "\xff"}')
     with pytest.raises(UserError) as error:
         read_scenario(path)
-    assert str(error.value).startswith(f"scenario {path}: unreadable: 'utf-8' codec")
+    assert str(error.value) == (f"{path}: scenario is not UTF-8 text (byte 0xff at offset "
+                                f"31, line 1)")
 
 
 def _interfaces():
@@ -172,8 +173,8 @@ def test_the_size_limit_is_exact(tmp_path, monkeypatch):
     monkeypatch.setattr(scenario, "MAX_JSON_BYTES", len(text))
     assert read_scenario(path).changes == ()
     monkeypatch.setattr(scenario, "MAX_JSON_BYTES", len(text) - 1)
-    with pytest.raises(UserError, match=rf"scenario {path}: larger than the limit of "
-                                        rf"{len(text) - 1} bytes$"):
+    with pytest.raises(UserError, match=rf"{path}: scenario of {len(text)} bytes is larger "
+                                        rf"than the limit of {len(text) - 1} bytes$"):
         read_scenario(path)
 
 
@@ -182,7 +183,7 @@ def test_a_scenario_is_utf8_text(tmp_path):
     path.write_bytes('{"description": "Seegang \u00fcber 3 m", "events": []}'.encode("utf-8"))
     assert read_scenario(path).description == "Seegang \u00fcber 3 m"
     path.write_bytes(b'{"description": "\xff", "events": []}')
-    with pytest.raises(UserError, match=r"s\.json: unreadable: 'utf-8' codec can't decode"):
+    with pytest.raises(UserError, match=r"s\.json: scenario is not UTF-8 text \(byte 0xff"):
         read_scenario(path)
 
 

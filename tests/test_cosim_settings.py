@@ -4,7 +4,8 @@ import pytest
 
 from ssp.cosim.settings import Settings, experiment_times
 from ssp.description.model import DefaultExperiment, System
-from ssp.errors import UserError
+from ssp.errors import SettingsError
+from cosim_flags import both_phrasings, python_phrasing
 
 
 def system(start=0.0, stop=2.0, step=0.1):
@@ -30,6 +31,8 @@ def test_the_settings_override_the_default_experiment():
     ({}, Settings(step=2.5), "step 2.5 is longer than the run from 0.0 to 2.0"),
 ])
 def test_bad_times_are_named(sys_kwargs, settings, message):
-    with pytest.raises(UserError) as error:
+    """``message`` as the command line says it; Python names the fields."""
+    with pytest.raises(SettingsError) as error:
         experiment_times(system(**sys_kwargs), settings)
-    assert str(error.value) == message
+    python, cli = both_phrasings(error.value)
+    assert (python, cli) == (python_phrasing(message), message)

@@ -10,7 +10,8 @@ from ssp.cosim.settings import MAX_STEPS, Settings, check_isolation, experiment_
     recorded_steps
 from ssp.cosim.timeline import communication_points
 from ssp.description.model import DefaultExperiment, System
-from ssp.errors import UserError
+from ssp.errors import SettingsError, UserError
+from cosim_flags import both_phrasings, python_phrasing
 
 
 def system(start=0.0, stop=2.0, step=0.1):
@@ -21,6 +22,16 @@ def message(call, *args):
     with pytest.raises(UserError) as info:
         call(*args)
     return str(info.value)
+
+
+def cli_message(call, *args):
+    """The command line's text of the SettingsError that ``call`` raises, checked to
+    name the fields as Settings does from Python."""
+    with pytest.raises(SettingsError) as info:
+        call(*args)
+    python, cli = both_phrasings(info.value)
+    assert python == python_phrasing(cli) and "--" not in python
+    return cli
 
 
 @pytest.mark.parametrize("start, stop, step, n", [
@@ -69,7 +80,7 @@ def test_without_an_interval_every_step_is_recorded():
     (0.05, "--interval 0.05 is not a whole multiple of the communication step 0.1"),
 ])
 def test_a_bad_interval_is_named(interval, text):
-    assert message(recorded_steps, Settings(interval=interval), 0.1, 10) == text
+    assert cli_message(recorded_steps, Settings(interval=interval), 0.1, 10) == text
 
 
 @pytest.mark.parametrize("t0, h, n", [
@@ -103,4 +114,4 @@ def test_an_isolated_run_may_have_a_positive_timeout(settings):
      "--timeout nan must be a positive number of seconds"),
 ])
 def test_a_bad_timeout_is_named(settings, text):
-    assert message(check_isolation, settings) == text
+    assert cli_message(check_isolation, settings) == text

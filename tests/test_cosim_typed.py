@@ -1,6 +1,8 @@
 """The typed exchange: FMI 1.0, 2.0 and 3.0 components, every connectable type, arrays,
 unit conversion and the transformations, each against a reference loop written here
 on fmpy's slave classes (FMI 3.0, units and mappings: libcosim has none of them)."""
+import logging
+
 import numpy as np
 import pytest
 from fmpy import extract, read_model_description
@@ -451,8 +453,9 @@ def test_an_fmu_that_asks_to_end_names_the_step(typed_fmus, tmp_path):
 
 @pytest.mark.parametrize("call, function, first", [
     ("get", "getOutputs", "0"), ("do_step", "doStep", "0.1"), ("set", "setInputs", "0.1")])
-def test_a_typed_warning_is_reported_once_and_the_run_goes_on(typed_fmus, tmp_path, capsys,
+def test_a_typed_warning_is_reported_once_and_the_run_goes_on(typed_fmus, tmp_path, caplog,
                                                               call, function, first):
+    caplog.set_level(logging.INFO, logger="ssp")
     with Simulation(_typed_pair(typed_fmus, tmp_path)) as sim:
         sim.initialize()
         adapter = sim.units["b"].adapter
@@ -466,10 +469,9 @@ def test_a_typed_warning_is_reported_once_and_the_run_goes_on(typed_fmus, tmp_pa
         setattr(adapter, call, warn_from_the_second)
         rec = sim.run()
     assert rec.rows == 6
-    err = capsys.readouterr().err.splitlines()
-    assert err == [f"riser-cosim: warning: component 'b' (typed.fmu) returned fmi2Warning "
-                   f"from {function} at t = {first} s; further warnings of it are not "
-                   "reported"]
+    assert [(r.levelname, r.getMessage()) for r in caplog.records] == [
+        ("WARNING", f"component 'b' (typed.fmu) returned fmi2Warning from {function} at "
+                    f"t = {first} s; further warnings of it are not reported")]
 
 
 def test_an_fmi1_fmu_unreadable_before_initialisation_gets_its_inputs_at_t0(

@@ -3,6 +3,7 @@ written here (FMI 1.0, 2.0 and 3.0; no FMU is built or run): the interface with 
 units, enumerations and arrays, connection endpoints and links with their functions,
 the transformation functions, the type families and the parameter plans, each error
 with its exact one-line message."""
+import pickle
 import zipfile
 from pathlib import Path
 
@@ -250,16 +251,17 @@ def test_a_missing_fmu_is_named_with_its_source(tmp_path):
     with pytest.raises(UserError) as info:
         read_interface(Component("plant", path, "resources/nothing.fmu"))
     assert str(info.value) == (f"component 'plant': FMU not found: {path} (source "
-                               f"'resources/nothing.fmu'); run 'riser-cosim build' or fix "
-                               f"the source")
+                               f"'resources/nothing.fmu')")
+    assert (info.value.component, info.value.path, info.value.source) == (
+        "plant", path, "resources/nothing.fmu")
+    assert str(pickle.loads(pickle.dumps(info.value))) == str(info.value)
 
 
 def test_a_name_too_long_for_the_system_is_not_found():
     path = Path("x" * 5000 + ".fmu")  # is_file raises ENAMETOOLONG
     with pytest.raises(UserError) as info:
         read_interface(Component("plant", path, "far.fmu"))
-    assert str(info.value) == (f"component 'plant': FMU not found: {path} (source 'far.fmu'); "
-                               f"run 'riser-cosim build' or fix the source")
+    assert str(info.value) == f"component 'plant': FMU not found: {path} (source 'far.fmu')"
 
 
 def test_a_file_that_is_no_zip_archive_is_named(tmp_path):
@@ -578,10 +580,11 @@ def test_a_name_no_bound_component_has_is_named_with_those_components(fmus, prob
      "parameters and inputs can be set"),
     ((ParameterSet("x", (Parameter("n", "Real", 1.5),), "x.ssv"),), [],
      "x.ssv: parameter 'n' (component 'a'): 1.5 is not an integer"),
-    ((), [Override("z", "k", "1")], "--param z.k=1: unknown component 'z' (components: a, b)"),
+    ((), [Override("z", "k", "1")],
+     "parameter override z.k=1: unknown component 'z' (components: a, b)"),
     ((), [Override("a", "kk", "1", "case 4")],
      "case 4: component 'a' (p2.fmu) has no variable 'kk'"),
-    ((), [Override("a", "speed", "1")], "--param a.speed=1: 'speed' is an output "
+    ((), [Override("a", "speed", "1")], "parameter override a.speed=1: 'speed' is an output "
                                         "(continuous); only parameters and inputs can be set"),
     ((), [Override("a", "n", "x", "case 3")], "case 3: 'x' is not an integer"),
 ])

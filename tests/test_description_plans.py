@@ -1,17 +1,18 @@
-"""The description's small parts on their own: --param texts, parameter sets no component
-claims, swap checks, transformations and units."""
+"""The description's small parts on their own: parameter override texts, parameter sets
+no component claims, swap checks, transformations and units."""
 import dataclasses
 
 import pytest
 
 from ssp.description import load_system
-from ssp.description.interface import check_swap_offers, read_interface, read_interfaces
+from ssp.description.interface import read_interface, read_interfaces
 from ssp.description.model import LinearTransformation, MappingTransformation, Unit
 from ssp.description.plans import Override, unclaimed_parameters
 from ssp.description.transforms import UnmappedValueError, check
 from ssp.description.types import BOOLEAN, ENUMERATION, FLOAT, INTEGER
 from ssp.description.units import conversion, resolve
 from ssp.errors import UserError
+from ssp.riser.variants import check_swap_offers
 
 
 @pytest.mark.parametrize("text, parsed", [
@@ -22,12 +23,14 @@ from ssp.errors import UserError
 def test_a_param_text_splits_at_its_first_dot_and_first_equals_sign(text, parsed):
     o = Override.parse(text, where="case 3")
     assert (o.component, o.name, o.text, o.where) == (*parsed, "case 3")
-    assert Override.parse(text).origin == f"--param {parsed[0]}.{parsed[1]}={parsed[2]}"
+    assert Override.parse(text).origin == (f"parameter override {parsed[0]}.{parsed[1]}="
+                                           f"{parsed[2]}")
 
 
 @pytest.mark.parametrize("text", ["plant.EI", "EI=3", ".EI=3", "plant.=3"])
 def test_a_malformed_param_text_is_named(text):
-    with pytest.raises(UserError, match=rf"^--param '{text}': expected component.name=value$"):
+    with pytest.raises(UserError, match=rf"^parameter override '{text}': expected "
+                                        r"component.name=value$"):
         Override.parse(text)
     with pytest.raises(UserError, match=rf"^sweep case 2 '{text}': expected"):
         Override.parse(text, where="sweep case 2")
@@ -210,7 +213,7 @@ def _var(kind, causality="parameter", variability="tunable", shape=()):
     ("UInt8", "255", 255), ("Enumeration", 3.0, 3),
     ("Real", "1e-3", 0.001), ("Float64", 2, 2.0), ("String", 7, "7"), ("String", "a b", "a b"),
     ("Boolean", " TRUE ", True), ("Boolean", "1", True), ("Boolean", "False", False),
-    ("Boolean", "0", False), ("Boolean", 0, False), ("Boolean", 2, True)])
+    ("Boolean", "0", False), ("Boolean", 0, False), ("Boolean", 1, True)])
 def test_coerce_gives_the_value_the_variable_needs(kind, value, expected):
     from ssp.description.plans import coerce
     got = coerce(value, _var(kind), "--param c.v")
@@ -228,6 +231,8 @@ def test_coerce_gives_the_value_the_variable_needs(kind, value, expected):
     ("Real", "nan", "nan is not a finite number"),
     ("Float64", "-inf", "-inf is not a finite number"),
     ("Boolean", "yes", "'yes' is not a boolean (true/false/1/0)"),
+    ("Boolean", 2, "2 is not a boolean (true/false/1/0)"),
+    ("Boolean", 0.25, "0.25 is not a boolean (true/false/1/0)"),
     ("Binary", "00", "variables of type Binary cannot be set")])
 def test_coerce_refuses_a_value_the_variable_cannot_take(kind, value, message):
     from ssp.description.plans import coerce

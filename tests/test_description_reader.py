@@ -268,7 +268,7 @@ def test_a_swapped_source_is_named_by_what_was_given_and_a_component_by_its_name
     with pytest.raises(UserError) as info:
         read_interface(gain)
     assert str(info.value) == ("component 'gain': FMU not found: elsewhere/none.fmu (source "
-                               "'elsewhere/none.fmu'); run 'riser-cosim build' or fix the source")
+                               "'elsewhere/none.fmu')")
     with pytest.raises(KeyError) as missing:
         system.component("nobody")
     assert missing.value.args == ("nobody",)

@@ -2,6 +2,8 @@
 linear, boolean, integer and enumeration transformations, the DefaultExperiment,
 annotations, ssc:Units and enumerations; the declarations and system parts it refuses,
 each with its exact one-line message."""
+import logging
+
 import pytest
 
 from ssp.description import ssd
@@ -20,6 +22,19 @@ GAIN_CONNECTORS = ('<ssd:Connector name="u" kind="input"><ssc:Real/></ssd:Connec
                    '          <ssd:Connector name="y" kind="output"><ssc:Real/></ssd:Connector>'
                    '\n        </ssd:Connectors>\n        <ssd:ParameterBindings>')
 OSP_NOTE = "is not supported (only osp:FixedStepAlgorithm on DefaultExperiment)"
+
+
+@pytest.fixture
+def notes(caplog, capsys):
+    """The notes the reader logs (INFO on ssp.description.ssd), once it has printed
+    nothing: what a note looks like on stderr is the front end's business."""
+    caplog.set_level(logging.INFO, logger="ssp")
+
+    def taken():
+        assert capsys.readouterr().err == ""
+        return [r.getMessage() for r in caplog.records
+                if (r.name, r.levelno) == ("ssp.description.ssd", logging.INFO)]
+    return taken
 
 
 def _edit(old: str, new: str, text: str = LOOP) -> str:
@@ -88,7 +103,7 @@ def test_connectors_are_read_with_their_kind_type_unit_and_enumeration(tmp_path)
         Connector("placed", "output", None, None, None))
 
 
-def test_a_connector_with_only_an_annotation_has_no_type(tmp_path, capsys):
+def test_a_connector_with_only_an_annotation_has_no_type(tmp_path, notes):
     text = _edit('<ssd:Connector name="y" kind="output"><ssc:Real/></ssd:Connector>\n'
                  '        </ssd:Connectors>\n        <ssd:ParameterBindings>',
                  f'<ssd:Connector name="y" kind="output">{_annotation("ssd")}</ssd:Connector>'
@@ -96,9 +111,9 @@ def test_a_connector_with_only_an_annotation_has_no_type(tmp_path, capsys):
     system = _read(tmp_path, text)
     assert system.component("gain").connectors[1] == Connector("y", "output", None, None,
                                                                None)
-    assert capsys.readouterr().err == (
-        f"riser-cosim: note: {tmp_path / 'loop.ssd'}: component 'gain': annotation of type "
-        "'org.example.tool' on Connector 'y' is not known and is skipped\n")
+    assert notes() == [
+        f"{tmp_path / 'loop.ssd'}: component 'gain': annotation of type "
+        "'org.example.tool' on Connector 'y' is not known and is skipped"]
 
 
 def test_a_binary_connector_is_refused_by_name(tmp_path):
@@ -252,15 +267,15 @@ def test_an_osp_algorithm_the_master_does_not_run_is_refused(tmp_path, inner, me
     assert got == f"{path}: {message}"
 
 
-def test_an_unknown_annotation_beside_the_osp_one_is_skipped(tmp_path, capsys):
+def test_an_unknown_annotation_beside_the_osp_one_is_skipped(tmp_path, notes):
     element = EXPERIMENT.replace('</ssd:Annotations>',
                                  '<ssc:Annotation type="org.example.tool"><thing/>'
                                  '</ssc:Annotation></ssd:Annotations>')
     assert _read(tmp_path, _with_experiment(element)).experiment == DefaultExperiment(
         0.0, 2.0, 0.1)
-    assert capsys.readouterr().err == (
-        f"riser-cosim: note: {tmp_path / 'loop.ssd'}: annotation of type 'org.example.tool' "
-        "on DefaultExperiment '' is not known and is skipped\n")
+    assert notes() == [
+        f"{tmp_path / 'loop.ssd'}: annotation of type 'org.example.tool' "
+        "on DefaultExperiment '' is not known and is skipped"]
 
 
 # -- annotations ----------------------------------------------------------------------
@@ -305,28 +320,28 @@ ANNOTATED = {  # where: (old, new, origin after the path, element and name in th
 
 
 @pytest.mark.parametrize("where", sorted(ANNOTATED))
-def test_an_unknown_annotation_is_skipped_with_a_note_naming_its_element(tmp_path, capsys,
+def test_an_unknown_annotation_is_skipped_with_a_note_naming_its_element(tmp_path, notes,
                                                                         where):
     old, new, origin, element = ANNOTATED[where]
     _read(tmp_path, _edit(old, new))
-    assert capsys.readouterr().err == (
-        f"riser-cosim: note: {tmp_path / 'loop.ssd'}{origin}: annotation of type "
-        f"'org.example.tool' on {element} is not known and is skipped\n")
+    assert notes() == [
+        f"{tmp_path / 'loop.ssd'}{origin}: annotation of type "
+        f"'org.example.tool' on {element} is not known and is skipped"]
 
 
 @pytest.mark.parametrize("entry, mapping, element", [
     (_annotation("ssm"), "", "MappingEntry ''"),
     ("", _annotation("ssm"), "ParameterMapping ''"),
 ])
-def test_an_unknown_annotation_of_a_parameter_mapping_is_skipped(tmp_path, capsys, entry,
+def test_an_unknown_annotation_of_a_parameter_mapping_is_skipped(tmp_path, notes, entry,
                                                                  mapping, element):
     system = _read(tmp_path, _mapped_loop(entry, mapping))
     assert [(p.name, p.value) for p in system.component("gain").bindings[0].parameters] == [
         ("k", -0.5)]
-    assert capsys.readouterr().err == (
-        f"riser-cosim: note: {tmp_path / 'loop.ssd'}: ParameterBinding 1 of 'gain' (inline "
+    assert notes() == [
+        f"{tmp_path / 'loop.ssd'}: ParameterBinding 1 of 'gain' (inline "
         f"parameter mapping): annotation of type 'org.example.tool' on {element} is not known "
-        "and is skipped\n")
+        "and is skipped"]
 
 
 OSP = _annotation("ssd", "com.opensimulationplatform")
@@ -431,15 +446,39 @@ REFUSED = "declarations are not allowed (entity expansion is refused)"
 
 @pytest.mark.parametrize("data, word", [
     (b'<?xml version="1.0"?>\n<!DOCTYPE a>\n<a/>', "DOCTYPE"),
-    (b'<?xml version="1.0"?>\n<!doctype a>\n<a/>', "DOCTYPE"),  # expat would stop at it
+    (b'<?xml version="1.0"?>\n<!doctype a>\n<a/>', "DOCTYPE"),  # a parser would stop at it
     (b'<?xml version="1.0"?><!ENTITY x "y"><a/>', "ENTITY"),  # outside a DOCTYPE
     (b'<?xml version="1.0"?><!entity x "y"><a/>', "ENTITY"),
     ('<?xml version="1.0" encoding="UTF-16"?><!DOCTYPE a [<!ENTITY e "x">]><a>&e;</a>'
-     .encode("utf-16"), "DOCTYPE"),  # not in the bytes as ASCII: expat's pass finds it
+     .encode("utf-16"), "DOCTYPE"),  # not in the bytes as ASCII: the parsed document has it
     ('<?xml version="1.0" encoding="UTF-16"?><!DOCTYPE a><a/>'.encode("utf-16"), "DOCTYPE"),
 ])
 def test_a_declaration_is_refused_in_any_spelling_and_encoding(data, word):
     assert _parse_error(data) == f"doc.xml: XML {word} {REFUSED}"
+
+
+@pytest.mark.parametrize("data, place, reason", [
+    (b"", "line 1, column 1", "no element found"),
+    (b"<a>", "line 1, column 4", "no element found"),
+    (b"<a></a>\n<b/>", "line 2, column 1", "junk after document element"),
+    (b"<a x='1' x='2'/>", "line 1, column 15", "duplicate attribute"),
+    (b"<a>&foo;</a>", "line 1, column 9", "undefined entity"),
+    (b"<p:a/>", "line 1, column 5", "unbound prefix"),
+    (b"<a", "line 1, column 3", "unclosed token"),
+    (b"<a>\xff</a>", "line 1, column 4", "not well-formed (invalid token)"),
+    (b"<a>\x01</a>", "line 1, column 4", "not well-formed (invalid token)"),
+])
+def test_a_malformed_file_is_placed_and_its_fault_named_in_few_words(data, place, reason):
+    assert _parse_error(data) == f"doc.xml: malformed XML at {place}: {reason}"
+
+
+def test_comments_and_processing_instructions_are_not_elements(tmp_path):
+    plain = _read(tmp_path, LOOP)
+    text = _edit("<ssd:Elements>", "<ssd:Elements><!-- the FMUs --><?tool hint?>")
+    text = _edit('<ssv:Parameter name="k">', '<ssv:Parameter name="k"><!-- gain -->', text)
+    text = _edit('<ssd:Connector name="u" kind="input">',
+                 '<ssd:Connector name="u" kind="input"><!-- typed below -->', text)
+    assert _read(tmp_path, text) == plain
 
 
 def _nested(levels: int, closed_sibling: bool = False) -> bytes:

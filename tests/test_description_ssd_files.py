@@ -293,20 +293,30 @@ def test_a_missing_ssv_file_is_named(tmp_path):
     assert message == f"{tmp_path.resolve() / 'none.ssv'}: parameter set not found"
 
 
+def _line_of(path: str, text: str) -> int:
+    """The number of the first line of the file at ``path`` that holds ``text``."""
+    return next(n for n, line in enumerate(Path(path).read_text().splitlines(), 1)
+                if text in line)
+
+
 def test_an_inline_parameter_set_without_a_name_is_invalid(tmp_path):
     message, path = _ssd_error(tmp_path, loop_ssd_text(gain_binding=_inline({"k": 1.0}, None)))
+    # the line is the file's: the inline set is validated where it stands in the tree
+    line = _line_of(path, "<ssv:ParameterSet")
     assert message == (f"{path} (inline parameter set ''): not valid against the SSP schema "
-                       "SystemStructureParameterValues.xsd: ERROR (line 1, column 0): Element "
-                       "'ssv:ParameterSet': The attribute 'name' is required but missing.")
+                       f"SystemStructureParameterValues.xsd: ERROR (line {line}, column 0): "
+                       "Element 'ssv:ParameterSet': The attribute 'name' is required but "
+                       "missing.")
 
 
 def test_an_inline_parameter_set_value_is_checked_by_the_ssv_schema(tmp_path):
     text = loop_ssd_text(gain_binding=_inline({"k": 1.0}).replace('"1.0"/>', '"one"/>'))
     message, path = _ssd_error(tmp_path, text)
+    line = _line_of(path, '<ssv:Real value="one"/>')
     assert message == (f"{path} (inline parameter set 's'): not valid against the SSP schema "
-                       "SystemStructureParameterValues.xsd: ERROR (line 1, column 0): Element "
-                       "'ssv:Real', attribute 'value': 'one' is not a valid value of the "
-                       "atomic type 'xs:double'.")
+                       f"SystemStructureParameterValues.xsd: ERROR (line {line}, column 0): "
+                       "Element 'ssv:Real', attribute 'value': 'one' is not a valid value of "
+                       "the atomic type 'xs:double'.")
 
 
 def test_an_osp_annotation_on_a_binding_is_refused_by_name(tmp_path):
@@ -474,7 +484,8 @@ def test_an_archive_may_unpack_to_the_limit_and_no_more(tmp_path):
 
 
 @pytest.mark.parametrize("data, message", [
-    (b"<a>\n  <b></a>", "malformed XML at line 2, column 8: mismatched tag"),
+    # the column where the parser finds the fault: after the end tag that does not match
+    (b"<a>\n  <b></a>", "malformed XML at line 2, column 10: mismatched tag"),
     (b"<a/>", "not an SSP system description (root element 'a', expected "
               "ssd:SystemStructureDescription)"),
     (SSV.encode(), "not an SSP system description (root element 'ParameterSet', expected "
@@ -489,6 +500,38 @@ def test_an_archive_may_unpack_to_the_limit_and_no_more(tmp_path):
 def test_a_file_that_is_no_ssd_is_refused_with_its_place(tmp_path, data, message):
     path = _write(tmp_path, data)
     assert _error(ssd.read_ssd, path) == f"{path}: {message}"
+
+
+def test_each_file_is_parsed_once_by_one_parser(tmp_path, monkeypatch):
+    """The .ssd, the .ssv it binds and the .ssm that maps it: one lxml parse each, and
+    neither the standard library's parsers nor a re-parse for the schema."""
+    import xml.etree.ElementTree
+    import xml.parsers.expat
+
+    _write(tmp_path, SSV.replace('name="k"', 'name="gain_k"'), "p.ssv")
+    _write(tmp_path, f'<ssm:ParameterMapping version="1.0" {SSM_NS}><ssm:MappingEntry '
+           'source="gain_k" target="k"/></ssm:ParameterMapping>', "m.ssm")
+    path = _write(tmp_path, loop_ssd_text(gain_binding=(
+        '<ssd:ParameterBinding source="p.ssv"><ssd:ParameterMapping source="m.ssm"/>'
+        '</ssd:ParameterBinding>')))
+    parsed = []
+
+    def counted(module, name):
+        real = getattr(module, name)
+
+        def parse(*args, **kwargs):
+            parsed.append((name, args[0] if args else None))
+            return real(*args, **kwargs)
+        monkeypatch.setattr(module, name, parse)
+    counted(ssd.etree, "fromstring")
+    counted(ssd.etree, "XML")
+    counted(xml.etree.ElementTree, "fromstring")
+    counted(xml.etree.ElementTree, "XML")
+    counted(xml.parsers.expat, "ParserCreate")
+    system = ssd.read_ssd(path)
+    assert system.component("gain").bindings[0].parameters == (Parameter("k", "Real", 2.5),)
+    files = [(tmp_path / name).read_bytes() for name in ("loop.ssd", "p.ssv", "m.ssm")]
+    assert parsed == [("fromstring", data) for data in files]
 
 
 def test_parse_xml_gives_the_root_element():

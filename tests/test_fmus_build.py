@@ -10,11 +10,17 @@ from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 from fmi_helpers import Slave
 
-from fmus.build import RECIPES, build_one, is_stale, sources
+import ckernel
+from fmus import build as builder
+from fmus.build import RECIPES, ROOT, build_one, is_stale, sources
+from ssp.errors import UserError
+from ssp.riser import builds
 
 pytestmark = pytest.mark.integration
 
 CONTROLLERS = ["afftc", "afftc_nonsmooth", "afftc_no_inverse", "pd", "none"]
+#: the FMUs whose core has a C kernel (the name of its Boolean parameter is ``kernel``)
+WITH_KERNEL = [n for n, r in RECIPES.items() if (ROOT / r.package / "kernel.c").is_file()]
 
 
 def test_every_recipe_is_built(built_fmus):
@@ -156,3 +162,167 @@ print(sorted(n for n in zipfile.ZipFile(fmu).namelist() if n.startswith("binarie
                           timeout=120)
     assert done.returncode == 0, done.stderr
     assert "binaries/linux64/pd_controller.so" in done.stdout
+
+
+def test_a_kernel_is_compiled_into_the_cache_never_beside_its_source(tmp_path, monkeypatch):
+    if ckernel.compiler() is None:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv(ckernel.CACHE_VARIABLE, str(tmp_path / "cache"))
+    source = tmp_path / "core" / "kernel.c"
+    source.parent.mkdir()
+    source.write_text("double twice(double x) { return 2.0 * x; }\n")
+    library = ckernel.build_library(source)
+    assert library.parent == ckernel.library_folder()
+    assert library.parent.is_relative_to(tmp_path / "cache")
+    assert library.name == ckernel.library_name(source)
+    assert sorted(p.name for p in source.parent.iterdir()) == ["kernel.c"]
+    assert ckernel.find_library(source) == library
+    assert ckernel.load(source)[0].twice  # noqa: B018 (the symbol resolves)
+
+
+@pytest.mark.parametrize("name", WITH_KERNEL)
+def test_packs_its_compiled_kernel_flat_in_resources(built_fmus, name):
+    """The library lies beside the core package, where the FMU's ckernel looks first."""
+    if ckernel.compiler() is None:
+        pytest.skip("no C compiler: the FMUs pack no kernel")
+    package = RECIPES[name].package
+    library = ckernel.library_name(ROOT / package / "kernel.c")
+    with zipfile.ZipFile(built_fmus[name]) as fmu:
+        members = fmu.namelist()
+    assert f"resources/{library}" in members
+    assert [m for m in members if m.endswith(ckernel.SUFFIX)
+            and not m.startswith("binaries/")] == [f"resources/{library}"]
+
+
+LOGGED_RUN = """
+import sys
+from fmpy import simulate_fmu
+def logger(env, instance, status, category, message):
+    print(message.decode())
+simulate_fmu(sys.argv[1], stop_time=0.12, step_size=0.06, logger=logger, debug_logging=True)
+"""
+
+
+@pytest.mark.processes
+@pytest.mark.parametrize("name", WITH_KERNEL)
+def test_runs_its_packed_kernel_in_another_process_without_a_compiler(built_fmus, name,
+                                                                     tmp_path):
+    """An FMU in a process of its own, with an empty cache and no compiler, finds the
+    library in its resources folder: its log has no 'kernel unavailable' warning."""
+    import subprocess
+    import sys
+
+    if ckernel.compiler() is None:
+        pytest.skip("no C compiler: the FMUs pack no kernel")
+    env = {**os.environ, ckernel.CACHE_VARIABLE: str(tmp_path / "empty"),
+           "CC": str(tmp_path / "no-such-cc")}
+    done = subprocess.run([sys.executable, "-c", LOGGED_RUN, str(built_fmus[name])],
+                          capture_output=True, text=True, timeout=120, env=env,
+                          cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "kernel unavailable" not in done.stdout + done.stderr
+    assert not (tmp_path / "empty").exists()
+
+
+def _project(folder, pyproject):
+    """A folder laid out as the project (``fmus/`` in it), with this pyproject.toml."""
+    (folder / "fmus").mkdir(parents=True)
+    if pyproject is not None:
+        (folder / "pyproject.toml").write_text(pyproject)
+    return folder
+
+
+@pytest.mark.parametrize("pyproject, checkout", [
+    ('[project]\nname = "riser-cosim"\nversion = "0.1.0"\n', True),
+    ("[project]\nname = 'riser-cosim'\n", True),
+    ('[project]\nname = "riser-cosim-extras"\n', False),
+    ('[project]\nname = "other"\ndescription = "uses riser-cosim"\n', False),
+    (None, False),                                  # site-packages, a --target folder
+])
+def test_built_fmus_go_to_fmus_of_a_checkout_else_to_the_user_cache(
+        tmp_path, monkeypatch, pyproject, checkout):
+    root = _project(tmp_path / "root", pyproject)
+    monkeypatch.setattr(builder, "ROOT", root)
+    monkeypatch.setattr(builder, "HERE", root / "fmus")
+    monkeypatch.setenv(ckernel.CACHE_VARIABLE, str(tmp_path / "cache"))
+    folder = builder.default_folder()
+    if checkout:
+        assert builder.source_checkout() == root and folder == root / "fmus"
+    else:
+        assert builder.source_checkout() is None
+        assert folder.parent == tmp_path / "cache" / "fmus"
+    assert builds.fmus_folder() == folder
+
+
+def test_each_installation_has_its_own_cache_folder(tmp_path, monkeypatch):
+    monkeypatch.setenv(ckernel.CACHE_VARIABLE, str(tmp_path / "cache"))
+    folders = set()
+    for name in ("one", "two"):
+        root = _project(tmp_path / name, None)
+        monkeypatch.setattr(builder, "ROOT", root)
+        monkeypatch.setattr(builder, "HERE", root / "fmus")
+        folders.add(builder.default_folder())
+    assert len(folders) == 2
+
+
+def test_this_tree_is_a_source_checkout():
+    assert builder.source_checkout() == ROOT
+    assert builds.fmus_folder() == ROOT / "fmus"
+
+
+def test_a_chosen_folder_holds_the_fmus_of_ours_for_the_block(tmp_path):
+    """Inside ``fmus_in``, a missing FMU of ours is built into the chosen folder;
+    outside, the default folder comes back."""
+    with builds.fmus_in(tmp_path / "chosen"):
+        assert builds.fmus_folder() == tmp_path / "chosen"
+        path = builds.ensure_fmu(tmp_path / "elsewhere" / "none.fmu", say=lambda _: None)
+        assert path == tmp_path / "chosen" / "none.fmu" and path.is_file()
+    assert builds.fmus_folder() == builder.default_folder()
+    (tmp_path / "file").write_text("")
+    with pytest.raises(UserError, match="file: not a folder"):
+        with builds.fmus_in(tmp_path / "file"):
+            pass
+
+
+def test_each_compiler_has_its_own_kernel_folder(tmp_path, monkeypatch):
+    """A library compiled by one compiler is never taken for another's."""
+    if ckernel.compiler() is None:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv(ckernel.CACHE_VARIABLE, str(tmp_path))
+    folders = set()
+    for cc in ("cc", "cc -g0"):
+        monkeypatch.setenv("CC", cc)
+        folders.add(ckernel.library_folder())
+    assert len(folders) == 2 and all(f.parent == tmp_path / "kernels" for f in folders)
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    assert ckernel.library_folder() is None
+
+
+def test_a_kernel_left_beside_its_source_is_not_packed(tmp_path, monkeypatch):
+    """Older builds compiled kernels beside their source: a checkout may still hold one.
+    The FMU packs only its library flat in resources/."""
+    import shutil
+
+    root = tmp_path / "root"
+    for package in ("plant", "ckernel"):
+        shutil.copytree(ROOT / package, root / package,
+                        ignore=shutil.ignore_patterns("__pycache__", f"*{ckernel.SUFFIX}"))
+    left = root / "plant" / ckernel.library_name(root / "plant" / "kernel.c")
+    left.write_bytes(b"an old build's library")
+    monkeypatch.setattr(builder, "ROOT", root)
+    with zipfile.ZipFile(build_one("riser_plant", tmp_path / "out")) as fmu:
+        members = fmu.namelist()
+    assert f"resources/plant/{left.name}" not in members
+    assert "resources/plant/kernel.c" in members
+    if ckernel.compiler() is not None:
+        assert f"resources/{left.name}" in members
+
+
+@pytest.mark.parametrize("command", ["run", "compare", "sweep", "tune", "validate", "paper"])
+def test_fmu_dir_that_is_a_file_is_one_error_line(tmp_path, capsys, command):
+    from ssp.cli import main
+
+    (tmp_path / "file").write_text("")
+    assert main([command, "--fmu-dir", str(tmp_path / "file")]) == 2
+    err = capsys.readouterr().err
+    assert err == f"riser-cosim: error: {tmp_path / 'file'}: not a folder (for the built FMUs)\n"

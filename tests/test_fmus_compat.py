@@ -87,17 +87,23 @@ def test_needed_arms_every_pythonfmu_library_once(fresh, monkeypatch):
 
 @pytest.mark.parametrize("needed", [False, True])
 def test_slavekit_goes_through_the_version_check(fresh, monkeypatch, needed):
-    monkeypatch.setattr(compat, "NEEDED", needed)
+    # the copy slavekit bound: a top-level pythonfmu_compat (an FMU's packed one) where an
+    # FMU loaded in this process put its resources on sys.path first, else fmus'
+    import fmus.slavekit as slavekit
+    used = sys.modules[slavekit.keep_on_error.__module__]
+    for name, value in (("NEEDED", needed), ("_NAMESPACE_REFERENCES", []),
+                        ("_RELEASED_ON_ERROR", [])):
+        monkeypatch.setattr(used, name, value)
 
     class toy(TableSlave):  # noqa: N801
         VARIABLES = (Variable("y", "output"),)
 
-    assert len(compat._NAMESPACE_REFERENCES) == int(needed)
+    assert len(used._NAMESPACE_REFERENCES) == int(needed)
     slave = toy(instance_name="toy")
     slave.start_core = lambda: 1 / 0
     with pytest.raises(SlaveError):
         slave.exit_initialization_mode()
-    assert len(compat._RELEASED_ON_ERROR) == 3 * int(needed)
+    assert len(used._RELEASED_ON_ERROR) == 3 * int(needed)
 
 
 def test_a_library_whose_file_is_gone_is_still_a_candidate(tmp_path):

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from ssp.errors import UserError
 from ssp.riser import paper
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
@@ -108,6 +109,28 @@ def test_data_holds_what_the_claims_rest_on(data):
     assert c["terms"]["paper"]["check"] < 1e-12
     assert c["in_process_check"] < 1e-9
     assert data["settings"]["runs"] > 40
+
+
+def test_rerender_writes_the_document_from_the_data_beside_it(tmp_path):
+    (tmp_path / paper.DATA_FILE).write_text((DOCS / paper.DATA_FILE).read_text())
+    (tmp_path / paper.DOCUMENT).write_text("an old document\n")
+    assert paper.rerender(tmp_path) == tmp_path / paper.DOCUMENT
+    assert (tmp_path / paper.DOCUMENT).read_text() == (DOCS / paper.DOCUMENT).read_text()
+
+
+@pytest.mark.parametrize("content, needle", [
+    (None, "no such file"), ("{not json", "not the data of riser-cosim paper"),
+    ('{"settings": {}}', "not the data of riser-cosim paper"),
+])
+def test_rerender_of_bad_data_is_one_line_naming_the_file(tmp_path, content, needle):
+    if content is not None:
+        (tmp_path / paper.DATA_FILE).write_text(content)
+    with pytest.raises(UserError) as error:
+        paper.rerender(tmp_path)
+    message = str(error.value)
+    assert needle in message and str(tmp_path / paper.DATA_FILE) in message
+    assert "\n" not in message
+    assert not (tmp_path / paper.DOCUMENT).exists()
 
 
 def test_strip_timing_removes_only_timing_lines():

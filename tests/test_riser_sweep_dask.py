@@ -20,13 +20,11 @@ STOP = 9.0  # 150 steps per case
 
 
 @pytest.fixture(scope="module")
-def cluster():
-    from ssp.riser.sweep import local_cluster
+def client():
+    from ssp.riser.batch import Batch
 
-    cluster, client = local_cluster(2)
-    yield cluster, client
-    client.close()
-    cluster.close()
+    with Batch(workers=2) as local:
+        yield local.client
 
 
 @pytest.fixture(scope="module")
@@ -44,8 +42,7 @@ SCENARIO = parse_scenario({"defaults": {"model": "actuator", "action": "override
                                        "value": 5e4}]}, "sweep.json")
 
 
-def test_four_cases_on_two_workers_equal_the_cases_one_by_one(cluster, system):
-    _, client = cluster
+def test_four_cases_on_two_workers_equal_the_cases_one_by_one(client, system):
     assert len(client.scheduler_info()["workers"]) == 2
     grids = [parse_grid("actuator.effectiveness_d=0.4,1"),
              parse_grid("actuator.gap_right_d=1e5,3e5")]
@@ -63,8 +60,7 @@ def test_four_cases_on_two_workers_equal_the_cases_one_by_one(cluster, system):
     assert len({row["rms_force_d"] for row in rows}) == 4
 
 
-def test_a_failing_case_is_an_error_row_and_the_sweep_goes_on(cluster, system):
-    _, client = cluster
+def test_a_failing_case_is_an_error_row_and_the_sweep_goes_on(client, system):
     cases = grid_cases([parse_grid("actuator.effectiveness_d=0,0.5,1.5")])
     rows = run_sweep(system, Settings(stop=1.2), cases, client=client)
     assert [r["status"] for r in rows] == ["error", "ok", "error"]
@@ -74,23 +70,26 @@ def test_a_failing_case_is_an_error_row_and_the_sweep_goes_on(cluster, system):
     assert rows[1]["peak_force_d"] > 0
 
 
-def test_sweep_command_on_a_scheduler_and_in_process(cluster, riser, tmp_path, capsys):
-    local, _ = cluster
+def test_sweep_command_on_a_scheduler_and_in_process(client, riser, tmp_path, capsys):
     grid = ["--grid", "actuator.effectiveness_d=0,0.5", "--grid", "actuator.stuck_f=0,1"]
     common = ["sweep", str(riser), "--stop", "1.2", *grid, "--no-plots"]
     a, b = tmp_path / "a", tmp_path / "b"
-    assert main([*common, "--scheduler", local.scheduler_address, "--out", str(a)]) == 0, \
+    assert main([*common, "--scheduler", client.scheduler.address, "--out", str(a)]) == 0, \
         capsys.readouterr().err
     assert main([*common, "--workers", "0", "--out", str(b)]) == 0, capsys.readouterr().err
     out = capsys.readouterr().out
     assert "4 cases: 2 ran to the end, 2 failed" in out
-    tables = []
+    tables, workers = [], []
     for folder in (a, b):
         with open(folder / "sweep.csv", newline="") as f:
-            tables.append([{k: v for k, v in row.items() if k != "seconds"}
-                           for row in csv.DictReader(f)])
+            rows = list(csv.DictReader(f))
+        tables.append([{k: v for k, v in row.items() if k not in ("seconds", "worker")}
+                       for row in rows])
+        workers.append({row["worker"] for row in rows})
         assert (folder / "sweep.md").is_file()
     assert tables[0] == tables[1]
+    # each row names where it ran: a worker of the cluster, or this process ("")
+    assert workers[0] <= set(client.scheduler_info()["workers"]) and workers[1] == {""}
     assert [r["status"] for r in tables[0]] == ["error", "error", "ok", "ok"]
     assert [r["actuator.stuck_f"] for r in tables[0]] == ["0", "1", "0", "1"]
 

@@ -14,7 +14,7 @@ import pytest
 from ssp.cli import main
 from ssp.errors import UserError
 from ssp.riser import tune as tuning
-from ssp.riser.runs import Job, controller_system, run_jobs
+from ssp.riser.runs import Job, RunKey, controller_system, run_jobs
 from ssp.riser.systems import load
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
@@ -62,8 +62,8 @@ def test_pd_gain_against_settling_finds_the_brute_force_optimum(tmp_path):
     _, system = load(None, None, warn=print)
     systems = {"pd": controller_system(system, "pd")}
     grid = np.geomspace(low, high, 21)
-    jobs = [Job(f"{k}", "pd", (("controller", "Kd_d", repr(float(k))),), stop=stop)
-            for k in grid]
+    jobs = [Job(RunKey("eval", str(i)), "pd", (("controller", "Kd_d", repr(float(k))),),
+                stop=stop) for i, k in enumerate(grid)]
     res = run_jobs(systems, jobs, workers=0)
     settling = np.array([res[j.key]["metrics"]["settling_d"] for j in jobs])
     assert np.all(np.isfinite(settling[len(grid) // 2:]))

@@ -1,10 +1,11 @@
 """Typed value exchange: connections of every FMI type, with transformations and unit
 conversions, between FMUs of FMI 1.0, 2.0 and 3.0.
 
-The master's fast path (:class:`ssp.cosim.master._Unit`) moves Real values between FMI
-2.0 FMUs straight through ctypes; it runs every system whose connections and outputs
-are all FMI 2.0 Real scalars passed unchanged (the riser). Every other system runs on
-:class:`TypedUnit`, which the master drives through the same methods.
+The fast path (:class:`ssp.cosim.units.RealUnit`) moves Real values between FMI 2.0
+FMUs straight through ctypes; it runs every system whose connections and outputs are
+all FMI 2.0 Real scalars passed unchanged (the riser). Every other system runs on
+:class:`TypedUnit`: both implement :class:`ssp.cosim.units.Unit`, the methods an
+algorithm drives.
 
 Values travel as Python values of their type (float, exact int, bool, str), so an
 Int64 or UInt64 is never rounded on a connection. Each connection applies its function
@@ -40,7 +41,8 @@ import numpy as np
 from ..description.interface import FmuInterface, Link, Variable
 from ..description.transforms import UnmappedValueError
 from ..description.types import BOOLEAN, FLOAT, INTEGER, STRING, family, in_range, numeric
-from ..errors import SimulationError
+from ..errors import InitializationError, SimulationError
+from .units import StatusHandler
 
 
 @dataclass(frozen=True)
@@ -91,7 +93,7 @@ def fits_fast_path(interfaces: dict[str, FmuInterface], links: list[Link]) -> bo
 
 
 class TypedUnit:
-    """One FMU instance on the typed path; the master calls it like its ``_Unit``."""
+    """One FMU instance on the typed path (a :class:`ssp.cosim.units.Unit`)."""
 
     def __init__(self, name: str, fmu: FmuInterface, y: np.ndarray, columns: slice,
                  out_cols: dict[str, list[int]], links: list[Link]):
@@ -119,9 +121,9 @@ class TypedUnit:
         self.on_status = None
         self.missed_init = False  # an FMI 1.0 FMU that could not be read in initialisation
 
-    # -- the master's interface -----------------------------------------------------
+    # -- the Unit interface (ssp.cosim.units.Unit) -----------------------------------
 
-    def bind_calls(self, on_status) -> None:
+    def bind_calls(self, on_status: StatusHandler) -> None:
         self.on_status = on_status
 
     def read_outputs(self, t: float | None = None) -> None:
@@ -195,11 +197,13 @@ class TypedUnit:
 
     def _converted(self, link: Link, value, t):
         target = link.target.var
+        # at initialisation (t None) a value the input cannot take is bad input
+        failure = SimulationError if t is not None else InitializationError
         if link.function is not None:
             try:
                 value = link.function(value)
             except UnmappedValueError as error:
-                raise SimulationError(
+                raise failure(
                     f"connection {link.connection}: {error} at t = {_t(t)}",
                     self.name, t or 0.0, t) from None
         fam = family(target.kind)
@@ -211,7 +215,7 @@ class TypedUnit:
             return str(value)
         value = int(value)
         if not in_range(target.kind, value):
-            raise SimulationError(
+            raise failure(
                 f"connection {link.connection}: the value {value} is outside the range "
                 f"of the input's type {target.kind} at t = {_t(t)}", self.name,
                 t or 0.0, t)

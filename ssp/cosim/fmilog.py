@@ -10,6 +10,8 @@ from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYP
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 from fmpy.logging import addLoggerProxy
 
+from ..errors import one_line
+
 
 class FmiLog:
     """Collects the FMUs' log messages per instance, for error reports."""
@@ -47,7 +49,7 @@ class FmiLog:
         return self._last(instance, 1, 1)
 
     def _last(self, instance: str, lowest: int, highest: int = 4) -> str | None:
-        found = [" ".join(text.split()) for status, text in self.messages.get(instance, ())
+        found = [one_line(text) for status, text in self.messages.get(instance, ())
                  if lowest <= status <= highest]
         own = [e for e in found if not e.startswith("Fatal py exception")]
         if own:

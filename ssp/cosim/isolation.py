@@ -1,4 +1,4 @@
-"""Isolated FMUs: each instance in a worker process of its own (``--isolate``).
+"""Isolated FMUs: each instance in a worker process of its own (``Settings.isolate``).
 
 An FMU that kills its process (``abort()``, ``_exit()``, a segmentation fault in its
 native code) or hangs in an FMI call takes the master down with it when it runs in the
@@ -22,15 +22,26 @@ The FMU's log messages are collected in the worker and handed to the master's
 
 When the worker dies, the call in progress returns fmi2Fatal and the log holds "the FMU's
 process died in fmi2DoStep (killed by SIGSEGV)"; when a call does not answer within
-``timeout`` seconds, the worker is killed and the log says which call it was. The master
-then ends the run as for any fatal error: rows up to the last good step, an error naming
-the component and the time. The worker ignores SIGINT, SIGTERM and SIGHUP (the master
-handles them and closes the worker) and is killed by the kernel when the master dies.
+``timeout`` seconds, the worker is killed and the log names the FMI call that hung. The
+timeout bounds the loading of the FMU's binary and every FMI call; within a step the
+worker writes which of fmi2SetReal, fmi2DoStep and fmi2GetReal it is in to one shared
+byte (a memfd on Linux), so a hang in fmi2GetReal is reported as such. Only the worker's own
+start-up (its Python and imports, before it says hello) has the fixed
+``STARTUP_TIMEOUT``. The master then ends the run as for any fatal error: rows up to the
+last good step, an error naming the component and the time.
+
+The worker runs in a process group of its own and ignores SIGINT, SIGTERM and SIGHUP (a
+Ctrl-C at the terminal reaches the master only, which closes the worker); a master that
+goes away while the worker loads or answers ends the worker without a word, and the
+kernel kills the worker when the master dies. Its standard output and error are
+unbuffered (``python -u``), so whatever an FMU's Python writes there is out before the
+worker ends with ``os._exit``.
 """
 from __future__ import annotations
 
 import contextlib
 import ctypes
+import mmap
 import os
 import pickle
 import signal
@@ -38,19 +49,36 @@ import socket
 import struct
 import subprocess
 import sys
+import tempfile
 from multiprocessing.connection import Connection
 from pathlib import Path
 
 import numpy as np
 from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2ValueReference
 
+from ..errors import one_line
 from .fmilog import FmiLog
 
 COMPONENT = "isolated-instance"  # the proxy's stand-in for the fmi2Component handle
-STARTUP_TIMEOUT = 120.0  # seconds for a worker to start and load its FMU
+STARTUP_TIMEOUT = 120.0  # seconds for a worker's Python to start (before it loads the FMU)
 _ROOT = str(Path(__file__).resolve().parents[2])  # the folder that holds the ssp package
 _STEP = struct.Struct("<dd")  # t, h
 _REPLY = struct.Struct("<BBB?")  # statuses of set, step, get; messages follow
+_HELLO = b"H"  # the worker's first message: started, ready to load the FMU
+# what the worker is doing in a step, as the shared byte says
+_IN_STEP = {0: "fmi2DoStep", 1: "fmi2SetReal", 2: "fmi2DoStep", 3: "fmi2GetReal"}
+_CALLS = {"open": "loading the FMU's binary", "raw_get": "fmi2GetReal",
+          "raw_set": "fmi2SetReal"}  # the worker's own requests, by what they call
+
+
+def call_name(request: str) -> str:
+    """The FMI function behind the proxy's request ``request`` (fmpy's method name:
+    ``exitInitializationMode`` is fmi2ExitInitializationMode)."""
+    if request in _CALLS:
+        return _CALLS[request]
+    if callable(getattr(FMU2Slave, request, None)):
+        return "fmi2" + request[:1].upper() + request[1:]
+    return request
 
 
 class IsolatedSlave:
@@ -68,24 +96,48 @@ class IsolatedSlave:
         self.dead: str | None = None  # why the worker is gone
         self._log = log
         self._unread = False  # a request whose answer was not read (an interrupt)
+        self._ready = False  # the worker has started (said hello)
         self._in_vr = self._out_vr = None  # the master's arrays the worker knows
         self._pending = None  # input values kept by dll.fmi2SetReal for the step
         self._outputs = None  # output values of the last step, and their status
         self._get_status = 0
         self._n_out = 0
+        phase = _shared_byte_file()
         ours, theirs = socket.socketpair()
         code = (f"import sys; sys.path.insert(0, {_ROOT!r}); "
-                f"from ssp.cosim.isolation import serve; serve({theirs.fileno()})")
+                f"from ssp.cosim.isolation import serve; serve({theirs.fileno()}, {phase})")
         try:
-            self._process = subprocess.Popen([sys.executable, "-c", code],
-                                             pass_fds=[theirs.fileno()],
-                                             stdin=subprocess.DEVNULL)
+            os.ftruncate(phase, 1)
+            self._phase = mmap.mmap(phase, 1)
+            self._process = subprocess.Popen([sys.executable, "-u", "-c", code],
+                                             pass_fds=[theirs.fileno(), phase],
+                                             stdin=subprocess.DEVNULL, process_group=0)
         finally:
             theirs.close()
+            os.close(phase)
         self._conn = Connection(ours.detach())
         self.dll = _StepCalls(self)
-        self._request("open", guid, unzipDirectory, modelIdentifier, instanceName,
-                      timeout=STARTUP_TIMEOUT)
+        try:  # an interrupt here (a signal while the worker starts) ends the worker too
+            self._hello()
+            self._request("open", guid, unzipDirectory, modelIdentifier, instanceName)
+        except BaseException:
+            self.close_process()
+            raise
+
+    def _hello(self) -> None:
+        """Wait for the worker's start-up (its Python and imports, not the FMU)."""
+        if not self._conn.poll(STARTUP_TIMEOUT):
+            self._kill()
+            raise RuntimeError(f"the FMU's worker process did not start within "
+                               f"{STARTUP_TIMEOUT:g} s")
+        try:
+            hello = self._conn.recv_bytes()
+        except (EOFError, OSError):
+            hello = b""
+        if hello != _HELLO:
+            self._gone("its start-up")
+            raise RuntimeError(self.dead)
+        self._ready = True
 
     # -- the generic calls ------------------------------------------------------------
 
@@ -117,12 +169,14 @@ class IsolatedSlave:
 
     def _request(self, name: str, *args, timeout: float | None = None, **kwargs):
         """One pickled request; its result, or its error raised as an Exception."""
+        call = call_name(name)
         if self.dead:
-            raise RuntimeError(f"{name} failed with status 4 (fatal): {self.dead}")
-        answer = self._exchange(b"C" + pickle.dumps((name, args, kwargs)), name,
+            raise RuntimeError(f"{call} failed with status 4 (fatal): {self.dead}")
+        answer = self._exchange(b"C" + pickle.dumps((name, args, kwargs)), call,
                                 timeout or self.timeout)
         if answer is None:
-            raise RuntimeError(f"{name} failed with status 4 (fatal): {self.dead}")
+            raise RuntimeError(self.dead if name == "open" else
+                               f"{call} failed with status 4 (fatal): {self.dead}")
         ok, result, messages = pickle.loads(answer[1:])
         self._deliver(messages)
         if not ok:
@@ -146,6 +200,7 @@ class IsolatedSlave:
         payload = b"S" + _STEP.pack(t, h) + (self._pending or b"")
         self._pending = None
         self._outputs = None
+        self._phase[0] = 0
         answer = self._exchange(payload, "fmi2DoStep", self.timeout)
         if answer is None:
             return 4
@@ -189,6 +244,8 @@ class IsolatedSlave:
         if self._conn.poll(timeout):
             return True
         self._kill()
+        if call == "fmi2DoStep":  # the step's round trip: the worker says which call
+            call = _IN_STEP.get(self._phase[0], call)
         self._unread = False
         self._fail(f"{call} did not return within {timeout:g} s; its process was stopped")
         return False
@@ -223,13 +280,14 @@ class IsolatedSlave:
     def close_process(self) -> None:
         """End the worker (asked to quit; killed if it does not); idempotent."""
         if self._process.poll() is None:
-            if not self.dead and not self._unread:
+            if self._ready and not self.dead and not self._unread:
                 with contextlib.suppress(OSError):
                     self._conn.send_bytes(b"Q")
                 with contextlib.suppress(subprocess.TimeoutExpired):
                     self._process.wait(timeout=5.0)
             self._kill()
         self._conn.close()
+        self._phase.close()
 
 
 class _StepCalls:
@@ -269,6 +327,15 @@ class _StepCalls:
         raise AttributeError(f"an isolated FMU offers no {name} in the step loop")
 
 
+def _shared_byte_file() -> int:
+    """A file descriptor of an anonymous file for the byte the worker and the master
+    share: a memfd (Linux), else an unlinked temporary file."""
+    if hasattr(os, "memfd_create"):
+        return os.memfd_create("ssp-isolated-call")
+    with tempfile.TemporaryFile() as file:  # already unlinked: nothing stays behind
+        return os.dup(file.fileno())
+
+
 def _check(function: str, status: int) -> None:
     if status > 1:
         raise RuntimeError(f"{function} failed with status {status}")
@@ -286,7 +353,8 @@ def _signal_name(number: int) -> str:
 class _Worker:
     """The worker's side: one FMU2Slave, its logger, and the registered value buffers."""
 
-    def __init__(self):
+    def __init__(self, phase=None):
+        self.phase = bytearray(1) if phase is None else phase  # the call in a step
         self.messages: list[tuple[int, str]] = []
         self.log = FmiLog(sink=self.messages)
         self.slave = None
@@ -304,7 +372,7 @@ class _Worker:
                 result = getattr(self.slave, name)(*args, **kwargs)
             answer = (True, result)
         except Exception as error:  # sent back as the proxy's exception
-            answer = (False, " ".join(str(error).split()) or type(error).__name__)
+            answer = (False, one_line(error) or type(error).__name__)
         return b"R" + pickle.dumps((*answer, self._take_messages()))
 
     def _take_messages(self) -> list:
@@ -346,13 +414,17 @@ class _Worker:
         slave = self.slave
         dll, component = slave.dll, slave.component
         t, h = _STEP.unpack_from(data, 1)
+        phase = self.phase
         s_set = s_step = s_get = 0
         if len(data) > 1 + _STEP.size:
             ctypes.memmove(self.in_ptr, data[1 + _STEP.size:], 8 * self.n_in)
+            phase[0] = 1
             s_set = dll.fmi2SetReal(component, self.in_vr, self.n_in, self.in_ptr)
         if s_set <= 1:
+            phase[0] = 2
             s_step = dll.fmi2DoStep(component, t, h, 1)
             if s_step <= 1 and self.n_out:
+                phase[0] = 3
                 s_get = dll.fmi2GetReal(component, self.out_vr, self.n_out, self.out_ptr)
         head = _REPLY.pack(s_set, s_step, s_get, bool(self.messages))
         tail = pickle.dumps(self._take_messages()) if self.messages else b""
@@ -365,27 +437,29 @@ def _die_with_parent() -> None:
         ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)
 
 
-def serve(fd: int) -> None:
-    """The worker's loop on the socket ``fd``; ends with os._exit (a pythonfmu FMU may
-    not survive the interpreter's own clean-up at exit)."""
+def serve(fd: int, phase_fd: int | None = None) -> None:
+    """The worker's loop on the socket ``fd`` (run with ``python -u``), telling the
+    call in a step through the one-byte memfd ``phase_fd``; ends with os._exit (a
+    pythonfmu FMU may not survive the interpreter's own clean-up at exit)."""
     for number in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         signal.signal(number, signal.SIG_IGN)
     _die_with_parent()
-    answer(Connection(fd))
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(0)
+    phase = None if phase_fd is None else mmap.mmap(phase_fd, 1)
+    answer(Connection(fd), phase)
+    os._exit(0)  # standard output and error are unbuffered: nothing is left to flush
 
 
-def answer(conn: Connection) -> None:
-    """Answer the proxy's requests on ``conn`` with one :class:`_Worker` until the proxy
-    says quit ("Q") or closes the link."""
-    worker = _Worker()
-    while True:
-        try:
+def answer(conn: Connection, phase=None) -> None:
+    """Say hello on ``conn``, then answer the proxy's requests with one
+    :class:`_Worker` (``phase``: the shared byte for the call in a step) until the proxy
+    says quit ("Q") or closes the link, also in the middle of an answer."""
+    worker = _Worker(phase)
+    try:
+        conn.send_bytes(_HELLO)
+        while True:
             data = conn.recv_bytes()
-        except (EOFError, OSError):
-            return
-        if data[:1] == b"Q":
-            return
-        conn.send_bytes(worker.step(data) if data[:1] == b"S" else worker.call(data))
+            if data[:1] == b"Q":
+                return
+            conn.send_bytes(worker.step(data) if data[:1] == b"S" else worker.call(data))
+    except (EOFError, OSError):  # the master is gone: nobody to answer
+        return

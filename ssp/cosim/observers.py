@@ -1,16 +1,31 @@
-"""Observers: record the signals of a run and write them out.
+"""Observers: what watches a run (after libcosim's ``cosim::observer``).
 
-A :class:`Recorder` keeps one row per communication point, stamped with the time its
-values belong to (row k is t0 + k h). Writing is atomic (a temporary file in the target
-folder, then a rename: :mod:`ssp.cosim.files`) and deterministic (floats as ``repr``, the
-shortest text that reads back to the same double), so identical runs give
-byte-identical files. The header quotes a column name as the csv module does when it
-holds a comma, a quote or a line break, so any component or variable name reads back.
+An :class:`Observer` is added to an execution (``Simulation.add_observer``) and is
+called back: :meth:`Observer.simulation_initialized` once, after the initialisation,
+with the run's :class:`Signals` (the columns it may read and their values at t0);
+:meth:`Observer.step_complete` at every later communication point that is recorded
+(every one, unless ``Settings.interval`` keeps fewer), after the step that reached it;
+:meth:`Observer.simulation_ended` once when the run ends, completed or not. An observer
+reads values only through :class:`Signals`, never the execution's internals.
 
-A :class:`CsvStream` writes the rows as the run goes (``run_to_csv`` uses it): to
-``<target>.partial`` beside the target, whole rows at a time, at least every second of
-wall time; the file is renamed to the target when the run ends. After the process is
-killed (SIGKILL, a crash) the partial file is a CSV file up to its last written row.
+Three observers come with the engine: a :class:`Recorder` keeps one row per recorded
+communication point, stamped with the time its values belong to (row k is t0 + k h);
+a :class:`CsvWriter` writes the rows as the run goes; a :class:`Progress` moves a
+progress bar (on a terminal, for long runs).
+
+Writing is atomic (a new temporary file in the target folder, then a rename:
+:mod:`ssp.cosim.files`) and deterministic (floats as ``repr``, the shortest text that
+reads back to the same double, formatted a block of rows at a time by
+:func:`format_rows`), so identical runs give byte-identical files. The header quotes a
+column name as the csv module does when it holds a comma, a quote or a line break, so
+any component or variable name reads back.
+
+A :class:`CsvStream` (what a :class:`CsvWriter` writes with; ``run_to_csv`` uses one)
+writes to a new ``<target>.<random>.partial`` beside the target, whole rows at a time,
+at least every second of wall time; the file is renamed to the target when the run
+ends. After the process is killed (SIGKILL, a crash) that file is a CSV file up to its
+last written row; after a failed write (a full disk) the rows written are kept as
+``<target>.partial``.
 """
 from __future__ import annotations
 
@@ -24,43 +39,85 @@ from pathlib import Path
 
 import numpy as np
 
-from .files import atomic_path, default_mode
+
+from ..inputs import read_text
+from .files import WriteError, atomic_file, create_temporary, ensure_folder
 
 FLUSH_SECONDS = 1.0  # a streamed result file is at most this far behind the run
 
 
-class Recorder:
-    """Rows of the outputs of a :class:`ssp.cosim.master.Simulation`, plus connected inputs.
+class Signals:
+    """What an observer sees of a run (libcosim's ``observable``).
 
-    Columns, per component in .ssd order: its connected inputs, then its outputs, each
-    named ``component.variable``; an input column repeats the output it is connected to.
-    ``Settings.record`` (fnmatch patterns) keeps the columns it names, and
-    ``Settings.interval`` the rows of every m-th communication point and the last one.
+    ``names``: the recorded columns, ``component.variable``; per component in .ssd
+    order its connected inputs, then its outputs (``Settings.record`` keeps those it
+    names). An input column repeats the output it is connected to.
+    ``times``: the communication points observers are called at, ``steps`` their step
+    indices (t0 + k h). ``vector``: the run's signal vector, holding the current values
+    (read it, never write it); :meth:`positions` gives the places of columns in it.
     """
 
-    def __init__(self, sim):
-        self.t0, self.h = sim.t0, sim.h
-        order = []
-        for comp in sim.system.component_names():
-            order += [(f"{c}.{name}", src) for c, name, src in sim.connected_inputs if c == comp]
-            order += [(f"{c}.{name}", i) for (c, name), i in zip(sim.columns, sim.column_index)
-                      if c == comp]
-        if sim.settings.record:
-            order = [(name, i) for name, i in order if matches(name, sim.settings.record)]
-        self.names = [name for name, _ in order]
-        self._index = np.array([i for _, i in order], dtype=np.intp)
+    def __init__(self, names: list[str], index, vector: np.ndarray, times: np.ndarray,
+                 steps: np.ndarray):
+        self.names = list(names)
+        self.vector = vector
+        self.times = times
+        self.steps = steps
+        self._place = dict(zip(self.names, (int(i) for i in index)))
+
+    def positions(self, names) -> np.ndarray:
+        """The places in ``vector`` of the columns ``names`` (for ``vector.take``)."""
+        try:
+            return np.array([self._place[name] for name in names], dtype=np.intp)
+        except KeyError as missing:
+            raise KeyError(f"no recorded column {missing.args[0]!r}") from None
+
+    def value(self, name: str) -> float:
+        """The current value of the column ``name``."""
+        return float(self.vector[self.positions([name])[0]])
+
+
+class Observer:
+    """Callbacks of a run; each does nothing unless a subclass says otherwise."""
+
+    def simulation_initialized(self, signals: Signals) -> None:
+        """The FMUs are initialised; ``signals`` holds the values at t0 (step 0)."""
+
+    def step_complete(self, step: int, time: float) -> None:
+        """The step to the recorded communication point ``step`` (at ``time``) is done;
+        the values at it are in the ``signals`` given to :meth:`simulation_initialized`."""
+
+    def simulation_ended(self) -> None:
+        """The run ended: completed, failed or interrupted."""
+
+
+class Recorder(Observer):
+    """Rows of every recorded column (:attr:`Signals.names`), one per recorded
+    communication point: ``Settings.record`` (fnmatch patterns) keeps the columns it
+    names, and ``Settings.interval`` the rows of every m-th communication point and the
+    last one. Empty until the run starts."""
+
+    def __init__(self):
+        self.names: list[str] = []
+        self.data = np.empty((0, 0))
+        self.rows = 0
+        self._times = np.empty(0)
+        self._position: dict[str, int] = {}
+        self._vector = self._index = None
+
+    def simulation_initialized(self, signals: Signals) -> None:
+        self.names = list(signals.names)
         self._position = {name: j for j, name in enumerate(self.names)}
-        self._times = sim.times[sim.recorded]
+        self._vector = signals.vector
+        self._index = signals.positions(self.names)
+        self._times = signals.times
         self.data = np.empty((len(self._times), len(self.names)))
         self.rows = 0
-        self.stream: CsvStream | None = None  # rows also written as the run goes
+        self.step_complete(0, float(signals.times[0]))
 
-    def record(self, k: int, y: np.ndarray) -> None:
-        """Keep the recorded columns of ``y``, the signals at the recorded point ``k``."""
-        row = self.data[self.rows]
-        y.take(self._index, out=row)
-        if self.stream is not None:
-            self.stream.write(self._times[self.rows], row)
+    def step_complete(self, step: int, time: float) -> None:
+        """Keep the recorded columns at the recorded point ``step``."""
+        self._vector.take(self._index, out=self.data[self.rows])
         self.rows += 1
 
     @property
@@ -80,6 +137,69 @@ class Recorder:
 
     def write_csv(self, path: Path | str) -> Path:
         return write_csv(path, self.names, self.time, self.table())
+
+
+class CsvWriter(Observer):
+    """Writes every recorded row to ``target`` as the run goes, through a
+    :class:`CsvStream` (``stream``, from the start of the run): ``finish()`` renames the
+    file to ``target`` (the owner calls it, for a completed or a failed run), and
+    ``discard()`` removes it. ``rows`` counts the rows written."""
+
+    def __init__(self, target: Path | str):
+        self.target = Path(target)
+        self.stream: CsvStream | None = None
+        self.rows = 0
+        self.last_time: float | None = None
+
+    def simulation_initialized(self, signals: Signals) -> None:
+        self.stream = CsvStream(self.target, signals.names)
+        self._vector = signals.vector
+        self._index = signals.positions(signals.names)
+        self.step_complete(0, float(signals.times[0]))
+
+    def step_complete(self, step: int, time: float) -> None:
+        self.stream.write_from(time, self._vector, self._index)
+        self.rows += 1
+        self.last_time = time
+
+    def finish(self) -> Path:
+        return self.stream.finish()
+
+    def discard(self) -> None:
+        if self.stream is not None:
+            self.stream.discard()
+
+
+def progress_bar(n_steps: int, wanted: bool | None):
+    """A progress bar of ``n_steps`` steps, or None. ``wanted`` None: on a terminal
+    (standard error), for runs over 1000 steps."""
+    if wanted is None:
+        wanted = n_steps > 1000 and os.isatty(2)
+    if not wanted:
+        return None
+    # imported for a bar only: tqdm reads its version from the package metadata, a
+    # tenth of the start-up of a run
+    from tqdm import tqdm
+
+    return tqdm(total=n_steps, unit="step", desc="co-simulation", leave=False)
+
+
+class Progress(Observer):
+    """Moves ``bar`` (a tqdm bar of ``n_steps``) in hundredths of the run, or by the
+    steps between recorded points where those are further apart."""
+
+    def __init__(self, bar, n_steps: int):
+        self.bar = bar
+        self.chunk = max(1, n_steps // 100)
+        self.shown = 0
+
+    def step_complete(self, step: int, time: float) -> None:
+        if step - self.shown >= self.chunk:  # at least a hundredth since the last move
+            self.bar.update(step - self.shown)
+            self.shown = step
+
+    def simulation_ended(self) -> None:
+        self.bar.close()
 
 
 def matches(name: str, patterns) -> bool:
@@ -102,59 +222,155 @@ def row_line(t: float, row) -> str:
     return format_time(t) + "," + ",".join(map(repr, row)) + "\n"
 
 
+def format_rows(block: np.ndarray) -> str:
+    """The CSV lines of ``block`` (rows of time and values, floats): each number as
+    ``repr(float)`` writes it, the shortest text that reads back to the same double,
+    the whole block in one call (:func:`format_rows_repr`)."""
+    return format_rows_repr(np.ascontiguousarray(block, dtype=np.float64))
+
+
+def format_rows_bytes(block: np.ndarray) -> bytes:
+    """:func:`format_rows` as ASCII bytes (what a file gets)."""
+    return format_rows(block).encode("ascii")
+
+
+def format_rows_repr(block: np.ndarray) -> str:
+    """:func:`format_rows` by ``repr`` of the block as a nested list (every float as
+    repr writes it, in one call), the list's brackets and separators then replaced by
+    the CSV's (no float's text holds a bracket, a comma or a space)."""
+    if block.shape[0] == 0:
+        return ""
+    text = repr(block.tolist())
+    return text[2:-2].replace("], [", "\n").replace(", ", ",") + "\n"
+
+
 def write_csv(path: Path | str, names: list[str], time: np.ndarray, table: np.ndarray) -> Path:
     """Write ``time`` and ``table`` columns to ``path`` atomically."""
     path = Path(path)
-    with atomic_path(path, suffix=".csv.tmp") as tmp:
-        with open(tmp, "w", newline="\n", encoding="utf-8") as f:
-            f.write(header_line(names))
-            for t, row in zip(time.tolist(), table.tolist()):
-                f.write(row_line(t, row))
+    block = np.empty((len(time), len(names) + 1))
+    block[:, 0] = time
+    block[:, 1:] = np.asarray(table, dtype=float).reshape(len(time), len(names))
+    with atomic_file(path, suffix=".csv.tmp") as f:
+        f.write(header_line(names))
+        for first in range(0, len(block), CsvStream.BLOCK_ROWS):
+            f.write(format_rows(block[first:first + CsvStream.BLOCK_ROWS]))
     return path
 
 
 class CsvStream:
-    """Rows written as they come to ``<target>.partial``: whole rows at a time, at
-    least every ``FLUSH_SECONDS`` of wall time; :meth:`finish` renames the file to the
-    target, :meth:`discard` removes it."""
+    """Rows written as they come to a new temporary file ``<target>.<random>.partial``
+    beside the target (created with O_EXCL and O_NOFOLLOW: a symlink at any name is
+    never followed), whole rows at a time, at least every ``FLUSH_SECONDS`` of wall
+    time; :meth:`finish` fsyncs it and renames it to the target (concurrent runs to one
+    target never mix rows: the last to finish wins), :meth:`discard` removes it.
+
+    When a write fails (a full disk), the whole rows written so far are kept as
+    ``<target>.partial`` and a :class:`ssp.cosim.files.WriteError` names that file and
+    the time of its last row."""
+
+    BLOCK_ROWS = 512  # rows formatted at a time
 
     def __init__(self, target: Path | str, names: list[str]):
         self.target = Path(target)
         self.partial = self.target.with_name(self.target.name + ".partial")
-        self.target.parent.mkdir(parents=True, exist_ok=True)
-        self._fd = os.open(self.partial, os.O_WRONLY | os.O_CREAT | os.O_TRUNC,
-                           default_mode())
-        self._lines: list[str] = [header_line(names)]
+        ensure_folder(self.target.parent)
+        self._fd, self.temporary = create_temporary(self.target, ".partial", hidden=False)
+        self._block = np.empty((self.BLOCK_ROWS, len(names) + 1))
+        self._filled = 0
+        self._chunks: list[bytes] = [header_line(names).encode("utf-8")]
+        self._times: list[float] = []  # of the rows in _chunks, in order
+        self._header_pending = True
+        self._size = 0  # bytes on disk
+        self.last_time: float | None = None  # of the last row on disk
         self._last = time.monotonic()
         self.flush()
 
     def write(self, t: float, row: np.ndarray) -> None:
-        self._lines.append(row_line(t, row.tolist()))
+        self._block[self._filled, 0] = t
+        self._block[self._filled, 1:] = row
+        self._next()
+
+    def write_from(self, t: float, vector: np.ndarray, index: np.ndarray) -> None:
+        """:meth:`write` of the row ``vector[index]``, taken straight into the block."""
+        self._block[self._filled, 0] = t
+        vector.take(index, out=self._block[self._filled, 1:])
+        self._next()
+
+    def _next(self) -> None:
+        self._filled += 1
+        if self._filled == self.BLOCK_ROWS:
+            self._format()
         now = time.monotonic()
         if now - self._last >= FLUSH_SECONDS:
             self.flush()
             self._last = now
 
+    def _format(self) -> None:
+        block = self._block[: self._filled]
+        self._chunks.append(format_rows_bytes(block))
+        self._times.extend(block[:, 0].tolist())
+        self._filled = 0
+
     def flush(self) -> None:
         """Hand the rows so far to the operating system (whole rows)."""
-        if self._lines and self._fd is not None:
-            data = "".join(self._lines).encode("utf-8")
-            self._lines.clear()
-            view = memoryview(data)
-            while view:
-                view = view[os.write(self._fd, view):]
+        if self._fd is None:
+            return
+        self._format()
+        if not self._chunks:
+            return
+        data = b"".join(self._chunks)
+        self._chunks.clear()
+        written = 0
+        try:
+            while written < len(data):
+                written += os.write(self._fd, data[written:])
+        except OSError as error:
+            self._fail(error, data, written)
+        self._size += written
+        self._header_pending = False
+        if self._times:
+            self.last_time = self._times[-1]
+        self._times.clear()
+
+    def _fail(self, error: OSError, data: bytes = b"", written: int = 0) -> None:
+        """Keep the whole rows on disk as ``<target>.partial``; raise the WriteError."""
+        keep = data.rfind(b"\n", 0, written) + 1
+        rows = data.count(b"\n", 0, keep) - (1 if self._header_pending and keep else 0)
+        if rows > 0:
+            self.last_time = self._times[rows - 1]
+        with contextlib.suppress(OSError):
+            os.ftruncate(self._fd, self._size + keep)
+        self._close()
+        reason = error.strerror or str(error)
+        if self.last_time is None:
+            with contextlib.suppress(OSError):
+                os.unlink(self.temporary)
+            raise WriteError(f"cannot write {self.target}: {reason}; no rows were "
+                             f"written") from None
+        try:
+            os.replace(self.temporary, self.partial)
+        except OSError:
+            kept = self.temporary
+        else:
+            kept = self.partial
+        raise WriteError(f"cannot write {self.target}: {reason}; the rows up to t = "
+                         f"{self.last_time:.6g} s are kept in {kept}", kept) from None
 
     def finish(self) -> Path:
-        """Flush, close and rename to the target; returns the target."""
+        """Flush, fsync, close and rename to the target; returns the target."""
         self.flush()
+        try:
+            os.fsync(self._fd)
+        except OSError as error:
+            self._fail(error)
         self._close()
-        os.replace(self.partial, self.target)
+        os.replace(self.temporary, self.target)
         return self.target
 
     def discard(self) -> None:
         self._close()
         with contextlib.suppress(OSError):
-            os.unlink(self.partial)
+            os.unlink(self.temporary)
 
     def _close(self) -> None:
         if self._fd is not None:
@@ -163,9 +379,16 @@ class CsvStream:
 
 
 def read_csv(path: Path | str) -> tuple[list[str], np.ndarray]:
-    """(column names without time, array with time in column 0) of a result file."""
-    path = Path(path)
-    with open(path, encoding="utf-8", newline="") as f:
-        header = next(csv.reader(f))
-        data = np.loadtxt(f, delimiter=",", ndmin=2)
-    return header[1:], data
+    """(column names without time, array with time in column 0) of a result file, read
+    with :func:`ssp.inputs.read_text`."""
+    return parse_csv(read_text(path, "result file"))
+
+
+def parse_csv(text: str) -> tuple[list[str], np.ndarray]:
+    """(column names without time, array with time in column 0) of a result file's
+    text; ValueError (or csv.Error) if it is not one."""
+    f = io.StringIO(text, newline="")
+    header = next(csv.reader(f), None)
+    if not header:
+        raise ValueError("no header")
+    return header[1:], np.loadtxt(f, delimiter=",", ndmin=2)

@@ -15,8 +15,8 @@ The file format is libcosim's JSON scenario format, so the same file runs in lib
 
 Each event names a component (``model``), a variable, an ``action`` and a ``value``;
 ``model``, ``variable`` and ``action`` may come from ``defaults``. Times are seconds from
-the start of the run (libcosim's convention; the run starts at 0 unless --start says
-otherwise). Only what both masters do the same way is accepted:
+the start of the run (libcosim's convention; the run starts at 0 unless
+``Settings.start`` says otherwise). Only what both masters do the same way is accepted:
 
 - ``action`` must be ``override`` (libcosim's ``bias`` and ``reset`` act on the value
   libcosim caches, which for a parameter is its model-description start value, not the
@@ -34,7 +34,7 @@ otherwise). Only what both masters do the same way is accepted:
 - ``end`` (optional) must come after every event. libcosim reverts every changed
   variable when the scenario ends, and without ``end`` already one step after the last
   event; here too, if ``end`` falls inside the run, every changed variable returns at
-  that communication point to the value it had before the scenario (the .ssv/--param
+  that communication point to the value it had before the scenario (the .ssv/``Settings.params``
   value, else the FMU's start value). The shipped scenarios give ``end`` = 200 s.
 
 A change at t_k is applied before the step that starts at t_k (libcosim's
@@ -53,7 +53,8 @@ from pathlib import Path
 
 from ..description.interface import lookup
 from ..description.plans import coerce
-from ..errors import UserError
+from ..errors import UserError, one_line
+from ..inputs import read_text
 from .timeline import decimal, step_index, steps_before
 
 ACTIONS = ("override",)
@@ -191,15 +192,9 @@ def read_scenario(path: Path | str) -> Scenario:
     Limits: MAX_JSON_BYTES of text, MAX_JSON_DEPTH levels of nesting, and every number
     must fit a double (1e400 is refused, not read as infinity)."""
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         raise UserError(f"scenario {path}: file not found")
-    try:
-        if path.stat().st_size > MAX_JSON_BYTES:
-            raise UserError(f"scenario {path}: larger than the limit of {MAX_JSON_BYTES} "
-                            f"bytes")
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as error:
-        raise UserError(f"scenario {path}: unreadable: {_one_line(error)}") from None
+    text = read_text(path, "scenario", MAX_JSON_BYTES)
     _check_depth(text, f"scenario {path}")
     try:
         data = json.loads(text, parse_constant=_reject_constant, parse_float=_float,
@@ -208,12 +203,8 @@ def read_scenario(path: Path | str) -> Scenario:
         raise UserError(f"scenario {path}: not valid JSON: {error.msg} at line "
                         f"{error.lineno} column {error.colno}") from None
     except (ValueError, RecursionError) as error:
-        raise UserError(f"scenario {path}: {_one_line(error)}") from None
+        raise UserError(f"scenario {path}: {one_line(error)}") from None
     return parse_scenario(data, str(path))
-
-
-def _one_line(error: BaseException) -> str:
-    return " ".join(str(error).split()) or type(error).__name__
 
 
 def _check_depth(text: str, where: str) -> None:
@@ -341,7 +332,7 @@ def _checked_value(value, var, where: str):
 
 def _value_before(plan: dict, component: str, var):
     """The value ``var`` has before the scenario touches it: the last one the parameter
-    plan sets (bindings, then --param), else the FMU's start value."""
+    plan sets (bindings, then ``Settings.params``), else the FMU's start value."""
     value = var.start
     for planned, v in plan.get(component, ()):
         if planned.name == var.name:

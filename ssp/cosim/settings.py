@@ -3,16 +3,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..description.model import System
 from ..description.plans import Override
-from ..errors import UserError
+from ..errors import SettingsError
 from .scenario import Scenario
-from .timeline import steps_before
+from .timeline import rounded_steps, steps_before
 
-ALGORITHMS = ("gauss-seidel", "jacobi")
+if TYPE_CHECKING:
+    from .algorithms import Algorithm
+
 MAX_STEPS = 10_000_000  # communication steps of one run (the time points are built first)
 
 
@@ -23,7 +26,8 @@ class Settings:
     start: float | None = None
     stop: float | None = None
     step: float | None = None
-    algorithm: str = "gauss-seidel"
+    # a name in ssp.cosim.algorithms.ALGORITHMS, or an Algorithm subclass or instance
+    algorithm: str | type[Algorithm] | Algorithm = "gauss-seidel"
     params: list[Override] = field(default_factory=list)  # set after the bindings, in order
     progress: bool | None = None  # None: a bar on a terminal for runs over 1000 steps
     scenario: Scenario | None = None  # time-stamped changes during the run
@@ -39,11 +43,11 @@ def check_isolation(settings: Settings) -> None:
     if settings.timeout is None:
         return
     if not settings.isolate:
-        raise UserError("--timeout needs --isolate (a call that hangs can only be "
-                        "stopped in a worker process)")
+        raise SettingsError("timeout", "{timeout} needs {isolate} (a call that hangs can "
+                            "only be stopped in a worker process)")
     if not (math.isfinite(settings.timeout) and settings.timeout > 0):
-        raise UserError(f"--timeout {settings.timeout!r} must be a positive number of "
-                        f"seconds")
+        raise SettingsError("timeout", "{timeout} {value!r} must be a positive number of "
+                            "seconds", value=settings.timeout)
 
 
 def experiment_times(system: System, settings: Settings) -> tuple[float, float, float, int]:
@@ -54,24 +58,37 @@ def experiment_times(system: System, settings: Settings) -> tuple[float, float, 
     stop = settings.stop if settings.stop is not None else exp.stop_time
     h = settings.step if settings.step is not None else exp.step_size
     if h is None:
-        raise UserError(f"{system.origin}: no step size (no OSP FixedStepAlgorithm "
-                        f"annotation); give --step")
+        raise SettingsError("step", "{origin}: no step size (no OSP FixedStepAlgorithm "
+                            "annotation); give {step}", origin=system.origin)
     if stop is None:
-        raise UserError(f"{system.origin}: no stop time in DefaultExperiment; give --stop")
+        raise SettingsError("stop", "{origin}: no stop time in DefaultExperiment; give "
+                            "{stop}", origin=system.origin)
     for label, value in (("start", t0), ("stop", stop), ("step", h)):
         if not math.isfinite(value):
-            raise UserError(f"{label} time {value!r} is not a finite number")
+            raise SettingsError(label, "{name} time {value!r} is not a finite number",
+                                name=label, value=value)
     if not h > 0:
-        raise UserError(f"step {h!r} must be > 0")
+        raise SettingsError("step", "step {value!r} must be > 0", value=h)
     if not stop > t0:
-        raise UserError(f"stop {stop!r} must be > start {t0!r}")
+        raise SettingsError("stop", "stop {value!r} must be > start {t0!r}", value=stop,
+                            t0=t0)
     ratio = (stop - t0) / h
     if not ratio <= MAX_STEPS:  # also an overflow to inf
-        raise UserError(f"the run from {t0!r} to {stop!r} s with step {h!r} s would take "
-                        f"more than {MAX_STEPS} communication steps (the limit)")
+        raise SettingsError("step", "the run from {t0!r} to {end!r} s with step {h!r} s "
+                            "would take more than {limit} communication steps (the limit)",
+                            t0=t0, end=stop, h=h, limit=MAX_STEPS)
     n = int(math.floor(ratio + 1e-9))
     if n < 1:
-        raise UserError(f"step {h!r} is longer than the run from {t0!r} to {stop!r}")
+        raise SettingsError("step", "step {h!r} is longer than the run from {t0!r} to "
+                            "{end!r}", h=h, t0=t0, end=stop)
+    rounded = rounded_steps(t0, h, n)
+    if rounded is not None:
+        t, spacing, shortest, longest = rounded
+        raise SettingsError("step", "{step} {h!r} s cannot be kept in double precision at "
+                            "t = {t!r} s, where doubles are {spacing!r} s apart: the steps "
+                            "between communication points would be {shortest!r} to "
+                            "{longest!r} s; give a longer {step} or a {start} nearer 0",
+                            h=h, t=t, spacing=spacing, shortest=shortest, longest=longest)
     return t0, stop, h, n
 
 
@@ -83,10 +100,11 @@ def recorded_steps(settings: Settings, h: float, n_steps: int) -> np.ndarray:
         return np.arange(n_steps + 1)
     interval = settings.interval
     if not (math.isfinite(interval) and interval > 0):
-        raise UserError(f"--interval {interval!r} must be a positive number of seconds")
+        raise SettingsError("interval", "{interval} {value!r} must be a positive number "
+                            "of seconds", value=interval)
     ratio = steps_before(interval, h)
     if ratio.denominator != 1:
-        raise UserError(f"--interval {interval!r} is not a whole multiple of the "
-                        f"communication step {h!r}")
+        raise SettingsError("interval", "{interval} {value!r} is not a whole multiple of "
+                            "the communication step {h!r}", value=interval, h=h)
     every = np.arange(0, n_steps + 1, int(ratio))
     return every if every[-1] == n_steps else np.append(every, n_steps)

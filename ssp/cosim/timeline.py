@@ -39,6 +39,35 @@ def communication_points(t0: float, h: float, n: int) -> np.ndarray:
     return np.array([float(f0 + k * fh) for k in range(n + 1)])
 
 
+STEP_TOLERANCE = 1e-6  # how much (relative) a communication step may be rounded by
+NEAR_END = 64  # steps at the end of largest |t| whose rounding a refusal reports
+
+
+def rounded_steps(t0: float, h: float, n: int) -> tuple[float, float, float, float] | None:
+    """None when every step between the points t0 + k h (k = 0..n) is ``h`` within
+    STEP_TOLERANCE in double precision; else (t, spacing, shortest, longest): at the
+    time t of largest magnitude the doubles are ``spacing`` apart and the steps there
+    are rounded to between ``shortest`` and ``longest`` (0 where t + h == t).
+
+    Each point is rounded once (:func:`communication_points`), by at most half the
+    spacing of the doubles at the largest |t|, so a step is off by at most that
+    spacing. Where the spacing is not small against h, the grid is still exact when
+    t0 and h are whole multiples of it (1e15 + k: every point a double)."""
+    f0, fh = decimal(t0), decimal(h)
+    far = max((0, n), key=lambda k: abs(f0 + k * fh))
+    spacing = math.ulp(float(abs(f0 + far * fh)))
+    if spacing <= STEP_TOLERANCE * h:
+        return None
+    unit = Fraction(spacing)
+    if (f0 / unit).denominator == 1 and (fh / unit).denominator == 1:
+        return None
+    ks = range(max(0, far - NEAR_END), far) if far else range(0, min(n, NEAR_END))
+    steps = [float(f0 + (k + 1) * fh) - float(f0 + k * fh) for k in ks]
+    if all(abs(step - h) <= STEP_TOLERANCE * h for step in steps):
+        return None
+    return float(f0 + far * fh), spacing, min(steps), max(steps)
+
+
 def steps_before(time: float, h: float) -> Fraction:
     """``time`` / ``h`` in exact decimal arithmetic (not rounded)."""
     return decimal(time) / decimal(h)

@@ -3,13 +3,13 @@ FMUs of a system offer (their interfaces and the parameter plan).
 
 Nothing here runs an FMU: ``ssp.cosim`` does.
 """
-from .interface import FmuInterface, Variable, read_interface, read_interfaces
+from .interface import FmuInterface, MissingFmuError, Variable, read_interface, read_interfaces
 from .model import (Component, Connection, Connector, DefaultExperiment, Parameter,
                     ParameterSet, System)
 from .plans import Override, resolve_parameters
 from .ssd import load_system, read_ssd, read_ssv
 
 __all__ = ["Component", "Connection", "Connector", "DefaultExperiment", "FmuInterface",
-           "Override", "Parameter", "ParameterSet", "System", "Variable", "load_system",
-           "read_interface", "read_interfaces", "read_ssd", "read_ssv",
+           "MissingFmuError", "Override", "Parameter", "ParameterSet", "System", "Variable",
+           "load_system", "read_interface", "read_interfaces", "read_ssd", "read_ssv",
            "resolve_parameters"]

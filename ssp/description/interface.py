@@ -5,10 +5,9 @@ The master knows an FMU only through its modelDescription.xml, read with fmpy's
 :class:`ssp.description.model.System` against those descriptions: every connection
 joins an output to an input of a compatible type (:mod:`ssp.description.types`), with
 its units convertible (:mod:`ssp.description.units`) and its transformation valid
-(:mod:`ssp.description.transforms`), and a swapped-in FMU offers every connector the
-system connects. :func:`connection_links` resolves each connection into the value
-references and the function the master applies. What to set, and the checks on each
-value, are in :mod:`ssp.description.plans`.
+(:mod:`ssp.description.transforms`). :func:`connection_links` resolves each
+connection into the value references and the function the master applies. What to
+set, and the checks on each value, are in :mod:`ssp.description.plans`.
 
 FMI 3.0 arrays: a connector ``a`` names the whole array (connected to an array of the
 same shape), ``a[i]`` or ``a[i,j]`` one element (1-based, row-major, as FMI 3.0 numbers
@@ -24,11 +23,12 @@ from pathlib import Path
 
 from fmpy import read_model_description
 
-from ..errors import UserError
+from ..errors import UserError, one_line
 from . import transforms
 from .model import Component, Connection, System, Unit
 from .types import ENUMERATION, FLOAT, SSC_TYPE, family
 from .units import conversion, resolve, unit_from_fmpy
+from .values import start_value
 
 VERSIONS = ("1.0", "2.0", "3.0")
 
@@ -91,6 +91,22 @@ class FmuInterface:
         return [v for v in self.variables.values() if v.causality == "parameter"]
 
 
+class MissingFmuError(UserError):
+    """The FMU file of a component does not exist; ``path`` is the file looked for.
+
+    The message names the component, the file and the source as the system gives it;
+    what to do about it is for the application that knows where such a file comes from.
+    """
+
+    def __init__(self, component: str, path: Path, source: str):
+        super().__init__(f"component '{component}': FMU not found: {path} (source "
+                         f"'{source}')")
+        self.component, self.path, self.source = component, Path(path), source
+
+    def __reduce__(self):
+        return type(self), (self.component, self.path, self.source)
+
+
 def read_interface(component: Component) -> FmuInterface:
     """Read the model description of a component's FMU; errors name the component."""
     path = Path(component.source)
@@ -100,14 +116,13 @@ def read_interface(component: Component) -> FmuInterface:
     except (OSError, ValueError):  # a name the system refuses (too long, a NUL byte)
         found = False
     if not found:
-        raise UserError(f"{label}: FMU not found: {path} (source '{component.source_text}'); "
-                        f"run 'riser-cosim build' or fix the source")
+        raise MissingFmuError(component.name, path, component.source_text)
     try:
         md = read_model_description(str(path), validate=False)
     except zipfile.BadZipFile:
         raise UserError(f"{label}: {path} is not an FMU (not a zip archive)") from None
     except Exception as error:  # fmpy reports a bad description in several ways
-        message = " ".join(str(error).split()) or type(error).__name__
+        message = one_line(error) or type(error).__name__
         raise UserError(f"{label}: {path}: unreadable model description: {message}") from None
     version = str(md.fmiVersion)
     version = next((v for v in VERSIONS if version.startswith(v[0] + ".")), version)
@@ -117,10 +132,75 @@ def read_interface(component: Component) -> FmuInterface:
     if md.coSimulation is None:
         raise UserError(f"{label}: {path} does not support FMI {version} co-simulation "
                         f"(model exchange FMUs are not supported)")
+    check_model_description(md, version, f"{label}: {path}")
     variables = {v.name: _variable(v, version) for v in md.modelVariables}
-    units = {u.name: unit_from_fmpy(u) for u in (md.unitDefinitions or ())}
+    units = {u.name: unit_from_fmpy(u, f"{label}: {path}")
+             for u in (md.unitDefinitions or ())}
     return FmuInterface(path, md.coSimulation.modelIdentifier, md.guid, variables, md,
                         version, units)
+
+
+# the rules of fmpy's validate_model_description that the master enforces, by the words
+# of its messages; the others (a unit named but not defined, an input without a start
+# value, the one independent variable of FMI 3.0) it leaves to the tool that ran the FMU
+ENFORCED = ("is not unique", "is not allowed", 'must have variability != "continuous"',
+            "has the same value reference", 'initial="calculated" but provides a start')
+MAX_VALUE_REFERENCE = 2**32 - 1  # fmi2ValueReference, fmi3ValueReference: unsigned int
+
+
+def check_model_description(md, version: str, where: str) -> None:
+    """Refuse a model description the master would misread: two variables of one name,
+    a value reference that is not an unsigned int, or is not unique (FMI 3.0; in FMI
+    1.0/2.0 variables of one type and value reference are aliases, of which one at most
+    gives a start value), a causality and variability that do not go together, a
+    start value its type cannot hold. The message names ``where`` (the component and
+    its FMU) and the variable."""
+    from fmpy.validation import validate_model_description
+    names: set[str] = set()
+    for v in md.modelVariables:  # the rule the master depends on most, in fmpy's words
+        if v.name in names:
+            raise UserError(f'{where}: invalid model description: The variable name '
+                            f'"{v.name}" (line {v.sourceline}) is not unique.')
+        names.add(v.name)
+    try:
+        problems = validate_model_description(md)
+    except (KeyError, AttributeError, TypeError):  # fmpy trips on a display unit of a
+        problems = []                              # unit it does not define
+    for problem in problems:
+        if any(rule in problem for rule in ENFORCED):
+            raise UserError(f"{where}: invalid model description: {problem}")
+    for v in md.modelVariables:
+        if not (isinstance(v.valueReference, int)
+                and 0 <= v.valueReference <= MAX_VALUE_REFERENCE):
+            raise UserError(f"{where}: invalid model description: variable '{v.name}' has "
+                            f"the value reference {v.valueReference!r} (an unsigned 32-bit "
+                            f"integer is required)")
+        if v.start is not None and not v.shape and family(v.type) is not None:
+            declared = v.declaredType
+            items = ({i.name: int(i.value) for i in getattr(declared, "items", ())}
+                     if v.type == "Enumeration" and declared is not None else None)
+            try:
+                start_value(v.start, v.type, f"variable '{v.name}': start value", items)
+            except UserError as error:
+                raise UserError(f"{where}: invalid model description: {error}") from None
+    if version != "3.0":
+        _check_aliases(md, where)
+
+
+def _check_aliases(md, where: str) -> None:
+    """FMI 1.0/2.0: variables of one type and value reference are aliases of one value;
+    of those not constant, at most one gives a start value (FMI 2.0, 2.2.7), else the
+    value the FMU starts from is not known."""
+    started: dict[tuple[str, int], str] = {}
+    for v in md.modelVariables:
+        if v.variability == "constant" or v.start is None:
+            continue
+        key = (v.type, v.valueReference)
+        if key in started:
+            raise UserError(f"{where}: invalid model description: variables "
+                            f"'{started[key]}' and '{v.name}' share the {v.type} value "
+                            f"reference {v.valueReference}, and both give a start value")
+        started[key] = v.name
 
 
 def _variable(v, version: str) -> Variable:
@@ -277,22 +357,6 @@ def _same_enumeration(system, c, source, target) -> None:
     if s is not None and t is not None and s != t:
         raise UserError(f"connection {c}: the enumerations of the two connectors differ; "
                         f"give an EnumerationMappingTransformation")
-
-
-def check_swap_offers(system: System, name: str, interface: FmuInterface) -> None:
-    """A swapped-in FMU must offer every connector the system connects to ``name``."""
-    needed = []
-    for c in system.connections:
-        if c.start_element == name:
-            needed.append((c.start_connector, "output"))
-        if c.end_element == name:
-            needed.append((c.end_connector, "input"))
-    for connector, causality in needed:
-        var = interface.variables.get(connector)
-        if var is None or var.causality != causality:
-            have = "has no such variable" if var is None else f"has it as {var.causality}"
-            raise UserError(f"--swap {name}={interface.path}: the FMU lacks the {causality} "
-                            f"'{connector}' that the system connects ({have})")
 
 
 def lookup(interfaces: dict[str, FmuInterface], component: str, name: str, where: str

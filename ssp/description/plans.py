@@ -1,27 +1,30 @@
 """Parameter plans: which value each FMU variable gets at initialisation, checked.
 
 The values come from the parameter sets bound in the .ssd/.ssv (in order, later ones
-win) and then from :class:`Override` s (``--param``, a swap's ``@name=value``, a sweep
-case). Every name must exist and every value must fit its variable's type before any
-FMU is instantiated.
+win) and then from :class:`Override` s (values a caller sets by name: a front end's
+options, a variant's parameters, a sweep case). Every name must exist and every value
+must fit its variable's type before any FMU is instantiated, by the one set of
+rules of :mod:`ssp.description.values`.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 
 from ..errors import UserError
 from .interface import FmuInterface, Variable, lookup
 from .model import System
-from .types import BOOLEAN, ENUMERATION, FLOAT, INTEGER, RANGES, STRING, family, in_range
+from .values import coerce
 
 SETTABLE = {"parameter", "input"}
+ORIGIN = "parameter override"  # an Override's origin in messages when none is given
+__all__ = ["Override", "coerce", "resolve_parameters", "settable", "unclaimed_parameters",
+           "without_parameters"]
 
 
 @dataclass(frozen=True)
 class Override:
-    """One value set after the bindings: ``component.name = text``; ``where`` names the
-    option that gave it in error messages (default ``--param component.name=text``)."""
+    """One value set after the bindings: ``component.name = text``; ``where`` says where
+    it came from in error messages (default ``parameter override component.name=text``)."""
 
     component: str
     name: str
@@ -34,67 +37,12 @@ class Override:
         name, eq, value = text.partition("=")
         comp, dot, var = name.partition(".")
         if not (eq and dot and comp.strip() and var.strip()):
-            raise UserError(f"{where or '--param'} {text!r}: expected component.name=value")
+            raise UserError(f"{where or ORIGIN} {text!r}: expected component.name=value")
         return cls(comp.strip(), var.strip(), value.strip(), where)
 
     @property
     def origin(self) -> str:
-        return self.where or f"--param {self.component}.{self.name}={self.text}"
-
-
-def coerce(value: object, var: Variable, where: str):
-    """``value`` as the FMU variable ``var`` needs it, or a UserError naming ``where``."""
-    kind = family(var.kind)
-    if var.shape:
-        raise UserError(f"{where}: '{var.name}' is an array; setting arrays is not "
-                        f"supported")
-    if kind == INTEGER or kind == ENUMERATION:
-        result = _integer(value, where)
-        if not in_range(var.kind, result):
-            low, high = RANGES[var.kind]
-            bits = (high - low).bit_length()
-            raise UserError(f"{where}: {value!r} is outside the {bits}-bit {var.kind} range "
-                            f"({low} to {high})")
-        return result
-    if kind == STRING:
-        return str(value)
-    if kind == FLOAT:
-        if isinstance(value, str):
-            try:
-                value = float(value)
-            except ValueError:
-                raise UserError(f"{where}: {value!r} is not a number") from None
-        try:
-            value = float(value)
-        except OverflowError:
-            raise UserError(f"{where}: {value!r} is too large for a Real (a double)") from None
-        if not math.isfinite(value):
-            raise UserError(f"{where}: {value!r} is not a finite number")
-        return value
-    if kind == BOOLEAN:
-        if isinstance(value, str):
-            lowered = value.strip().lower()
-            if lowered in ("1", "true"):
-                return True
-            if lowered in ("0", "false"):
-                return False
-            raise UserError(f"{where}: {value!r} is not a boolean (true/false/1/0)")
-        return bool(value)
-    raise UserError(f"{where}: variables of type {var.kind} cannot be set")
-
-
-def _integer(value: object, where: str) -> int:
-    text = value
-    if isinstance(value, str):
-        try:
-            value = float(value) if any(ch in value for ch in ".eE") else int(value)
-        except ValueError:
-            raise UserError(f"{where}: {value!r} is not an integer") from None
-    if isinstance(value, float):
-        if not (math.isfinite(value) and value == int(value)):
-            raise UserError(f"{where}: {text!r} is not an integer")
-        value = int(value)
-    return int(value)
+        return self.where or f"{ORIGIN} {self.component}.{self.name}={self.text}"
 
 
 def settable(var: Variable, where: str) -> None:
@@ -126,7 +74,7 @@ def resolve_parameters(system: System, interfaces: dict[str, FmuInterface],
                 claimed[key] = True
                 where = f"{pset.origin}: parameter '{p.name}' (component '{comp.name}')"
                 settable(var, where)
-                plan[comp.name].append((var, coerce(p.value, var, where)))
+                plan[comp.name].append((var, coerce(p.value, var, where, p.kind)))
     for (origin, name), found in claimed.items():
         if not found:
             users = [c.name for c in system.components

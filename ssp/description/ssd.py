@@ -1,14 +1,18 @@
 """Read SSP 1.0 files (.ssd, .ssv, .ssp) into the plain data model of
 :mod:`ssp.description.model`.
 
-This is the project's one SSD reader. Every file is
+This is the project's one SSD reader. Every file is parsed once, with lxml:
 
-1. checked for a DOCTYPE or ENTITY declaration, which is refused before any parser sees
-   the text (no entity expansion, no external resources);
-2. parsed with the standard library (``xml.etree.ElementTree``);
-3. validated against the SSP 1.0 schemas that fmpy ships (``fmpy/ssp/schema``) with
-   ``fmpy.ssp.ssd.validate_tree``; an inline ``ssv:ParameterSet`` is validated against
-   the SSV schema on its own, because the SSD schema checks it laxly.
+1. its bytes are checked for a DOCTYPE or ENTITY declaration, which is refused before
+   the parser sees them;
+2. it is parsed by a hardened lxml parser (no entity substitution, no DTD loading, no
+   network); a DOCTYPE the byte check cannot see (UTF-16) is refused from the parsed
+   document, and so is nesting deeper than MAX_XML_DEPTH;
+3. that tree is validated against the SSP 1.0 schemas that fmpy ships
+   (``fmpy/ssp/schema``, each read once per process); an inline ``ssv:ParameterSet``
+   is validated against the SSV schema on its own, because the SSD schema checks it
+   laxly;
+4. the data model is read from that same tree.
 
 Every problem is a :class:`ssp.errors.UserError` whose one-line message names the file.
 
@@ -20,24 +24,27 @@ loose ``ssp/riser/riser.ssd`` runs straight from the repository.
 from __future__ import annotations
 
 import atexit
-import math
+import codecs
+import functools
+import logging
+import re
 import shutil
-import sys
 import tempfile
+import threading
 import zipfile
 from pathlib import Path, PurePosixPath
 from urllib.parse import unquote, urlparse
-from xml.etree import ElementTree as ET
-from xml.parsers import expat
 
-from fmpy.ssp.ssd import validate_tree
+import fmpy
 from lxml import etree
 
-from ..errors import UserError
+from ..errors import UserError, one_line
+from ..inputs import check_regular, check_uri, read_bytes
 from .model import (Component, Connection, Connector, DefaultExperiment,
                     LinearTransformation, MappingTransformation, Parameter, ParameterSet,
                     System, Unit)
-from .units import BASE_NAMES
+from .units import BASE_NAMES, checked_unit
+from .values import convert, number
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -52,6 +59,8 @@ SSV_SCHEMA = "SystemStructureParameterValues.xsd"
 SSM_SCHEMA = "SystemStructureParameterMapping.xsd"
 MAPPING_TYPE = "application/x-ssp-parameter-mapping"
 FMU_TYPE = "application/x-fmu-sharedlibrary"
+LOG = logging.getLogger(__name__)  # notes on what the reader skips
+Element = etree._Element  # an element of a parsed file (for annotations)
 
 
 def _q(prefix: str, tag: str) -> str:
@@ -61,105 +70,132 @@ def _q(prefix: str, tag: str) -> str:
 # -- safe parsing -------------------------------------------------------------------
 
 MAX_XML_DEPTH = 64  # elements inside elements; an SSD nests about ten deep
+MAX_FILE_BYTES = 64 << 20  # an .ssd, .ssv or .ssm file (64 MiB; the riser's are kilobytes)
 MAX_ARCHIVE_BYTES = 1 << 30  # total uncompressed size of an .ssp or FMU archive (1 GiB)
+_REFUSED = "declarations are not allowed (entity expansion is refused)"
+_TOO_DEEP = (f"XML elements nest deeper than {MAX_XML_DEPTH} levels (the limit for SSP "
+             f"files)")
+
+# libxml2's reasons for the faults an SSP file most often has, in the words this reader
+# has always used for them (the error's own text for any other)
+REASONS = {
+    etree.ErrorTypes.ERR_TAG_NAME_MISMATCH: "mismatched tag",
+    etree.ErrorTypes.ERR_TAG_NOT_FINISHED: "no element found",
+    etree.ErrorTypes.ERR_DOCUMENT_EMPTY: "no element found",
+    etree.ErrorTypes.ERR_DOCUMENT_END: "junk after document element",
+    etree.ErrorTypes.ERR_ATTRIBUTE_REDEFINED: "duplicate attribute",
+    etree.ErrorTypes.ERR_UNDECLARED_ENTITY: "undefined entity",
+    etree.ErrorTypes.NS_ERR_UNDEFINED_NAMESPACE: "unbound prefix",
+    etree.ErrorTypes.ERR_GT_REQUIRED: "unclosed token",
+    etree.ErrorTypes.ERR_INVALID_CHAR: "not well-formed (invalid token)",
+    etree.ErrorTypes.ERR_INVALID_ENCODING: "not well-formed (invalid token)",
+}
+_AT = re.compile(r",? line \d+, column \d+$")  # the position libxml2 appends to a message
 
 
-class _RefusedError(Exception):
-    """A construct the first pass over an XML file refuses."""
+def _parser() -> etree.XMLParser:
+    """A hardened parser: no entity substitution, no DTD loading, no network, no
+    libxml2 size limits lifted; comments and processing instructions are dropped, so
+    an element's children are elements only."""
+    return etree.XMLParser(resolve_entities=False, load_dtd=False, no_network=True,
+                           dtd_validation=False, huge_tree=False, remove_comments=True,
+                           remove_pis=True)
 
 
-def _reject_declarations(data: bytes, origin: str) -> None:
-    """Refuse DOCTYPE and ENTITY declarations, and nesting deeper than MAX_XML_DEPTH,
-    before the tree is built. The pass uses expat, the parser ElementTree uses, with
-    the same encoding handling, so the ban holds for every encoding the parser accepts
-    (UTF-16 with or without a byte-order mark, Latin-1, ...). Without a DOCTYPE no
-    entity can be declared, so no entity can be expanded (no amplification)."""
-    upper = data.upper()  # a declaration where expat would stop at malformed text
+def _refuse_declarations(data: bytes, origin: str) -> None:
+    """Refuse DOCTYPE and ENTITY declarations in the bytes, before the parser sees them:
+    every encoding that writes ASCII as ASCII (UTF-8, Latin-1, ...), in any letter case,
+    also where the parser would stop at malformed text first."""
+    upper = data.upper()
     for word in (b"<!DOCTYPE", b"<!ENTITY"):
         if word in upper:
-            raise UserError(f"{origin}: XML {word[2:].decode()} declarations are not "
-                            f"allowed (entity expansion is refused)")
-    parser = expat.ParserCreate()
-    depth = [0]
+            raise UserError(f"{origin}: XML {word[2:].decode()} {_REFUSED}")
 
-    def declaration(*_):
-        raise _RefusedError("XML DOCTYPE declarations are not allowed (entity expansion is "
-                       "refused)")
 
-    def entity(*_):
-        raise _RefusedError("XML ENTITY declarations are not allowed (entity expansion is "
-                       "refused)")
 
-    def start(*_):
-        depth[0] += 1
-        if depth[0] > MAX_XML_DEPTH:
-            raise _RefusedError(f"XML elements nest deeper than {MAX_XML_DEPTH} levels "
-                           f"(the limit for SSP files)")
+def _depth(root: Element) -> int:
+    """How many elements deep the tree under ``root`` nests (``root`` alone: 1)."""
+    deepest, stack = 0, [(root, 1)]
+    while stack:
+        element, level = stack.pop()
+        deepest = max(deepest, level)
+        stack.extend((child, level + 1) for child in element)
+    return deepest
 
-    def end(*_):
-        depth[0] -= 1
 
-    parser.StartDoctypeDeclHandler = declaration
-    parser.EntityDeclHandler = entity
-    parser.StartElementHandler = start
-    parser.EndElementHandler = end
+def _malformed(error: etree.XMLSyntaxError, origin: str) -> UserError:
+    """The one-line message of a parse error: the place and the reason."""
+    code = error.code
+    if code == etree.ErrorTypes.ERR_UNSUPPORTED_ENCODING:
+        name = _AT.sub("", error.msg).rpartition(": ")[2]
+        try:
+            codecs.lookup(name)
+        except LookupError:  # no such encoding at all
+            return UserError(f"{origin}: malformed XML: unknown encoding: {name}")
+        # a name Python reads (u8) but libxml2 does not: libxml2's own words
+        return UserError(f"{origin}: malformed XML: {one_line(error)}")
+    if code == etree.ErrorTypes.ERR_RESOURCE_LIMIT and "depth" in error.msg:
+        return UserError(f"{origin}: {_TOO_DEEP}")  # libxml2 stops at 256 levels
+    line, column = error.position
+    reason = REASONS.get(code) or _AT.sub("", one_line(error.msg)) or "syntax error"
+    return UserError(f"{origin}: malformed XML at line {line}, column {column}: {reason}")
+
+
+
+def parse_xml(data: bytes, origin: str) -> Element:
+    """Parse ``data`` once, safely, with lxml: the root element of its tree, the tree
+    the schema validation and the data model then read. ``origin`` names it in errors.
+
+    DOCTYPE and ENTITY declarations are refused (in the bytes before the parse, and, for
+    encodings such as UTF-16, from the parsed document's DOCTYPE, its entities never
+    substituted), and so is nesting deeper than MAX_XML_DEPTH."""
+    _refuse_declarations(data, origin)
     try:
-        parser.Parse(data, True)
-    except _RefusedError as refused:
-        raise UserError(f"{origin}: {refused}") from None
-    except (expat.ExpatError, ValueError, LookupError):
-        pass  # malformed: the parse proper reports it with its position
-
-
-def parse_xml(data: bytes, origin: str) -> ET.Element:
-    """Parse ``data`` safely with the standard library; ``origin`` names it in errors."""
-    _reject_declarations(data, origin)
-    try:
-        return ET.fromstring(data)
-    except ET.ParseError as error:
-        line, column = error.position
-        reason = str(error).split(":")[0]
-        raise UserError(f"{origin}: malformed XML at line {line}, column {column + 1}: "
-                        f"{reason}") from None
-    except (ValueError, LookupError) as error:  # an encoding the parser cannot read
+        root = etree.fromstring(data, _parser())
+    except etree.XMLSyntaxError as error:
+        raise _malformed(error, origin) from None
+    except ValueError as error:  # text lxml refuses before parsing it
         raise UserError(f"{origin}: malformed XML: {_short(error)}") from None
+    if root.getroottree().docinfo.doctype:
+        raise UserError(f"{origin}: XML DOCTYPE {_REFUSED}")
+    if _depth(root) > MAX_XML_DEPTH:
+        raise UserError(f"{origin}: {_TOO_DEEP}")
+    return root
 
 
 def _short(error: BaseException) -> str:
-    return " ".join(str(error).split()) or type(error).__name__
+    return one_line(error) or type(error).__name__
 
 
-def _validate(data: bytes | ET.Element, schema: str, origin: str) -> None:
-    """Validate against one of fmpy's SSP schemas; the first problem becomes the message."""
-    if isinstance(data, ET.Element):
-        data = ET.tostring(data)
-    # the text has no DOCTYPE (checked above): nothing to resolve, nothing to fetch
-    parser = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False)
-    try:
-        root = etree.fromstring(data, parser)
-    except (etree.XMLSyntaxError, ValueError) as error:  # stricter than ElementTree
-        raise UserError(f"{origin}: malformed XML: {_short(error)}") from None
-    try:
-        validate_tree(root, schema)
-    except Exception as error:  # fmpy raises a bare Exception with one line per problem
-        lines = [ln for ln in str(error).splitlines()[1:] if ln.strip()] or [str(error)]
-        first = lines[0]
-        for prefix in ("ssd", "ssv", "ssc", "ssm"):
-            first = first.replace("{%s}" % NS[prefix], f"{prefix}:")
-        more = f" (and {len(lines) - 1} more)" if len(lines) > 1 else ""
-        raise UserError(f"{origin}: not valid against the SSP schema {schema}: "
-                        f"{first}{more}") from None
+SCHEMAS = Path(fmpy.__file__).resolve().parent / "ssp" / "schema"  # fmpy's SSP 1.0 schemas
+_SCHEMA_LOCK = threading.Lock()  # an lxml schema validates one tree at a time
+
+
+@functools.lru_cache(maxsize=None)
+def _schema(name: str) -> etree.XMLSchema:
+    """One of the SSP 1.0 schemas, read once per process."""
+    return etree.XMLSchema(etree.parse(str(SCHEMAS / name)))
+
+
+def _validate(element: Element, schema: str, origin: str) -> None:
+    """Validate ``element`` (the root of a parsed file, or an element inside one, with
+    the lines of that file) against one of the SSP schemas; the first problem becomes
+    the message, with a count of the others."""
+    with _SCHEMA_LOCK:
+        checker = _schema(schema)
+        if checker.validate(element):
+            return
+        lines = [f"{entry.level_name} (line {entry.line}, column {entry.column}): "
+                 f"{entry.message}" for entry in checker.error_log]
+    first = lines[0]
+    for prefix in ("ssd", "ssv", "ssc", "ssm"):
+        first = first.replace("{%s}" % NS[prefix], f"{prefix}:")
+    more = f" (and {len(lines) - 1} more)" if len(lines) > 1 else ""
+    raise UserError(f"{origin}: not valid against the SSP schema {schema}: {first}{more}")
 
 
 def _read_bytes(path: Path, what: str) -> bytes:
-    try:
-        return Path(path).read_bytes()
-    except FileNotFoundError:
-        raise UserError(f"{path}: {what} not found") from None
-    except IsADirectoryError:
-        raise UserError(f"{path}: {what} is a folder, not a file") from None
-    except OSError as error:
-        raise UserError(f"{path}: cannot read {what}: {error.strerror}") from None
+    return read_bytes(path, what, MAX_FILE_BYTES)
 
 
 # -- parameter sets -----------------------------------------------------------------
@@ -171,25 +207,18 @@ def _xs_boolean(text: str) -> bool:
 
 
 def _number(kind: str, text: str | None, name: str, origin: str):
-    try:
-        if kind == "Real":
-            return float(text)
-        if kind == "Integer":
-            return int(text)
-        if kind == "Boolean":
-            return _xs_boolean(text)
-        if kind == "String":
-            if text is None:
-                raise ValueError(text)
-            return text
-    except (TypeError, ValueError):
+    """The value of an ssv value element of type ``kind``, read by the one parser
+    (:mod:`ssp.description.values`): a Real must be finite."""
+    if kind not in ("Real", "Integer", "Boolean", "String"):
+        raise UserError(f"{origin}: parameter '{name}': type {kind} is not supported "
+                        f"(Real, Integer, Boolean, String, Enumeration)")
+    if text is None:
         raise UserError(f"{origin}: parameter '{name}': {text!r} is not a valid "
-                        f"{kind} value") from None
-    raise UserError(f"{origin}: parameter '{name}': type {kind} is not supported "
-                    f"(Real, Integer, Boolean, String, Enumeration)")
+                        f"{kind} value")
+    return convert(text, kind, f"{origin}: parameter '{name}'")
 
 
-def _parameter_set(element: ET.Element, origin: str, source: str | None) -> ParameterSet:
+def _parameter_set(element: Element, origin: str, source: str | None) -> ParameterSet:
     params = []
     for p in element.findall("ssv:Parameters/ssv:Parameter", NS):
         name = p.get("name")
@@ -223,11 +252,11 @@ def read_ssv(path: Path | str) -> ParameterSet:
     if root.tag != _q("ssv", "ParameterSet"):
         raise UserError(f"{path}: not an SSP parameter set (root element "
                         f"{root.tag.rpartition('}')[2]!r}, expected ssv:ParameterSet)")
-    _validate(data, SSV_SCHEMA, str(path))
+    _validate(root, SSV_SCHEMA, str(path))
     return _parameter_set(root, str(path), str(path))
 
 
-def _bindings(parent: ET.Element, base: Path, origin: str) -> list[ParameterSet]:
+def _bindings(parent: Element, base: Path, origin: str) -> list[ParameterSet]:
     sets = []
     for i, binding in enumerate(parent.findall("ssd:ParameterBindings/ssd:ParameterBinding",
                                                NS)):
@@ -257,22 +286,25 @@ def _bindings(parent: ET.Element, base: Path, origin: str) -> list[ParameterSet]
     return sets
 
 
-def _transformation(parent: ET.Element, origin: str):
-    """The ssc transformation element under ``parent`` as a model object, or None."""
+def _transformation(parent: Element, origin: str):
+    """The ssc transformation element under ``parent`` as a model object, or None; its
+    factor and offset finite numbers, its map entries values of their type."""
     for tag in ("LinearTransformation", "BooleanMappingTransformation",
                 "IntegerMappingTransformation", "EnumerationMappingTransformation"):
         element = parent.find(f"ssc:{tag}", NS)
         if element is None:
             continue
         if tag == "LinearTransformation":
-            return LinearTransformation(float(element.get("factor", "1")),
-                                        float(element.get("offset", "0")))
+            return LinearTransformation(
+                *(number(element.get(name, default), f"{origin}: {tag} {name}")
+                  for name, default in (("factor", "1"), ("offset", "0"))))
         kind = tag[: -len("MappingTransformation")]
-        convert = {"Boolean": _xs_boolean, "Integer": int,
-                   "Enumeration": str}[kind]
         entries = []
+        value_kind = {"Enumeration": "String"}.get(kind, kind)  # items map by name
         for entry in element.findall("ssc:MapEntry", NS):
-            pair = (convert(entry.get("source")), convert(entry.get("target")))
+            pair = tuple(convert(entry.get(end), value_kind,
+                                 f"{origin}: {tag} MapEntry {end}")
+                         for end in ("source", "target"))
             if any(pair[0] == e[0] for e in entries):
                 raise UserError(f"{origin}: {tag} maps source value "
                                 f"{entry.get('source')!r} twice")
@@ -281,7 +313,7 @@ def _transformation(parent: ET.Element, origin: str):
     return None
 
 
-def _parameter_mapping(element: ET.Element, base: Path, where: str):
+def _parameter_mapping(element: Element, base: Path, where: str):
     """{source name: (target name, transformation)} of an ssd:ParameterMapping (inline
     or an .ssm file)."""
     kind = element.get("type", MAPPING_TYPE)
@@ -298,7 +330,7 @@ def _parameter_mapping(element: ET.Element, base: Path, where: str):
         if root.tag != _q("ssm", "ParameterMapping"):
             raise UserError(f"{path}: not an SSP parameter mapping (root element "
                             f"{root.tag.rpartition('}')[2]!r}, expected ssm:ParameterMapping)")
-        _validate(data, SSM_SCHEMA, str(path))
+        _validate(root, SSM_SCHEMA, str(path))
         label = str(path)
     else:
         root = element.find("ssm:ParameterMapping", NS)
@@ -358,6 +390,7 @@ def _mapped(pset: ParameterSet, entries: dict) -> ParameterSet:
 # -- sources ------------------------------------------------------------------------
 
 def _local_path(uri: str, base: Path, where: str) -> Path:
+    check_uri(uri, where)
     parsed = urlparse(uri)
     if parsed.scheme == "file":
         if parsed.netloc not in ("", "localhost"):  # a file on another host
@@ -396,11 +429,11 @@ def resolve_source(uri: str, base: Path, fallbacks: tuple[Path, ...], where: str
 # -- systems ------------------------------------------------------------------------
 
 def _note(text: str) -> None:
-    """A note on stderr about something the standard lets a tool skip."""
-    print(f"riser-cosim: note: {text}", file=sys.stderr)
+    """A note (a log record at INFO) about something the standard lets a tool skip."""
+    LOG.info("%s", text)
 
 
-def _annotations(parent: ET.Element, origin: str, known: str | None = None) -> list:
+def _annotations(parent: Element, origin: str, known: str | None = None) -> list:
     """The ssc:Annotation elements under ``parent`` of the type ``known``; every other
     annotation is skipped with a note (SSP 1.0 lets a tool ignore annotations it does
     not know)."""
@@ -425,11 +458,11 @@ def _annotations(parent: ET.Element, origin: str, known: str | None = None) -> l
     return kept
 
 
-def _experiment(root: ET.Element, origin: str) -> DefaultExperiment:
+def _experiment(root: Element, origin: str) -> DefaultExperiment:
     element = root.find("ssd:DefaultExperiment", NS)
     if element is None:
         return DefaultExperiment()
-    start = float(element.get("startTime", "0"))
+    start = number(element.get("startTime", "0"), f"{origin}: DefaultExperiment startTime")
     stop = element.get("stopTime")
     step = None
     for annotation in _annotations(element, origin, OSP_ANNOTATION):
@@ -446,12 +479,11 @@ def _experiment(root: ET.Element, origin: str) -> DefaultExperiment:
                 raise UserError(f"{origin}: osp:FixedStepAlgorithm attribute {name!r} is "
                                 f"not supported (only baseStepSize)")
         if fixed is not None and fixed.get("baseStepSize") is not None:
-            try:
-                step = float(fixed.get("baseStepSize"))
-            except ValueError:
-                raise UserError(f"{origin}: FixedStepAlgorithm baseStepSize="
-                                f"{fixed.get('baseStepSize')!r} is not a number") from None
-    return DefaultExperiment(start, float(stop) if stop is not None else None, step)
+            step = number(fixed.get("baseStepSize"),
+                          f"{origin}: FixedStepAlgorithm baseStepSize")
+    if stop is not None:
+        stop = number(stop, f"{origin}: DefaultExperiment stopTime")
+    return DefaultExperiment(start, stop, step)
 
 
 def read_ssd(path: Path | str, fallbacks: tuple[Path, ...] = ()) -> System:
@@ -464,7 +496,7 @@ def read_ssd(path: Path | str, fallbacks: tuple[Path, ...] = ()) -> System:
         raise UserError(f"{origin}: not an SSP system description (root element "
                         f"{root.tag.rpartition('}')[2]!r}, expected "
                         f"ssd:SystemStructureDescription)")
-    _validate(data, SSD_SCHEMA, origin)
+    _validate(root, SSD_SCHEMA, origin)
     base = path.resolve().parent
     system = root.find("ssd:System", NS)
     _refuse_system_parts(system, origin)
@@ -480,7 +512,7 @@ def read_ssd(path: Path | str, fallbacks: tuple[Path, ...] = ()) -> System:
                   units=_units(root, origin), enumerations=_enumerations(root, origin))
 
 
-def _refuse_system_parts(system: ET.Element, origin: str) -> None:
+def _refuse_system_parts(system: Element, origin: str) -> None:
     """Refuse, by name, the parts of an ssd:System the master does not implement."""
     name = system.get("name", "")
     if system.find("ssd:Connectors", NS) is not None:
@@ -491,7 +523,7 @@ def _refuse_system_parts(system: ET.Element, origin: str) -> None:
                         f"(ssd:SignalDictionaries) are not supported")
 
 
-def _units(root: ET.Element, origin: str) -> dict[str, Unit]:
+def _units(root: Element, origin: str) -> dict[str, Unit]:
     units = {}
     for u in root.findall("ssd:Units/ssc:Unit", NS):
         base = u.find("ssc:BaseUnit", NS)
@@ -501,10 +533,7 @@ def _units(root: ET.Element, origin: str) -> dict[str, Unit]:
                         float(attrs.get("factor", "1")), float(attrs.get("offset", "0")))
         except ValueError:
             raise UserError(f"{origin}: unit '{u.get('name')}': malformed BaseUnit") from None
-        if not (math.isfinite(unit.factor) and unit.factor != 0.0
-                and math.isfinite(unit.offset)):
-            raise UserError(f"{origin}: unit '{unit.name}': BaseUnit factor {unit.factor!r} "
-                            f"and offset {unit.offset!r} must be finite, the factor not 0")
+        checked_unit(unit, origin)
         if unit.name in units:
             raise UserError(f"{origin}: unit '{unit.name}' is defined twice")
         _annotations(u, origin)
@@ -512,7 +541,7 @@ def _units(root: ET.Element, origin: str) -> dict[str, Unit]:
     return units
 
 
-def _enumerations(root: ET.Element, origin: str) -> dict[str, dict[str, int]]:
+def _enumerations(root: Element, origin: str) -> dict[str, dict[str, int]]:
     enums = {}
     for e in root.findall("ssd:Enumerations/ssc:Enumeration", NS):
         enums[e.get("name")] = {i.get("name"): int(i.get("value"))
@@ -521,7 +550,7 @@ def _enumerations(root: ET.Element, origin: str) -> dict[str, dict[str, int]]:
     return enums
 
 
-def _connector(c: ET.Element, where: str) -> Connector:
+def _connector(c: Element, where: str) -> Connector:
     kinds = [child for child in c if child.tag.startswith("{%s}" % NS["ssc"])
              and child.tag != _q("ssc", "Annotations")]
     type_name = kinds[0].tag.rpartition("}")[2] if kinds else None
@@ -534,7 +563,7 @@ def _connector(c: ET.Element, where: str) -> Connector:
     return Connector(c.get("name"), c.get("kind"), type_name, unit, enumeration)
 
 
-def _components(system: ET.Element, base: Path, fallbacks: tuple[Path, ...],
+def _components(system: Element, base: Path, fallbacks: tuple[Path, ...],
                 origin: str) -> list[Component]:
     """The FMU components of ``system``, in .ssd order; anything else is refused."""
     components = []
@@ -595,7 +624,7 @@ def _with_system_bindings(components: list[Component], system_sets: list[Paramet
                       c.bindings + tuple(extra[c.name])) for c in components]
 
 
-def _connections(system: ET.Element, names: list[str], origin: str) -> list[Connection]:
+def _connections(system: Element, names: list[str], origin: str) -> list[Connection]:
     connections = []
     for c in system.findall("ssd:Connections/ssd:Connection", NS):
         connection = Connection(c.get("startElement", ""), c.get("startConnector"),
@@ -650,8 +679,9 @@ def extract_ssp(path: Path | str) -> Path:
     """Extract an .ssp archive into a private temporary folder; return the .ssd path."""
     path = Path(path)
     origin = str(path)
-    if not path.is_file():
+    if not path.exists():
         raise UserError(f"{origin}: system archive not found")
+    check_regular(path, "system archive", MAX_ARCHIVE_BYTES)
     try:
         archive = zipfile.ZipFile(path)
     except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError, ValueError):

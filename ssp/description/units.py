@@ -15,20 +15,34 @@ base units, is a load-time error.
 """
 from __future__ import annotations
 
+import math
+
 from ..errors import UserError
 from .model import Unit
 
 BASE_NAMES = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
 
-def unit_from_fmpy(unit) -> Unit:
-    """A :class:`Unit` from fmpy's model-description unit (with or without a baseUnit)."""
+def unit_from_fmpy(unit, where: str = "UnitDefinitions") -> Unit:
+    """A :class:`Unit` from fmpy's model-description unit (with or without a baseUnit),
+    checked as :func:`checked_unit` does; ``where`` names the FMU in errors."""
     base = getattr(unit, "baseUnit", None)
     if base is None:
         return Unit(unit.name)
     exps = tuple(int(getattr(base, n, 0) or 0) for n in BASE_NAMES)
-    return Unit(unit.name, exps, float(getattr(base, "factor", 1.0) or 1.0),
-                float(getattr(base, "offset", 0.0) or 0.0))
+    factor, offset = getattr(base, "factor", None), getattr(base, "offset", None)
+    return checked_unit(Unit(unit.name, exps, 1.0 if factor is None else float(factor),
+                             0.0 if offset is None else float(offset)), where)
+
+
+def checked_unit(unit: Unit, where: str) -> Unit:
+    """``unit``, if its factor and offset are finite and the factor is not 0 (else no
+    value converts to a number); a UserError naming ``where`` and the unit otherwise."""
+    if not (math.isfinite(unit.factor) and unit.factor != 0.0
+            and math.isfinite(unit.offset)):
+        raise UserError(f"{where}: unit '{unit.name}': BaseUnit factor {unit.factor!r} "
+                        f"and offset {unit.offset!r} must be finite, the factor not 0")
+    return unit
 
 
 def conversion(source: Unit | None, target: Unit | None, where: str

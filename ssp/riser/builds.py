@@ -1,11 +1,15 @@
 """The link to the FMU builder (``fmus.build``) and the packaged .ssp archive.
 
 ``run`` builds any FMU of ours that a system needs and that is missing or older than its
-sources (into the built-FMUs folder, ``fmus/``); FMUs anywhere else (inside an .ssp,
-or a file given to ``--swap``) are used as they are.
+sources into the built-FMUs folder (:func:`fmus_folder`): the folder chosen for the
+command (:func:`fmus_in`), else the project's ``fmus/`` in a source checkout, else a
+folder of the per-user cache (``fmus.build.default_folder``). FMUs anywhere else (inside
+an .ssp, or a file given to ``--swap``) are used as they are.
 """
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import shutil
 import sys
 import zipfile
@@ -15,15 +19,37 @@ from fmus import build as builder
 
 from ..cosim.files import atomic_path
 from ..description.model import System
-from ..errors import UserError
+from ..errors import UserError, one_line
 from . import DEFAULT_SSD, HERE, PARAMETER_SETS
 
 ARCHIVE_NAME = "riser.ssp"
 
 
+_CHOSEN: contextvars.ContextVar[Path | None] = contextvars.ContextVar("fmus_folder",
+                                                                      default=None)
+
+
 def fmus_folder() -> Path:
-    """Where built FMUs live (the fmus/ package folder)."""
-    return Path(builder.default_folder())
+    """Where FMUs of ours are built and found: the folder of :func:`fmus_in`, else the
+    builder's default (``fmus/`` in a source checkout, else the user cache)."""
+    chosen = _CHOSEN.get()
+    return chosen if chosen is not None else Path(builder.default_folder())
+
+
+@contextlib.contextmanager
+def fmus_in(folder: Path | str | None):
+    """Inside the block, :func:`fmus_folder` is ``folder`` (None: the default)."""
+    if folder is None:
+        yield
+        return
+    folder = Path(folder).expanduser().resolve()
+    if folder.exists() and not folder.is_dir():
+        raise UserError(f"{folder}: not a folder (for the built FMUs)")
+    token = _CHOSEN.set(folder)
+    try:
+        yield
+    finally:
+        _CHOSEN.reset(token)
 
 
 def recipe_for(file_name: str) -> str | None:
@@ -75,7 +101,7 @@ def ensure_fmu(path: Path, say=print) -> Path:
     try:
         builder.build_one(name, folder)
     except Exception as error:
-        raise UserError(f"building {target.name} failed: {' '.join(str(error).split())}") from None
+        raise UserError(f"building {target.name} failed: {one_line(error)}") from None
     return target
 
 
@@ -89,7 +115,8 @@ def ensure_built(system: System, say=print) -> System:
 
 
 def build(dest: Path | None = None, say=print) -> dict[str, Path]:
-    """Build every FMU into ``dest`` (default fmus/) and write the .ssp archive there."""
+    """Build every FMU into ``dest`` (default :func:`fmus_folder`) and write the .ssp
+    archive there."""
     dest = Path(dest) if dest is not None else fmus_folder()
     if dest.exists() and not dest.is_dir():
         raise UserError(f"{dest}: not a folder")
@@ -100,15 +127,15 @@ def build(dest: Path | None = None, say=print) -> dict[str, Path]:
             built[name] = builder.build_one(name, dest)
         except Exception as error:
             raise UserError(f"building {builder.RECIPES[name].file} failed: "
-                            f"{' '.join(str(error).split())}") from None
+                            f"{one_line(error)}") from None
     archive = write_archive(dest / ARCHIVE_NAME, list(built.values()))
     say(f"riser-cosim: wrote {archive}")
     return built
 
 
 def build_fmi3(dest: Path | None = None, say=print) -> dict[str, Path]:
-    """Build the FMI 3.0 edition of every FMU into ``dest``/fmi3 (default fmus/fmi3) and
-    write the .ssp archive of the system with them there."""
+    """Build the FMI 3.0 edition of every FMU into ``dest``/fmi3 (default: fmi3/ of
+    :func:`fmus_folder`) and write the .ssp archive of the system with them there."""
     dest = Path(dest) if dest is not None else fmus_folder()
     if dest.exists() and not dest.is_dir():
         raise UserError(f"{dest}: not a folder")
@@ -120,7 +147,7 @@ def build_fmi3(dest: Path | None = None, say=print) -> dict[str, Path]:
             built[name] = builder.build_one_fmi3(name, dest)
         except Exception as error:
             raise UserError(f"building the FMI 3.0 {builder.RECIPES[name].file} failed: "
-                            f"{' '.join(str(error).split())}") from None
+                            f"{one_line(error)}") from None
     archive = write_archive(builder.fmi3_folder(dest) / ARCHIVE_NAME, list(built.values()))
     say(f"riser-cosim: wrote {archive}")
     return built

@@ -13,21 +13,39 @@
   swapped in and runs it;
 - ``README.md``: the commands and the interface table.
 
-The interface is taken from the controller package (``controller.interface``), the one
+The script, the test and the README are ``string.Template`` files in
+``ssp/riser/templates/`` (``controller.py.tmpl``, ``test_controller.py.tmpl``,
+``controller_README.md.tmpl``; ``$$`` is a literal dollar sign there). The interface is
+taken from the controller package (``controller.interface``), the one
 home of the names, so the generated script cannot drift from the shipped variants.
+
+A controller's name (:func:`check_name`) is the script's module name, its class name and
+the FMU's model identifier: a Python identifier that is no keyword, no built-in, no name
+of a module the FMU imports (pythonfmu, fmpy, numpy, scipy, tqdm, the project's packages,
+the standard library's), none of the names the templates use themselves (``compute``,
+``PARAMETERS``, ``np``, ``main``, ...: a class of that name would replace them), and at
+most :data:`MAX_NAME` characters, so every file made from it has a valid file name.
+A failed :func:`write_controller` leaves nothing behind.
 """
 from __future__ import annotations
 
+import ast
+import builtins
+import contextlib
+import functools
 import keyword
 import re
-import shutil
+import string
 import sys
+from importlib.resources import files as package_files
 from pathlib import Path
 
 from controller.interface import COMMAND_NAMES, MEASUREMENT_NAMES, MONITOR_TABLE
 from fmus import build as builder
 
-from ..errors import UserError
+from ..cosim.files import check_writable, write_bytes, write_text
+from ..errors import UserError, one_line
+from ..inputs import check_regular, read_bytes
 from .signals import DIRECTIONS
 
 #: base name -> (unit, meaning) of the twelve inputs, in the order the plant outputs them
@@ -37,21 +55,59 @@ INPUTS = {
     "tip_slope": ("rad", "riser slope at the tip, dj/dz at z = L"),
     "tip_slope_rate": ("rad/s", "rate of the tip slope"),
 }
+#: the file templates of the new controller's script, test and README
+TEMPLATES = package_files(__package__) / "templates"
+MAX_SCRIPT_BYTES = 16 << 20  # a controller script (the templates' are a few kilobytes)
 #: names a controller may not take: the modules packed beside it, and what it imports
-_RESERVED = {"pythonfmu", "pythonfmu_compat", "slavekit", "numpy", "scipy", "controller",
-             "plant", "actuator", "fmus", "ssp"}
+_RESERVED = {"pythonfmu", "pythonfmu3", "pythonfmu_compat", "slavekit", "slavekit3",
+             "slavetable", "numpy", "scipy", "fmpy", "tqdm", "controller", "plant",
+             "actuator", "fmus", "ssp", "ckernel", "riser_cosim"}
+#: the longest name: the longest file made from it (".NAME.fmu.XXXXXXXX", the FMU landing
+#: beside its target) stays far below the 255 bytes of a file name
+MAX_NAME = 64
+#: the templates written as Python (their names are the script's and its test's)
+_PYTHON_TEMPLATES = ("controller.py.tmpl", "test_controller.py.tmpl")
 
 
-def check_name(name: str) -> str:
+@functools.cache
+def template_names() -> frozenset[str]:
+    """Every name the Python templates bind or use (``compute``, ``np``, ``main``, ...),
+    the controller's own name left out."""
+    names: set[str] = set()
+    for template in _PYTHON_TEMPLATES:
+        text = _template(template).safe_substitute(name="NAME_OF_THE_CONTROLLER",
+                                                   interface="", inputs="{}")
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, ast.Name):
+                names.add(node.id)
+            elif isinstance(node, (ast.FunctionDef, ast.ClassDef)):
+                names.add(node.name)
+            elif isinstance(node, ast.alias):
+                names.add((node.asname or node.name).split(".")[0])
+            elif isinstance(node, ast.arg):
+                names.add(node.arg)
+    return frozenset(names - {"NAME_OF_THE_CONTROLLER"})
+
+
+def check_name(name: str, command: str = "new-controller") -> str:
     """``name`` if it can be the FMU's model identifier (a Python class and module name);
-    else a UserError naming it."""
+    else a UserError naming it (``command``: the subcommand the message begins with)."""
+    head = f"{command} {name!r}"
     if not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", name or ""):
-        raise UserError(f"new-controller {name!r}: a name is a letter followed by letters, "
-                        f"digits and underscores (it is the FMU's model identifier and the "
-                        f"script's class name)")
-    if keyword.iskeyword(name) or name in _RESERVED or name in sys.stdlib_module_names:
-        raise UserError(f"new-controller {name!r}: the name of a Python module or keyword; "
-                        f"choose another")
+        raise UserError(f"{head}: a name is a letter followed by letters, digits and "
+                        f"underscores (it is the FMU's model identifier and the script's "
+                        f"class name)")
+    if len(name) > MAX_NAME:
+        raise UserError(f"{command} '{name[:24]}...': a name has at most {MAX_NAME} "
+                        f"characters (it names the FMU's files); this one has {len(name)}")
+    if keyword.iskeyword(name) or keyword.issoftkeyword(name):
+        raise UserError(f"{head}: a Python keyword; choose another name")
+    if name in _RESERVED or name in sys.stdlib_module_names:
+        raise UserError(f"{head}: the name of a Python module the FMU imports; choose "
+                        f"another name")
+    if name in dir(builtins) or name in template_names():
+        raise UserError(f"{head}: a name the controller's script or test uses for "
+                        f"something else; choose another name")
     return name
 
 
@@ -78,213 +134,9 @@ def contract_table() -> str:
 
 # -- the files ---------------------------------------------------------------------------
 
-_SCRIPT = '''\
-"""{name}: a controller FMU for the riser-vessel system of riser-cosim.
-
-A plain pythonfmu 0.7.0 slave script. Fill in compute() below; the class under it is the
-FMU plumbing and can stay as it is. As written, the controller is a damper,
-command_j = -damping_j * tip_vel_j.
-
-Build it (either command writes {name}.fmu beside this script):
-
-    riser-cosim build-controller {name}.py
-    pythonfmu build -f {name}.py pythonfmu_compat.py
-
-Swap it into the riser system, check it and run it:
-
-    riser-cosim validate --swap controller={name}.fmu
-    riser-cosim run --swap controller={name}.fmu --stop 60 --out results/{name}.csv
-    riser-cosim plot results/{name}.csv
-
-The interface every controller of the riser system shares (directions d and e are
-transverse, f axial; every signal is taken at the vessel, z = L):
-
-{interface}
-"""
-import numpy as np
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
-from pythonfmu.enums import Fmi2Status
-from xml.etree.ElementTree import Element, SubElement
-
-# pythonfmu 0.7.0's binary releases references it does not own; this module (packed
-# beside the script) keeps them. See its docstring.
-from pythonfmu_compat import keep_class_namespace, keep_on_error
-
-#: FMI parameters: name -> (default, unit, description). Set them from an .ssv file or
-#: with --param controller.NAME=VALUE; compute() gets them in ``params``.
-PARAMETERS = {{
-    "damping_d": (1.0e7, "N.s/m", "velocity gain of the damper, direction d"),
-    "damping_e": (1.0e7, "N.s/m", "velocity gain of the damper, direction e"),
-    "damping_f": (1.0e7, "N.s/m", "velocity gain of the damper, direction f"),
-}}
-
-#: Optional monitors, recorded with the results: base name -> unit. Each one is three
-#: outputs, NAME_d, NAME_e, NAME_f, and compute() returns its values, e.g.
-#: MONITORS = {{"pi": "N", "s": "m/s"}} (names and units of the shipped monitors above).
-MONITORS = {{}}
-
-
-def compute(t, h, tip, tip_vel, tip_slope, tip_slope_rate, params, state):
-    """The control law: the command to the actuator from the plant's tip signals at t.
-
-    t: time (s); h: communication step (s): the command is held over [t, t + h].
-    tip (m), tip_vel (m/s), tip_slope (rad), tip_slope_rate (rad/s): numpy arrays of
-    shape (3,), directions d, e, f.
-    params: {{name: value}} of PARAMETERS, as set for this run.
-    state: a dict kept from step to step (empty at the start of a run) for the
-    controller's own states (estimates, filters, the previous time).
-
-    Returns (command, monitors): command, shape (3,), in N (the actuator's command_j);
-    monitors: {{base name: shape (3,) values}} for every name in MONITORS.
-    """
-    damping = np.array([params["damping_d"], params["damping_e"], params["damping_f"]])
-    command = -damping * tip_vel
-    return command, {{}}
-
-
-DIRECTIONS = ("d", "e", "f")
-INPUTS = {inputs}
-
-
-class {name}(Fmi2Slave):  # noqa: N801 (the class name is the FMI model identifier)
-    description = "controller {name} for the riser-vessel system (riser-cosim)"
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        keep_class_namespace(type(self))
-        self.units = {{}}
-        self.params = {{}}
-        self.state = {{}}
-        for name, (default, unit, text) in PARAMETERS.items():
-            self._register(name, float(default), unit, text, Fmi2Causality.parameter,
-                           Fmi2Variability.fixed)
-        for base, unit in INPUTS.items():
-            for j in DIRECTIONS:
-                self._register(f"{{base}}_{{j}}", 0.0, unit, f"plant output {{base}}_{{j}}",
-                               Fmi2Causality.input, Fmi2Variability.continuous)
-        outputs = [("command", "N", "command to the actuator")]
-        outputs += [(base, unit, "monitor") for base, unit in MONITORS.items()]
-        for base, unit, text in outputs:
-            for j in DIRECTIONS:
-                self._register(f"{{base}}_{{j}}", 0.0, unit, f"{{text}}, direction {{j}}",
-                               Fmi2Causality.output, Fmi2Variability.continuous)
-
-    def _register(self, name, start, unit, text, causality, variability):
-        setattr(self, name, start)
-        self.units[name] = unit
-        self.register_variable(Real(name, causality=causality, variability=variability,
-                                    description=text))
-
-    def exit_initialization_mode(self):
-        self.params = {{name: float(getattr(self, name)) for name in PARAMETERS}}
-        self.state = {{}}
-
-    def do_step(self, current_time, step_size):
-        try:
-            signals = [np.array([getattr(self, f"{{base}}_{{j}}") for j in DIRECTIONS])
-                       for base in INPUTS]
-            command, monitors = compute(current_time, step_size, *signals, self.params,
-                                        self.state)
-            values = {{"command": command, **{{base: monitors[base] for base in MONITORS}}}}
-            for base, value in values.items():
-                value = np.broadcast_to(np.asarray(value, dtype=float), (3,))
-                for j, x in zip(DIRECTIONS, value.tolist()):
-                    setattr(self, f"{{base}}_{{j}}", x)
-        except Exception as error:  # the importer gets one log line, then the step fails
-            self.log(f"doStep at t = {{current_time:g}} s: {{type(error).__name__}}: {{error}}",
-                     Fmi2Status.error)
-            keep_on_error(self)
-            raise
-        return True
-
-    def to_xml(self, model_options=dict()):  # noqa: B006 (pythonfmu's signature)
-        """pythonfmu's model description with the units and the model structure that
-        pythonfmu 0.7.0 leaves out (so that fmpy validate reports no problems)."""
-        root = super().to_xml(model_options)
-        definitions = Element("UnitDefinitions")
-        for unit in sorted({{u for u in self.units.values() if u}}):
-            SubElement(definitions, "Unit", {{"name": unit}})
-        root.insert(list(root).index(root.find("CoSimulation")) + 1, definitions)
-        for variable in root.find("ModelVariables"):
-            if self.units.get(variable.get("name")):
-                variable.find("Real").set("unit", self.units[variable.get("name")])
-        structure = root.find("ModelStructure")
-        initial = SubElement(structure, "InitialUnknowns")
-        for unknown in structure.find("Outputs"):
-            unknown.set("dependencies", "")  # computed in doStep only
-            SubElement(initial, "Unknown", {{"index": unknown.get("index")}})
-        return root
-'''
-
-_TEST = '''\
-"""{name} in the riser system: it builds, validates, runs; compute() keeps the contract.
-
-Run with: python -m pytest {folder}/test_{name}.py (riser-cosim installed).
-"""
-import csv
-import sys
-from pathlib import Path
-
-import numpy as np
-
-from ssp.cli import main
-
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))  # {name}.py and pythonfmu_compat.py
-
-import {name}  # noqa: E402
-
-
-def test_compute_gives_a_command_per_direction():
-    zeros = np.zeros(3)
-    command, monitors = {name}.compute(0.0, 0.06, np.array([1.0, -1.0, 0.5]), zeros, zeros,
-                                       zeros, {{k: v[0] for k, v in {name}.PARAMETERS.items()}},
-                                       {{}})
-    assert np.shape(command) == (3,) and np.isfinite(command).all()
-    assert set(monitors) >= set({name}.MONITORS)
-
-
-def test_builds_validates_and_runs_in_the_riser_system(tmp_path):
-    fmu = tmp_path / "{name}.fmu"
-    assert main(["build-controller", str(HERE / "{name}.py"), "--out", str(fmu)]) == 0
-    assert main(["validate", "--swap", f"controller={{fmu}}"]) == 0
-    out = tmp_path / "run.csv"
-    assert main(["run", "--swap", f"controller={{fmu}}", "--stop", "6", "--out",
-                 str(out)]) == 0
-    with open(out, newline="") as f:
-        rows = list(csv.DictReader(f))
-    assert float(rows[-1]["time"]) == 6.0
-    for j in "def":
-        command = np.array([float(row[f"controller.command_{{j}}"]) for row in rows])
-        assert np.isfinite(command).all()
-        # the actuator receives exactly what the controller sends
-        received = np.array([float(row[f"actuator.command_{{j}}"]) for row in rows])
-        assert np.array_equal(received, command)
-'''
-
-_README = '''\
-# {name}: a controller for the riser-vessel system
-
-Written by `riser-cosim new-controller {name}`. `{name}.py` is a plain pythonfmu 0.7.0 slave
-script: fill in `compute(...)` (as written it is a damper, command_j = -damping_j tip_vel_j),
-add parameters to `PARAMETERS` and, if you like, monitors to `MONITORS`. Then:
-
-    riser-cosim build-controller {folder}/{name}.py      # writes {folder}/{name}.fmu
-    riser-cosim validate --swap controller={folder}/{name}.fmu
-    riser-cosim run --swap controller={folder}/{name}.fmu --stop 60 --out results/{name}.csv
-    riser-cosim plot results/{name}.csv
-    riser-cosim compare --swap controller={folder}/{name}.fmu --swap controller=afftc.fmu --stop 60
-    python -m pytest {folder}/test_{name}.py
-
-`pythonfmu build -f {name}.py pythonfmu_compat.py` (in this folder) builds the same FMU with
-pythonfmu's own command. `pythonfmu_compat.py` works around faults of pythonfmu 0.7.0's
-binary; the script imports it. The riser system's parameter sets bind the AFFTC's gains;
-a swapped-in controller that lacks them skips them with one warning line.
-
-The interface (directions d, e transverse and f axial, every signal at the vessel, z = L):
-
-{table}
-'''
+def _template(name: str) -> string.Template:
+    """A file template of ``ssp/riser/templates/`` (``$name`` placeholders)."""
+    return string.Template(TEMPLATES.joinpath(name).read_text(encoding="utf-8"))
 
 
 def _interface_text() -> str:
@@ -302,24 +154,45 @@ def write_controller(name: str, folder: Path | str | None = None) -> dict[str, P
     return them by role. Existing files are never overwritten (UserError)."""
     check_name(name)
     folder = Path(folder) if folder is not None else Path(name)
-    if folder.exists() and not folder.is_dir():
-        raise UserError(f"new-controller: --dir {folder}: not a folder")
     files = {"script": folder / f"{name}.py", "compat": folder / "pythonfmu_compat.py",
              "test": folder / f"test_{name}.py", "readme": folder / "README.md"}
-    taken = [p for p in files.values() if p.exists()]
+    try:
+        if folder.exists() and not folder.is_dir():
+            raise UserError(f"new-controller: --dir {folder}: not a folder")
+        taken = [p for p in files.values() if p.exists()]
+        new_folders = [p for p in (folder, *folder.parents) if not p.exists()]
+    except OSError as error:  # a name too long for the file system
+        raise UserError(f"new-controller: --dir {folder}: {error.strerror or error}") from None
     if taken:
         raise UserError(f"new-controller: {taken[0]} exists; give another --dir or name")
+    written: list[Path] = []
     try:
         folder.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise UserError(f"new-controller: --dir {folder}: {error.strerror}") from None
-    inputs = "{" + ", ".join(f'"{base}": "{unit}"' for base, (unit, _) in INPUTS.items()) + "}"
-    files["script"].write_text(_SCRIPT.format(name=name, interface=_interface_text(),
-                                              inputs=inputs))
-    shutil.copyfile(builder.HERE / "pythonfmu_compat.py", files["compat"])
-    files["test"].write_text(_TEST.format(name=name, folder=folder.as_posix()))
-    files["readme"].write_text(_README.format(name=name, folder=folder.as_posix(),
-                                              table=contract_table()))
+        inputs = "{" + ", ".join(f'"{base}": "{unit}"'
+                                 for base, (unit, _) in INPUTS.items()) + "}"
+        texts = {"script": _template("controller.py.tmpl").substitute(
+                     name=name, interface=_interface_text(), inputs=inputs),
+                 "test": _template("test_controller.py.tmpl").substitute(
+                     name=name, folder=folder.as_posix()),
+                 "readme": _template("controller_README.md.tmpl").substitute(
+                     name=name, folder=folder.as_posix(), table=contract_table())}
+        for role, path in files.items():
+            written.append(path)
+            if role == "compat":
+                write_bytes(path, read_bytes(builder.HERE / "pythonfmu_compat.py", "module"))
+            else:
+                write_text(path, texts[role])
+    except BaseException as error:  # nothing of a failed controller is left behind
+        for path in written:
+            path.unlink(missing_ok=True)
+        for made in new_folders:  # the deepest first
+            with contextlib.suppress(OSError):
+                made.rmdir()
+        if isinstance(error, OSError):
+            where = error.filename or folder
+            raise UserError(f"new-controller: --dir {folder}: cannot write {where}: "
+                            f"{error.strerror or error}") from None
+        raise
     return files
 
 
@@ -327,13 +200,14 @@ def build_controller(script: Path | str, target: Path | str | None = None) -> Pa
     """Build a controller script into an FMU (default: beside it, ``NAME.fmu``), with
     ``fmus.build.build_slave`` (atomic; the pythonfmu 0.7.0 workarounds packed beside it)."""
     script = Path(script)
-    if script.suffix != ".py" or not script.is_file():
+    if script.suffix != ".py" or not script.exists():
         raise UserError(f"build-controller {script}: no such Python script")
+    check_name(script.stem, f"build-controller {script}: the script's name")
+    check_regular(script, "controller script", MAX_SCRIPT_BYTES)
     target = Path(target) if target is not None else script.with_suffix(".fmu")
     if target.suffix.lower() != ".fmu":
         raise UserError(f"build-controller --out {target}: not an .fmu file name")
-    if target.is_dir():
-        raise UserError(f"build-controller --out {target}: is a folder; give a file name")
+    check_writable(target, "build-controller --out", [script])
     # the script's folder, so it can import what lies beside it (its own modules); its
     # pythonfmu_compat.py is the one the builder packs anyway
     extra = [p for p in script.parent.glob("*.py")
@@ -345,8 +219,11 @@ def build_controller(script: Path | str, target: Path | str | None = None) -> Pa
         return builder.build_slave(script, target, extra)
     except UserError:
         raise
+    except SystemExit as stop:  # sys.exit() while pythonfmu imports the script
+        raise UserError(f"build-controller {script}: the script exits when imported "
+                        f"(sys.exit({stop.code!r})); no FMU was built") from None
     except Exception as error:  # the script's own fault: one line naming it
-        message = " ".join(str(error).split()) or type(error).__name__
+        message = one_line(error) or type(error).__name__
         raise UserError(f"build-controller {script}: {type(error).__name__}: {message}"
                         ) from None
     finally:

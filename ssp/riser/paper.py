@@ -3,9 +3,11 @@
 :func:`jobs` lists every run the document needs, :func:`analyse` turns their results
 into one plain dict of numbers (``paper_data.json``), :func:`render` writes the document
 (``paper.md``) from that dict alone, and :func:`write_figures` draws the figures from the
-runs. So every number of the document comes from a run: the template holds none (the
-tests render it with every number replaced and find no digit outside equation, figure and
-file names), and the committed document is what the command writes.
+runs. The document's prose is the Jinja2 template ``templates/paper.md.jinja``; small
+functions here hand it the data and the numbers derived from it. So every number of the
+document comes from a run: the template holds none (the tests render it with every number
+replaced and find no digit outside equation, figure and file names), and the committed
+document is what the command writes.
 
 Time alignment of the controller's columns (``fmus/controller_slave.py``): the row at
 t_{k+1} holds the command, π, π̇ and s of the law evaluated at t_k (from the measurements
@@ -18,17 +20,20 @@ import math
 import time
 from pathlib import Path
 
+import jinja2
 import numpy as np
 
 from controller.fuzzy import fuzzy_basis_of_sum
 from plant.reference import GAMMA_GAIN
 
-from ..cosim.files import write_text
+from ..cosim.files import atomic_path, write_text
+from ..errors import UserError
+from ..inputs import read_text
 from . import shipped_scenarios
 from .metrics import BAND, WINDOW, chattering_index, max_abs_last
-from .plot import plot_deflection
+from .plot import plain_text, plot_deflection
 from .report import HEADINGS, format_cell
-from .runs import Job, run_jobs
+from .runs import Job, RunKey, run_jobs
 from .signals import DIRECTIONS, RISER
 
 VARIANTS = ("none", "pd", "afftc", "afftc_nonsmooth", "afftc_no_inverse")
@@ -42,6 +47,8 @@ K_SCAN = ("1.2e7", "8e6", "4e6", "2e6", "1e6")   # k_d = k_e below the paper's
 DATA_FILE = "paper_data.json"
 DOCUMENT = "paper.md"
 TIMING_PREFIX = "Run time:"
+#: the seconds of the run Fig. 3 shows step by step
+ZOOM = (100.0, 103.0)
 FIGURES = {"fig2": "paper_fig2_deflection.png", "fig3": "paper_fig3_command_force.png",
            "decay": "paper_decay.png", "estimates": "paper_estimates.png"}
 
@@ -71,26 +78,34 @@ def jobs(values: dict, tuned: dict[str, dict | None]) -> list[Job]:
     for phi, extra in (("paper", ()), ("nocur", NO_CURRENT)):
         for v in VARIANTS:
             keep = ALL if v in ("afftc", "none") else TIPS + ("controller.",)
-            out.append(Job(f"{v}/{phi}", v, extra, keep=keep))
+            out.append(Job(RunKey(v, phi=phi), v, extra, keep=keep))
         for p in SMALL_P:
-            out.append(Job(f"afftc_P{p}/{phi}", "afftc", extra + _per_dir("P", p)))
-        out.append(Job(f"theta_true/{phi}", "afftc", extra + _true_theta_box(values),
-                       keep=TIPS + ("controller.",)))
+            out.append(Job(RunKey("afftc_P", p, phi), "afftc", extra + _per_dir("P", p)))
+        out.append(Job(RunKey("theta_true", phi=phi), "afftc",
+                       extra + _true_theta_box(values), keep=TIPS + ("controller.",)))
         for q in HELD_Q:
-            out.append(Job(f"held_q{q:g}/{phi}", "afftc", extra, hold_q=q, keep=TIPS))
+            out.append(Job(_held_key(q, phi), "afftc", extra, hold_q=q, keep=TIPS))
         for key, params, step in _sensitivity_cases(values):
-            out.append(Job(f"sens:{key}/{phi}", "afftc", extra + params, step=step))
-    out.append(Job("in_process/paper", "afftc", (), in_process=True, keep=TIPS))
+            out.append(Job(RunKey("sens", key, phi), "afftc", extra + params, step=step))
+    out.append(Job(RunKey("in_process", phi="paper"), "afftc", (), in_process=True,
+                   keep=TIPS))
     for k in K_SCAN:
-        out.append(Job(f"k_scan{k}", "afftc", (("controller", "k_d", k),
-                                               ("controller", "k_e", k))))
+        out.append(Job(RunKey("k_scan", k), "afftc", (("controller", "k_d", k),
+                                                      ("controller", "k_e", k))))
     for label, scen, extra in scenario_cases():
         for name, variant, params in _controllers(tuned):
-            key = f"faults:{label}:{name}"
             if scen is None and not params and variant in ("afftc", "pd"):
                 continue   # the same runs as above
-            out.append(Job(key, variant, extra + params, scenario=scen))
+            out.append(Job(_fault_key(label, name), variant, extra + params, scenario=scen))
     return out
+
+
+def _held_key(q: float, phi: str) -> RunKey:
+    return RunKey("held_q", f"{q:g}", phi)
+
+
+def _fault_key(label: str, controller: str) -> RunKey:
+    return RunKey("faults", f"{label}:{controller}")
 
 
 def _controllers(tuned):
@@ -248,7 +263,7 @@ def _qhat(res, results, values, phi):
     window_start = t[-1] - 20.0
     held = []
     for qv in HELD_Q:
-        m = results[f"held_q{qv:g}/{phi}"]["metrics"]
+        m = results[_held_key(qv, phi)]["metrics"]
         tau = a["effectiveness_d"] / rho_hat * qv * 2.0 * c["k_d"] / spring
         held.append({"q": qv, "max_tip": m["max_tip_last20_d"], "settling": m["settling_d"],
                      "tau": float(tau),
@@ -283,7 +298,7 @@ def _theta(res, results, values, phi):
                                           / (hi[0] - lo[0]))}
     rate = np.stack([_col(res, f"controller.pi_rate_{j}")[1:] for j in DIRECTIONS], axis=1)
     flips = np.mean(np.sign(rate[1:]) * np.sign(rate[:-1]) < 0, axis=0)
-    th_true = results[f"theta_true/{phi}"]
+    th_true = results[RunKey("theta_true", phi=phi)]
     tt = th_true["time"]
     tv_pi = [chattering_index(tt, _col(th_true, f"controller.pi_{j}")) for j in DIRECTIONS]
     eta = [a[f"effectiveness_{j}"] for j in DIRECTIONS]
@@ -295,7 +310,7 @@ def _theta(res, results, values, phi):
             "width_est": float((d[1] - d[2]) / d[0]),
             "width_true": float(a["gap_right_d"] - a["gap_left_d"]),
             "flips": _triple(flips),
-            "chatter": {k: _triple([results[f"{k}/{phi}"]["metrics"][f"chattering_{j}"]
+            "chatter": {k: _triple([results[RunKey(k, phi=phi)]["metrics"][f"chattering_{j}"]
                                     for j in DIRECTIONS])
                         for k in ("afftc", "afftc_no_inverse", "afftc_nonsmooth",
                                   "theta_true")},
@@ -354,11 +369,11 @@ def analyse(results: dict, values: dict, tuned: dict, settings: dict) -> dict:
     for phi in ("paper", "nocur"):
         data["metrics"][phi] = [
             {"label": label, "metrics": _metric_row(results[key])} for label, key in (
-                [(v, f"{v}/{phi}") for v in VARIANTS]
-                + [(f"afftc (P = {p})", f"afftc_P{p}/{phi}") for p in SMALL_P])]
-    base, nocur = results["afftc/paper"], results["afftc/nocur"]
+                [(v, RunKey(v, phi=phi)) for v in VARIANTS]
+                + [(f"afftc (P = {p})", RunKey("afftc_P", p, phi)) for p in SMALL_P])]
+    base, nocur = results[RunKey("afftc", phi="paper")], results[RunKey("afftc", phi="nocur")]
     claims = data["claims"]
-    claims["no_control"] = {phi: _no_control(results[f"none/{phi}"])
+    claims["no_control"] = {phi: _no_control(results[RunKey("none", phi=phi)])
                             for phi in ("paper", "nocur")}
     claims["headline"] = {"paper": _headline(base), "nocur": _headline(nocur)}
     claims["decay"] = {"paper": _decay(base, values, 5.0), "nocur": _decay(nocur, values, 5.0)}
@@ -368,14 +383,14 @@ def analyse(results: dict, values: dict, tuned: dict, settings: dict) -> dict:
                        "nocur": _theta(nocur, results, values, "nocur")}
     claims["smoothing"] = {"paper": _smoothing(base, values), "nocur": _smoothing(nocur, values)}
     claims["terms"] = {"paper": _terms(base, values), "nocur": _terms(nocur, values)}
-    ip, cs = results["in_process/paper"], base
+    ip, cs = results[RunKey("in_process", phi="paper")], base
     claims["in_process_check"] = max(
         float(np.max(np.abs(_col(ip, RISER.tip(j)) - _col(cs, RISER.tip(j)))))
         for j in DIRECTIONS)
     sens = []
     for key, _, step in _sensitivity_cases(values):
         sens.append({"key": key, "step": step,
-                     **{phi: _metric_row(results[f"sens:{key}/{phi}"])
+                     **{phi: _metric_row(results[RunKey("sens", key, phi)])
                         for phi in ("paper", "nocur")}})
     data["sensitivity"] = sens
     data["k_scan"] = _k_scan(results, values, claims["decay"]["paper"])
@@ -395,10 +410,10 @@ def _k_scan(results, values, decay):
     rows = []
     for k_text in K_SCAN:
         k = float(k_text)
-        m = results[f"k_scan{k_text}"]["metrics"]
+        m = results[RunKey("k_scan", k_text)]["metrics"]
         cubic = decay["eta"] / decay["rho_hat"] * decay["gamma"] * (2.0 * k) ** 2
         slope = (2.0 / 3.0) * (decay["spring"] / cubic) ** (1.0 / 3.0)
-        rows.append({"k": k, "metrics": _metric_row(results[f"k_scan{k_text}"]),
+        rows.append({"k": k, "metrics": _metric_row(results[RunKey("k_scan", k_text)]),
                      "predicted": float((decay["d0"] ** (2 / 3) - decay["band"] ** (2 / 3))
                                         / slope),
                      "settles_all": all(math.isfinite(m[f"settling_{j}"])
@@ -410,16 +425,22 @@ def _faults(results, tuned):
     rows = []
     for label, _, _ in scenario_cases():
         for name, variant, _ in _controllers(tuned):
-            key = f"faults:{label}:{name}"
+            key = _fault_key(label, name)
             if key not in results:
-                phi = "paper" if label == "paper" else "nocur"
-                key = f"{variant}/{phi}"
+                key = RunKey(variant, phi="paper" if label == "paper" else "nocur")
             rows.append({"scenario": label, "controller": name,
                          "metrics": _metric_row(results[key])})
     return rows
 
 
-# -- the document ------------------------------------------------------------------------
+# -- the document: the numbers of templates/paper.md.jinja --------------------------------
+#
+# The prose lives in the template; the functions below hand it the data and the few
+# numbers derived from it, and the filters n, ns and pct (the only way numbers get into
+# the document) format them.
+
+TEMPLATE = "paper.md.jinja"
+
 
 def _n(x, spec=".3g") -> str:
     """A number of the document (the only way numbers get into it)."""
@@ -436,6 +457,16 @@ def _pct(x, spec=".3g") -> str:
     return _n(100.0 * x, spec) + " %"
 
 
+def _paragraph(text: str) -> str:
+    """The lines of a template paragraph as one line of the document."""
+    return " ".join(text.splitlines()) + "\n"
+
+
+def _by_direction(metrics: dict, key: str) -> list:
+    """The d, e, f values of one metric of a metrics row."""
+    return [metrics[f"{key}_{j}"] for j in DIRECTIONS]
+
+
 def _headings(s) -> list[tuple[str, str, str]]:
     """The metrics of the comparison report (``report.HEADINGS``), titled with the run's
     window and band."""
@@ -444,17 +475,13 @@ def _headings(s) -> list[tuple[str, str, str]]:
     return [(key, titles.get(key, title), pattern) for key, title, pattern in HEADINGS]
 
 
-def _metrics_table(rows: list, s: dict) -> list[str]:
+def _metrics_table(rows: list, s: dict) -> dict:
+    """Head and cells of a metrics table, in the comparison report's number formats."""
     heads = _headings(s)
-    head = ["variant"] + [f"{title}, d / e / f" for _, title, _ in heads]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for row in rows:
-        m = row["metrics"]
-        cells = [row["label"]] + [" / ".join(_cell(m[f"{key}_{j}"], pattern)
-                                             for j in DIRECTIONS)
-                                  for key, _, pattern in heads]
-        lines.append("| " + " | ".join(cells) + " |")
-    return lines
+    return {"head": ["variant"] + [f"{title}, d / e / f" for _, title, _ in heads],
+            "rows": [[row["label"]] + [" / ".join(_cell(v, pattern) for v in
+                                                  _by_direction(row["metrics"], key))
+                                       for key, _, pattern in heads] for row in rows]}
 
 
 def _variant(data, phi, label):
@@ -467,348 +494,80 @@ def _cell(value, pattern):
     return _n(value, pattern[2:-1])
 
 
-def render(data: dict) -> str:
-    s = data["settings"]
-    P0 = s["phi0"]  # noqa: N806
-    L = []  # noqa: N806 (the lines of the document)
-    add = L.append
-    add("# The paper's results, reproduced from runs")
-    add("")
-    add("Written by `riser-cosim paper` from its own runs (nothing here is typed by hand; "
-        "the numbers are also in `paper_data.json`). The paper scenario: `ssp/riser/"
-        f"paper.ssv`, {_n(s['stop'], 'g')} s at a communication step of "
-        f"{_n(s['step'], 'g')} s, Gauss-Seidel. \"{P0}\" is the same without our ocean "
-        "current (the paper gives Φ only by reference, so this is the case an independent "
-        "implementation can check). Values are d / e / f unless said otherwise; "
-        f"settling is the first time after which |tip| stays within {_n(s['band'], 'g')} m.")
-    add("")
-    add("## Figures 2 and 3")
-    add("")
-    add(f"![Fig. 2 analogue]({FIGURES['fig2']})")
-    add("")
-    add("The analogue of the paper's Fig. 2: the deflections d, e, f over depth and time "
-        "without control and with the AFFTC (paper scenario).")
-    add("")
-    add(f"![Fig. 3 analogue]({FIGURES['fig3']})")
-    add("")
-    add("The analogue of Fig. 3: command w and force u of the AFFTC over the run (left) and "
-        "over a few seconds in the middle (right), with the force of the variant without "
-        "backlash inverse for comparison.")
-    add("")
-    add("## Metrics, with and without the current")
-    add("")
-    for phi, title in (("paper", "Paper scenario (with our ocean current)"),
-                       ("nocur", s["phi0"])):
-        add(f"{title}:")
-        add("")
-        L.extend(_metrics_table(data["metrics"][phi], s))
-        add("")
-    add("## The paper's claims, checked against the monitors")
-    add("")
-    _render_claims(add, data)
-    add("## Sensitivity to the choices the paper leaves open")
-    add("")
-    _render_sensitivity(add, data)
-    add("## Tuned gains against the paper's, under faults")
-    add("")
-    _render_faults(add, data)
-    add("## How this was made")
-    add("")
-    add(f"`riser-cosim paper` ran {_n(s['runs'], 'd')} co-simulations and in-process "
-        f"loops on {s['where']}.")
-    add("")
-    add(f"{TIMING_PREFIX} {_n(s['seconds'], '.0f')} s.")
-    return "\n".join(L) + "\n"
-
-
-def _render_claims(add, data):
+def _claims_context(data: dict) -> dict:
+    """The numbers of the claims, the AFFTC's metrics rows and what follows from them."""
     c, s = data["claims"], data["settings"]
-    P0, W, B = s["phi0"], _n(s["window"], "g"), _n(s["band"], "g")  # noqa: N806
-    nc = c["no_control"]
-    d0 = _n(data["values"]["initial_tip_offset"], "g")
-    add(f"**1. Without control the tip keeps swinging at about {d0} m and slowly grows** "
-        f"(Fig. 2). Max |tip| in the first and the last {W} s: "
-        + "; ".join(f"{j}: {_n(nc['paper'][j]['first'])} → {_n(nc['paper'][j]['last'])} m"
-                    for j in DIRECTIONS)
-        + f" ({P0}: " + "; ".join(f"{j}: {_n(nc['nocur'][j]['first'])} → "
-                                  f"{_n(nc['nocur'][j]['last'])} m" for j in DIRECTIONS)
-        + f"). Holds. Mechanism: Γ's +{_n(c['decay']['paper']['gamma_gain'], 'g')} d_t term of "
-        "Assumption 2 is a negative damping.")
-    add("")
-    mp, mn = _variant(data, "paper", "afftc"), _variant(data, "nocur", "afftc")
-    h, hn = c["headline"]["paper"], c["headline"]["nocur"]
-    add("**2. With the AFFTC the deflection converges, the axial offset first.** Axially "
-        f"the tip is inside the band from {_n(mp['settling_f'], '.1f')} s "
-        f"({P0}: {_n(mn['settling_f'], '.1f')} s). Transversely, with the current, the "
-        f"tip falls from {_n(data['values']['initial_tip_offset'], 'g')} m to "
-        f"{_n(h['end'])} m at {_n(h['end_t'], 'g')} s and never enters the band; the "
-        f"maximum over the last {W} s, {_n(h['max_last'])} m, is its value at "
-        f"{_n(h['max_at'], 'g')} s (the decay is monotone), not the end value. With {P0} "
-        f"it enters the band at {_n(mn['settling_d'], '.1f')} s, "
-        f"{_n(s['stop'] - mn['settling_d'], '.2g')} s before the end (max over the last "
-        f"{W} s {_n(hn['max_last'])} m, {_n(hn['end'])} m at the end). So the headline "
-        f"\"converges\" holds; \"inside {B} m within {_n(s['stop'], 'g')} s\" depends on Φ.")
-    add("")
-    d, dn = c["decay"]["paper"], c["decay"]["nocur"]
-    add("**3. The transverse decay is a cubic damper: d^(2/3) falls linearly in time.** "
-        "Measured tip_d, and tip_d^(2/3), with the current:")
-    add("")
-    add("| t (s) | tip_d (m) | tip_d^(2/3) |")
-    add("|---|---|---|")
-    for ts, x, u in d["samples"]:
-        add(f"| {_n(ts, 'g')} | {_n(x, '.4g')} | {_n(u, '.4g')} |")
-    add("")
-    add(f"A straight line fits d^(2/3) from {_n(d['fit_from'], 'g')} s on with slope "
-        f"{_n(d['slope'], '.3g')} /s and largest residual {_n(d['max_resid'], '.2g')} "
-        f"(of a range of {_n(d['range'], '.3g')}); {P0}: {_n(dn['slope'], '.3g')} /s, "
-        f"residual {_n(dn['max_resid'], '.2g')}. An exponential fits worse: ln d has "
-        f"time constant {_n(d['log_tau'], '.3g')} s with residuals up to "
-        f"{_n(d['log_resid'], '.2g')} (of {_n(d['log_range'], '.3g')}), so the \"time "
-        "constant\" is only an average over a decay that speeds up in log terms.")
-    add("")
-    add("Mechanism, each step checked on the monitors (medians over the middle of the run): "
-        f"q̂ sits on its quasi-static value γ s Υ (q̂ / (γ s Υ) = {_n(d['q_over_gsy'], '.4g')}; "
-        "the unit leakage of eq. (37) relaxes at unit rate), Υ is the damping term "
-        f"(Υ / (2k d_t) = {_n(d['y_over_2kv'], '.4g')}), and s ≈ d_t "
-        f"(s / d_t = {_n(d['s_over_v'], '.3g')}). So π = -q̂ Υ ≈ -γ (2k)² d_t³: a cubic "
-        "damper. The force follows the going-down branch of the backlash: a least-squares "
-        f"fit gives u = {_n(d['force_slope'], '.4g')} π {_n(d['force_offset'], '+.3g')} N "
-        f"against the model η/ρ̂ = {_n(d['model_slope'], '.4g')} and "
-        f"η(θ̂₃/ρ̂ - B_l) = {_n(d['model_offset'], '.3g')} N. With the vessel overdamped "
-        "(m d_tt negligible), c |d_t|³ = k_r d with c = (η/ρ̂) γ (2k)² = "
-        f"{_n(d['cubic'], '.3g')} N s³/m³, hence d/dt d^(2/3) = -(2/3)(k_r/c)^(1/3), a "
-        f"constant. Predicted slope with the spring the vessel sees, k_r = "
-        f"(1 - {_n(d['uncertainty'], 'g')}) T/L - {_n(d['gamma_gain'], 'g')} = "
-        f"{_n(d['spring'], '.4g')} N/m (Θ removes a share of T d_z, Γ adds its d term): "
-        f"**{_n(d['pred'], '.3g')} /s** (with T/L alone {_n(d['pred_tl'], '.3g')} /s), "
-        f"against {_n(d['slope'], '.3g')} /s measured with the current and "
-        f"{_n(dn['slope'], '.3g')} /s at {P0}. The same law predicts settling into the "
-        f"band at {_n(d['pred_settling'], '.3g')} s when nothing else pushes the vessel.")
-    add("")
-    add(f"![The decay law]({FIGURES['decay']})")
-    add("")
-    q, qn = c["qhat"]["paper"], c["qhat"]["nocur"]
-    add("**4. q̂ is the loop gain** (not an estimate of 1/η = "
-        f"{_n(q['inverse_eta'], 'g')}): q̂_d = "
-        + ", ".join(f"{_n(v, '.3g')} at {_n(ts, 'g')} s" for ts, v in q["samples"])
-        + f"; axially q̂_f peaks at {_n(q['f_peak'], '.3g')} ({_n(q['f_peak_t'], 'g')} s) "
-        f"and ends at {_n(q['f_end'], '.2g')}. No parameter can hold q̂ (γ must be positive, "
-        "and the unit leakage pulls q̂ to γ s Υ whatever its start), so the runs below hold "
-        "it in an in-process loop of the same cores (which reproduces the co-simulation to "
-        f"{_n(c['in_process_check'], '.1e')} m). Max |tip_d| over the last {W} s and "
-        "settling with q̂ held:")
-    add("")
-    add(f"| q̂ held at | with the current: max \\|tip_d\\| (m), settling d (s) | {P0} | "
-        "linear damper: τ = (η/ρ̂) q̂ 2k / k_r (s), d₀ e^(-t/τ) at the window start (m) |")
-    add("|---|---|---|---|")
-    for a, b in zip(q["held"], qn["held"]):
-        add(f"| {_n(a['q'], 'g')} | {_n(a['max_tip'])}, {_n(a['settling'], '.1f')} | "
-            f"{_n(b['max_tip'])}, {_n(b['settling'], '.1f')} | {_n(a['tau'], '.3g')}, "
-            f"{_n(a['linear'], '.2g')} |")
-    add("")
-    add(f"![The estimates]({FIGURES['estimates']})")
-    add("")
-    add("The estimates over the run: q̂_d on its quasi-static value (left), θ̂ in its box "
-        "(middle; d solid, f dotted), and tip_d with q̂ held (right).")
-    add("")
-    add("With q̂ held the law is a linear damper, and a smaller q̂ settles sooner; the "
-        f"{P0} values follow the linear-damper estimate, with the current a residual offset "
-        "remains. The adaptation of q̂ is what makes the damper cubic.")
-    add("")
-    th, thn = c["theta"]["paper"], c["theta"]["nocur"]
-    ch, chn = th["chatter"], thn["chatter"]
-    st = th["stay"]
-    sm, smn = c["smoothing"]["paper"], c["smoothing"]["nocur"]
-    add("**5. θ̂ runs to a corner of its box, and the backlash inverse adds chattering.** "
-        f"θ̂_d reaches the corner [{_ns(st['d']['corner'], '.3g', ', ')}] of its box "
-        f"([{_ns(th['box_lo'], '.3g', ', ')}] to [{_ns(th['box_hi'], '.3g', ', ')}]; true "
-        f"[{_ns(th['true'], '.3g', ', ')}]) at {_n(st['d']['reached'], 'g')} s (θ̂_f at "
-        f"{_n(st['f']['reached'], 'g')} s). The gap estimates stay on their faces "
-        f"{'to the end' if all(st[j]['gaps_stay'] for j in DIRECTIONS) else 'most of the time'}"
-        ": the unit leakage -θ̂ of eq. (31) outweighs Δ s ν there. ρ̂ is pushed onto its "
-        "lower face by the gradient Δ s w, since s w ≈ -2k q̂ s²/ρ̂, which is never "
-        "positive; it leaves the face on the steps where the exact s w is: it sits on the face on "
-        f"{_pct(st['d']['share_at'], '.3g')} (d) and {_pct(st['f']['share_at'], '.3g')} (f) "
-        "of the steps after, with excursions up to "
-        f"{_pct(st['d']['rho_excursion'], '.2g')} (d) and "
-        f"{_pct(st['f']['rho_excursion'], '.3g')} (f) of the box width. The estimated gap "
-        "width at the corner "
-        f"(θ̂₂ - θ̂₃)/θ̂₁ = {_n(th['width_est'], '.3g')} N differs from the true "
-        f"{_n(th['width_true'], '.3g')} N, and π̇ changes sign on "
-        f"{_pct(th['flips'][0])} (d) and {_pct(th['flips'][2])} (f) of the steps, so at each "
-        "flip the command jumps across the gap and overshoots it. Chattering index "
-        "(N/s):")
-    add("")
-    add(f"| inverse | with the current | {P0} |")
-    add("|---|---|---|")
-    for key, label in (("afftc", f"smooth (paper, P = {_n(sm['P'][0], 'g')}), θ̂ adaptive"),
-                       ("afftc_nonsmooth", "nonsmooth, θ̂ adaptive"),
-                       ("theta_true", "smooth, θ̂ held at the true values"),
-                       ("afftc_no_inverse", "none (w = π)")):
-        add(f"| {label} | {_ns(ch[key])} | {_ns(chn[key])} |")
-    add("")
-    add(f"At P = {_n(sm['P'][0], 'g')} the inverse raises the chattering against no inverse "
-        f"({_n(ch['afftc'][0])} against {_n(ch['afftc_no_inverse'][0])} N/s, d). With θ̂ at "
-        f"the true values the index falls to about the no-inverse level only at {P0} "
-        f"({_n(chn['theta_true'][0])} against {_n(chn['afftc_no_inverse'][0])} N/s); with "
-        f"the current it stays at {_n(ch['theta_true'][0])} N/s, which is η TV(π)/ρ "
-        f"= {_n(th['eta_tv_pi_true'][0])} N/s: a perfect inverse passes π's own chatter "
-        "through, which the gap absorbs when there is no inverse. (With θ̂ true the tip "
-        f"ends at {_ns(th['true_tip'])} m over the last {W} s, settling "
-        f"{_ns(th['true_settling'], '.1f')} s.)")
-    add("")
-    sm, smn = c["smoothing"]["paper"], c["smoothing"]["nocur"]
-    add("**6. The smooth inverse does not smooth at the paper's P.** π̇ is in N/s: the "
-        f"median |π̇| over the run is {_ns(sm['median_rate'])} N/s ({P0}: "
-        f"{_ns(smn['median_rate'])}), so with P = {_n(sm['P'][0], 'g')} s/N, "
-        f"|tanh(P π̇)| < {_n(sm['tanh_level'], 'g')} on only "
-        f"{_ns([100 * x for x in sm['share_smooth']], '.2g')} % of the steps: G_r is a "
-        "step, and the smooth and nonsmooth inverses give the same chattering "
-        f"({_n(ch['afftc'][0])} and {_n(ch['afftc_nonsmooth'][0])} N/s, d). The metrics "
-        "table shows what a smaller P does.")
-    add("")
-    t, tn = c["terms"]["paper"], c["terms"]["nocur"]
-    add("**7. Which terms of the law carry the control** (eqs. (24)-(27), recomputed from "
-        "the recorded inputs and estimates; the recomputed π equals the recorded one to "
-        f"{_n(t['check'], '.1e')} relative). RMS of each term of π = -q̂ Υ:")
-    add("")
-    add("| term | share of π (RMS) | its share of the command w (RMS of term/ρ̂) | "
-        f"peak \\|term\\| / peak \\|π\\| | {P0}: share of π |")
-    add("|---|---|---|---|---|")
-    for key, label in (("robust", "robust s σ̂²/√(s²σ̂² + r²)"),
-                       ("fuzzy", "fuzzy Λ̂ s/(4ι εᵀε)"),
-                       ("inertia", "inertia m c_π L j_zt"),
-                       ("damping", "damping 2k j_t")):
-        add(f"| {label} | {_ns(t[key]['of_pi'])} | {_ns(t[key]['of_command'])} | "
-            f"{_ns(t[key]['peak'])} | {_ns(tn[key]['of_pi'])} |")
-    add("")
-    add(f"The damping term 2k j_t carries the control; the inertia term adds "
-        f"{_pct(t['inertia']['of_pi'][0], '.2g')} (d). The robust term stays near "
-        f"{_n(t['robust']['of_pi'][0], '.1e')} of π because σ̂ follows s (eq. (34)), a "
-        "velocity, and the fuzzy term is numerically inert: Λ̂ stays at most "
-        f"{_ns(t['lambda_max'], '.2g')}, a share of about "
-        f"{_n(t['fuzzy']['of_pi'][0], '.0e')} (d) of π. So the \"fuzzy\" of AFFTC does no "
-        "work in this scenario. Of the command, π/ρ̂ makes "
-        f"{_ns(t['pi_part'], '.2g')} and the inverse's gap offset (θ̂₂ G_r + θ̂₃ G_l)/θ̂₁ "
-        f"{_ns(t['inverse_part'], '.2g')} (RMS shares; they overlap, so they need not add "
-        "to one).")
-    add("")
-    noinv = _variant(data, "paper", "afftc_no_inverse")
-    add("**8. The inverse matters axially:** without it the axial residual over the last "
-        f"{W} s is {_n(noinv['max_tip_last20_f'])} m instead of {_n(mp['max_tip_last20_f'])} "
-        "m.")
-    add("")
+    afftc_nocur = _variant(data, "nocur", "afftc")
+    stay = c["theta"]["paper"]["stay"]
+    return {"no_control": c["no_control"], "d0": data["values"]["initial_tip_offset"],
+            "afftc": _variant(data, "paper", "afftc"), "afftc_nocur": afftc_nocur,
+            "no_inverse": _variant(data, "paper", "afftc_no_inverse"),
+            "headline": c["headline"]["paper"], "headline_nocur": c["headline"]["nocur"],
+            "before_end": s["stop"] - afftc_nocur["settling_d"],
+            "decay": c["decay"]["paper"], "decay_nocur": c["decay"]["nocur"],
+            "qhat": c["qhat"]["paper"], "qhat_nocur": c["qhat"]["nocur"],
+            "held": list(zip(c["qhat"]["paper"]["held"], c["qhat"]["nocur"]["held"])),
+            "in_process_check": c["in_process_check"],
+            "theta": c["theta"]["paper"], "stay": stay,
+            "gaps_stay": all(stay[j]["gaps_stay"] for j in DIRECTIONS),
+            "chatter": c["theta"]["paper"]["chatter"],
+            "chatter_nocur": c["theta"]["nocur"]["chatter"],
+            "smoothing": c["smoothing"]["paper"], "smoothing_nocur": c["smoothing"]["nocur"],
+            "smooth_pct": [100 * x for x in c["smoothing"]["paper"]["share_smooth"]],
+            "terms": c["terms"]["paper"], "terms_nocur": c["terms"]["nocur"]}
 
 
-def _render_sensitivity(add, data):
-    s = data["settings"]
-    P0, W = s["phi0"], _n(s["window"], "g")  # noqa: N806
-    add(f"Max |tip| over the last {W} s (d, f; m), settling (d, f; s) and chattering index "
-        f"(d, f; N/s) of the AFFTC, with the current and at {P0}. Φ itself is the pair of "
-        "columns.")
-    add("")
-    add("| change | current: max \\|tip\\| d, f | settling d, f | chattering d, f | "
-        f"{s['phi0']}: max \\|tip\\| d, f | settling d, f | chattering d, f |")
-    add("|---|---|---|---|---|---|---|")
-    rows = [{"key": "baseline (paper choices)", "paper": _variant(data, "paper", "afftc"),
-             "nocur": _variant(data, "nocur", "afftc")}] + data["sensitivity"]
-    for row in rows:
-        cells = [row["key"]]
-        for phi in ("paper", "nocur"):
-            m = row[phi]
-            cells += [f"{_n(m['max_tip_last20_d'])}, {_n(m['max_tip_last20_f'])}",
-                      f"{_n(m['settling_d'], '.1f')}, {_n(m['settling_f'], '.1f')}",
-                      f"{_n(m['chattering_d'])}, {_n(m['chattering_f'])}"]
-        add("| " + " | ".join(cells) + " |")
-    add("")
-    add("Keys: `step h` is the communication step; `exact adaptation` integrates the "
-        "adaptive laws exactly over each step (`controller.adaptive_integration = 1`) "
-        "instead of forward Euler; `r_decay` sets r(t) = e^(-r_decay t) (`r_decay = 0`: "
-        "`r ≡ 1`); `q0` is the initial q̂ in every direction; `theta0 upper corner` starts θ̂ at the "
-        "upper bounds of ρ̂ and θ̂₂ and the lower bound of θ̂₃.")
-    add("")
+def _sensitivity_context(data: dict) -> dict:
+    """The sensitivity rows, and the coarsest and finest communication step of them."""
     steps = [row for row in data["sensitivity"] if row["step"] is not None]
-    coarse, fine = steps[0], steps[-1]
-    base_p = _variant(data, "paper", "afftc")
-    base_n = _variant(data, "nocur", "afftc")
-    add("What changes a conclusion: **Φ** (with the current the transverse tip never "
-        f"enters the band; at {P0} it does at {_n(base_n['settling_d'], '.1f')} s), and "
-        f"for the chattering index **the communication step at {s['phi0']}** "
-        f"({_n(coarse['nocur']['chattering_d'])}, "
-        f"{_n(base_n['chattering_d'])} and "
-        f"{_n(fine['nocur']['chattering_d'])} N/s at h = {_n(coarse['step'], 'g')}, "
-        f"{_n(data['settings']['step'], 'g')} and {_n(fine['step'], 'g')} s: it grows like "
-        "1/h, a per-step switching of the discrete-time loop rather than a physical "
-        "frequency, so an index in N/s is a property of the step as much as of the law; "
-        "with the current it moves only from "
-        f"{_n(coarse['paper']['chattering_d'])} to "
-        f"{_n(fine['paper']['chattering_d'])} N/s). The tip and the settling do not move "
-        "with the step, the integrator of the adaptive laws, r(t) or the initial "
-        f"estimates (baseline {_n(base_p['max_tip_last20_d'])} m): the initial estimates "
-        "are forgotten within about a second (unit leakage), and r(t) enters only the "
-        "robust term, which is negligible (the terms of the law above).")
-    add("")
+    return {"sensitivity": data["sensitivity"], "step_coarse": steps[0],
+            "step_fine": steps[-1]}
 
 
-def _render_faults(add, data):
-    tuned = data["tuned"]
-    v = data["values"]
-    W = _n(data["settings"]["window"], "g")  # noqa: N806
-    add("A comparison of the paper's AFFTC gains against a tuned PD says little, so "
-        "both controllers were tuned against the same objective with `riser-cosim tune` "
-        "(commands below) in the paper scenario, and then run in every shipped fault "
-        "scenario (`ssp/riser/scenarios/`, each starting from a healthy actuator).")
-    add("")
-    add("| controller | gains |")
-    add("|---|---|")
-    add(f"| afftc (paper gains) | k = {_ns(v['k'], '.3g')}, γ = {_ns(v['gamma'], '.3g')} |")
-    add(f"| pd (our design) | Kp = {_ns(v['Kp'], '.4g')}, Kd = {_ns(v['Kd'], '.4g')} |")
-    for name in ("afftc", "pd"):
-        t = tuned.get(name)
-        if t:
-            gains = ", ".join(f"{n} = {_n(x, '.4g')}" for n, x in t["parameters"].items())
-            add(f"| {name} (tuned) | {gains} (objective {_n(t['objective'], '.4g')} against "
-                f"{_n(t['reference_objective'], '.4g')} at the defaults) |")
-    add("")
-    if not all(tuned.get(n) for n in ("afftc", "pd")):
-        add("(A tuned controller is missing: run the `tune` commands below with "
-            "`--out` into this folder, then `riser-cosim paper` again.)")
-        add("")
-    add(f"| scenario | controller | max \\|tip\\|, last {W} s (m), d / e / f | settling (s), "
-        "d / e / f | peak force (N), d / e / f | RMS force (N), d / e / f | chattering "
-        "(N/s), d / e / f |")
-    add("|---|---|---|---|---|---|---|")
-    for row in data["faults"]:
-        m = row["metrics"]
-        cells = [row["scenario"], row["controller"]]
-        for key, spec in (("max_tip_last20", ".3g"), ("settling", ".1f"),
-                          ("peak_force", ".3g"), ("rms_force", ".3g"),
-                          ("chattering", ".3g")):
-            cells.append(_ns([m[f"{key}_{j}"] for j in DIRECTIONS], spec))
-        add("| " + " | ".join(cells) + " |")
-    add("")
-    add("Why the paper's AFFTC does not settle, and which gains do: a scan of k_d = k_e "
-        "(paper scenario, other gains at the paper's values) against the settling time the "
-        "cubic-damper law of claim 3 predicts, (d₀^(2/3) - band^(2/3)) / slope:")
-    add("")
-    add(f"| k_d = k_e (N s/m) | settling d / e / f (s) | predicted (s) | max \\|tip\\|, "
-        f"last {W} s, d / f (m) | chattering d (N/s) |")
-    add("|---|---|---|---|---|")
-    for row in data["k_scan"]:
-        m = row["metrics"]
-        add(f"| {_n(row['k'], '.3g')} | {_ns([m[f'settling_{j}'] for j in DIRECTIONS], '.1f')} "
-            f"| {_n(row['predicted'], '.3g')} | {_n(m['max_tip_last20_d'])} / "
-            f"{_n(m['max_tip_last20_f'])} | {_n(m['chattering_d'])} |")
-    add("")
-    add("A smaller k settles sooner, as predicted, but leaves a larger residual: the law has "
-        "no position or integral action, so the current's mean push stays.")
-    add("")
-    for name in ("afftc", "pd"):
-        t = tuned.get(name)
-        if t:
-            add(f"Tuning the {name}: `{t['command']}`; {_n(t['evaluations'], 'd')} "
-                f"co-simulations. {t['note']}")
-            add("")
+def _faults_context(data: dict) -> dict:
+    """The paper's gains, the tuned controllers present, the fault and k-scan rows."""
+    tuned = [(name, data["tuned"][name]) for name in ("afftc", "pd") if data["tuned"].get(name)]
+    return {"paper_values": data["values"], "tuned": tuned, "tuned_missing": len(tuned) < 2,
+            "faults": data["faults"], "k_scan": data["k_scan"]}
+
+
+def _document_context(data: dict) -> dict:
+    """What the template reads: the data, and the numbers derived from it."""
+    s = data["settings"]
+    return {"s": s, "P0": s["phi0"], "figures": FIGURES, "timing_prefix": TIMING_PREFIX,
+            "directions": DIRECTIONS,
+            "metrics": {phi: _metrics_table(data["metrics"][phi], s) for phi in ("paper", "nocur")},
+            **_claims_context(data), **_sensitivity_context(data), **_faults_context(data)}
+
+
+def _template() -> jinja2.Template:
+    """The document template: a block tag's line leaves no blank line, an unknown name
+    is an error, and the filters n, ns, pct and paragraph are at hand."""
+    env = jinja2.Environment(loader=jinja2.PackageLoader(__package__, "templates"),
+                             trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True,
+                             undefined=jinja2.StrictUndefined, autoescape=False)
+    env.filters.update(n=_n, ns=_ns, pct=_pct, paragraph=_paragraph)
+    env.globals["by_direction"] = _by_direction
+    return env.get_template(TEMPLATE)
+
+
+def render(data: dict) -> str:
+    """The document (``paper.md``) from the data (``paper_data.json``) alone."""
+    return _template().render(_document_context(data))
+
+
+def rerender(folder: Path | str) -> Path:
+    """Write ``folder/paper.md`` again from ``folder/paper_data.json``, without the runs
+    (after an edit of the template); return the document's path."""
+    source = Path(folder) / DATA_FILE
+    if not source.exists():
+        raise UserError(f"{source}: no such file (riser-cosim paper writes it)")
+    try:
+        text = render(json.loads(read_text(source, "paper data")))
+    except (OSError, ValueError, LookupError, TypeError, jinja2.UndefinedError) as error:
+        raise UserError(f"{source}: not the data of riser-cosim paper "
+                        f"({type(error).__name__}: {error})") from None
+    return write_text(source.parent / DOCUMENT, text)
 
 
 # -- figures -----------------------------------------------------------------------------
@@ -829,21 +588,57 @@ class _Series:
         return name in self._columns
 
 
-def write_figures(results: dict, values: dict, out_dir: Path) -> dict[str, Path]:
+def _pyplot():
     import matplotlib  # optional: the plots extra
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    return plt
 
-    paths = {k: out_dir / v for k, v in FIGURES.items()}
-    plt.rcParams["svg.hashsalt"] = "riser"
-    save = {"dpi": 80, "metadata": {"Software": None}}
-    plot_deflection([("no control", _Series(results["none/paper"])),
-                     ("AFFTC", _Series(results["afftc/paper"]))], paths["fig2"])
+
+def _figure(cols: int, figsize: tuple[float, float], rows: int = 1, **kwargs):
+    """A figure of ``rows`` x ``cols`` axes laid out to fit their labels."""
+    return _pyplot().subplots(rows, cols, figsize=figsize, layout="constrained", **kwargs)
+
+
+def _finish(ax, title=None, xlabel="t (s)", ylabel=None, legend=True):
+    """The set-up every axes of the figures shares: a light grid, labels, small legend."""
+    if title:
+        ax.set_title(title)
+    if xlabel:
+        ax.set_xlabel(xlabel)
+    if ylabel:
+        ax.set_ylabel(ylabel)
+    if legend:
+        ax.legend(fontsize=8, **({} if legend is True else {"loc": legend}))
+    ax.grid(alpha=0.3)
+
+
+def _save(fig, path: Path) -> Path:
+    """Write ``fig`` as PNG (no software name in it, so the bytes depend on the data
+    only), atomically, and close it."""
+    try:
+        with atomic_path(path, suffix=".png.tmp") as tmp:
+            fig.savefig(tmp, format="png", dpi=80, metadata={"Software": None})
+    finally:
+        _pyplot().close(fig)
+    return path
+
+
+def _fig2_deflection(results, path: Path) -> Path:
+    """Fig. 2: the deflections over depth and time, without control and with the AFFTC."""
+    return plot_deflection([("no control", _Series(results["none/paper"])),
+                            ("AFFTC", _Series(results["afftc/paper"]))], path)
+
+
+def _fig3_command_force(results, path: Path) -> Path:
+    """Fig. 3: command w and force u of the AFFTC, the whole run and a few steps of it,
+    with the force of the variant without backlash inverse."""
     base, noinv = results["afftc/paper"], results["afftc_no_inverse/paper"]
     t = base["time"]
-    fig, axes = plt.subplots(3, 2, figsize=(12, 8), sharex="col", layout="constrained")
-    zoom = (t >= 100.0) & (t <= 103.0)
+    fig, axes = _figure(2, (12, 8), rows=3, sharex="col")
+    start, end = ZOOM
+    zoom = (t >= start) & (t <= end)
     for row, j in enumerate(DIRECTIONS):
         w, u = _col(base, f"controller.command_{j}"), _col(base, f"actuator.force_{j}")
         axes[row, 0].plot(t, w, lw=0.4, color="0.6", label="command w")
@@ -854,46 +649,48 @@ def write_figures(results: dict, values: dict, out_dir: Path) -> dict[str, Path]
                           label="force u (AFFTC)")
         axes[row, 1].step(t[zoom], _col(noinv, f"actuator.force_{j}")[zoom], lw=1.0,
                           color="C3", where="post", label="force u (no inverse)")
+        last = row == len(DIRECTIONS) - 1
         for ax in axes[row]:
-            ax.set_ylabel(f"direction {j} (N)")
-            ax.grid(alpha=0.3)
-    axes[0, 0].legend(fontsize=8, loc="upper right")
-    axes[0, 1].legend(fontsize=8, loc="upper right")
+            _finish(ax, xlabel="t (s)" if last else None, ylabel=f"direction {j} (N)",
+                    legend="upper right" if row == 0 else False)
     axes[0, 0].set_title("AFFTC, whole run")
-    axes[0, 1].set_title("a few steps in the middle: the command jumps across the gap")
-    axes[-1, 0].set_xlabel("t (s)")
-    axes[-1, 1].set_xlabel("t (s)")
-    fig.savefig(paths["fig3"], **save)
-    plt.close(fig)
+    axes[0, 1].set_title(f"t = {start:g} to {end:g} s: the command jumps across the gap")
+    return _save(fig, path)
 
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.2), layout="constrained")
+
+def _decay_figure(results, values, path: Path) -> Path:
+    """The decay law of claim 3: d^(2/3) against the predicted line, and ln d."""
+    fig, axes = _figure(2, (12, 4.2))
+    from matplotlib import ticker  # after _figure: matplotlib is the optional plots extra
     for phi, label, colour in (("paper", "with the current", "C0"), ("nocur", "Φ = 0", "C1")):
         res = results[f"afftc/{phi}"]
         d = _col(res, "plant.tip_d")
         axes[0].plot(res["time"], np.abs(d) ** (2 / 3), color=colour, lw=1.5,
                      label=f"measured, {label}")
         axes[1].semilogy(res["time"], np.abs(d), color=colour, lw=1.5, label=label)
+    base = results["afftc/paper"]
+    t = base["time"]
     dec = _decay(base, values, 5.0)
     d0 = values["plant"]["initial_tip_offset"] ** (2 / 3)
     axes[0].plot(t, d0 - dec["pred"] * t, "k--", lw=1,
                  label="predicted slope -(2/3)(k_r/c)^(1/3)")
     axes[0].axhline(0.5 ** (2 / 3), color="0.5", lw=0.8, ls=":", label="band 0.5 m")
     axes[0].set_ylim(0, None)
-    axes[0].set_xlabel("t (s)")
-    axes[0].set_ylabel("|tip_d|^(2/3)  (m^(2/3))")
-    axes[0].set_title("cubic damper: d^(2/3) falls linearly")
-    axes[0].legend(fontsize=8)
+    _finish(axes[0], "cubic damper: d^(2/3) falls linearly", ylabel="|tip_d|^(2/3)  (m^(2/3))")
     axes[1].axhline(0.5, color="0.5", lw=0.8, ls=":")
-    axes[1].set_xlabel("t (s)")
-    axes[1].set_ylabel("|tip_d| (m), log scale")
-    axes[1].set_title("not an exponential: ln d is curved")
-    axes[1].legend(fontsize=8)
-    for ax in axes:
-        ax.grid(alpha=0.3)
-    fig.savefig(paths["decay"], **save)
-    plt.close(fig)
+    # ticks 0.5, 1, 2, 3 in plain numbers (not 6×10⁻¹), one of them at the band
+    axes[1].yaxis.set_major_locator(ticker.LogLocator(subs=(1.0, 2.0, 3.0, 5.0)))
+    axes[1].yaxis.set_major_formatter(ticker.FormatStrFormatter("%g"))
+    axes[1].yaxis.set_minor_formatter(ticker.NullFormatter())
+    _finish(axes[1], "not an exponential: ln d is curved", ylabel="|tip_d| (m), log scale")
+    return _save(fig, path)
 
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2), layout="constrained")
+
+def _estimates_figure(results, values, path: Path) -> Path:
+    """The estimates: q̂_d on its quasi-static value, θ̂ in its box, tip_d with q̂ held."""
+    base = results["afftc/paper"]
+    t = base["time"]
+    fig, axes = _figure(3, (14, 4.2))
     law = _law_terms(base, values)
     gamma = values["controller"]["gamma_d"]
     axes[0].plot(law["t"], gamma * law["s"][:, 0] * law["y"][:, 0], color="0.7", lw=0.5,
@@ -902,9 +699,7 @@ def write_figures(results: dict, values: dict, out_dir: Path) -> dict[str, Path]
     axes[0].axhline(1.0 / values["actuator"]["effectiveness_d"], color="C3", lw=0.8,
                     ls=":", label="1/η")
     axes[0].set_ylim(0, 2.5)
-    axes[0].set_xlabel("t (s)")
-    axes[0].set_title("q̂ is the loop gain")
-    axes[0].legend(fontsize=8)
+    _finish(axes[0], "q̂ is the loop gain", ylabel="q̂_d (no unit)")
     c = values["controller"]
     for name, box, colour in (("rho_hat", "slope", "C0"), ("gap_right_hat", "gap_right", "C1"),
                               ("gap_left_hat", "gap_left", "C2")):
@@ -913,36 +708,75 @@ def write_figures(results: dict, values: dict, out_dir: Path) -> dict[str, Path]
             x = _col(base, f"controller.{name}_{j}")
             axes[1].plot(t, (x - lo) / (hi - lo), style, color=colour, lw=1.3,
                          label=f"{name}_{j}")
-    axes[1].set_ylabel("position in the box (0 = lower face, 1 = upper)")
     axes[1].set_ylim(-0.05, 1.05)
     axes[1].set_xscale("symlog", linthresh=1.0)
-    axes[1].set_xlabel("t (s), linear to 1 s, then log")
-    axes[1].set_title("θ̂ runs to a corner of its box")
-    axes[1].legend(fontsize=8)
+    axes[1].set_xlim(0.0, t[-1])   # the run starts at 0: no empty negative half
+    _finish(axes[1], "θ̂ runs to a corner of its box", xlabel="t (s), linear to 1 s, then log",
+            ylabel="position in the box (0 = lower face, 1 = upper)", legend="center")
     axes[2].plot(t, _col(base, "plant.tip_d"), color="k", lw=1.5, label="q̂ adaptive")
     for q, colour in zip(HELD_Q, ("C3", "C1", "C2")):
         res = results[f"held_q{q:g}/paper"]
         axes[2].plot(res["time"], _col(res, "plant.tip_d"), color=colour, lw=1.0,
                      label=f"q̂ held at {q:g}")
     axes[2].axhline(0.5, color="0.5", lw=0.8, ls=":")
-    axes[2].set_xlabel("t (s)")
-    axes[2].set_ylabel("tip_d (m)")
-    axes[2].set_title("holding q̂ (with the current)")
-    axes[2].legend(fontsize=8)
-    for ax in axes:
-        ax.grid(alpha=0.3)
-    fig.savefig(paths["estimates"], **save)
-    plt.close(fig)
+    _finish(axes[2], "holding q̂ (with the current)", ylabel="tip_d (m)")
+    return _save(fig, path)
+
+
+@plain_text
+def write_figures(results: dict, values: dict, out_dir: Path) -> dict[str, Path]:
+    """The four figures of the document, from the runs, into ``out_dir`` (``FIGURES``)."""
+    paths = {k: out_dir / v for k, v in FIGURES.items()}
+    _pyplot().rcParams["svg.hashsalt"] = "riser"
+    _fig2_deflection(results, paths["fig2"])
+    _fig3_command_force(results, paths["fig3"])
+    _decay_figure(results, values, paths["decay"])
+    _estimates_figure(results, values, paths["estimates"])
     return paths
 
 
 # -- the command -------------------------------------------------------------------------
 
+MAX_TUNED_BYTES = 1 << 20  # a tuning result is a few hundred bytes
+#: the fields of a tuning result the document uses, and their types
+TUNED_FIELDS = {"parameters": dict, "objective": (int, float),
+                "reference_objective": (int, float), "evaluations": int, "command": str,
+                "note": str}
+
+
 def read_tuned(path: Path) -> dict | None:
+    """The tuning result ``path`` (written by ``riser-cosim tune``), or None if there is
+    none; a UserError naming the file and its first fault when it is not one."""
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         return None
-    return json.loads(path.read_text())
+    text = read_text(path, "tuning result", MAX_TUNED_BYTES)
+    try:
+        data = json.loads(text)
+    except ValueError as error:
+        where = (f" at line {error.lineno} column {error.colno}"
+                 if isinstance(error, json.JSONDecodeError) else "")
+        raise UserError(f"{path}: not a tuning result of riser-cosim tune (not valid JSON"
+                        f"{where})") from None
+    fault = _tuned_fault(data)
+    if fault:
+        raise UserError(f"{path}: not a tuning result of riser-cosim tune ({fault})")
+    return data
+
+
+def _tuned_fault(data) -> str | None:
+    """What keeps ``data`` from being a tuning result, or None."""
+    if not isinstance(data, dict):
+        return "not a JSON object"
+    for field, kind in TUNED_FIELDS.items():
+        value = data.get(field)
+        if value is None or isinstance(value, bool) or not isinstance(value, kind):
+            return f"no valid {field!r}"
+    for name, value in data["parameters"].items():
+        if (isinstance(value, bool) or not isinstance(value, (int, float))
+                or not math.isfinite(value)):
+            return f"parameter {name!r}: {value!r} is not a finite number"
+    return None
 
 
 def make(system, out_dir: Path, workers: int | None = None, build: bool = True,
@@ -989,4 +823,4 @@ def strip_timing(text: str) -> str:
                      if not line.startswith(TIMING_PREFIX)) + "\n"
 
 
-__all__ = ["analyse", "jobs", "make", "render", "strip_timing"]
+__all__ = ["analyse", "jobs", "make", "render", "rerender", "strip_timing"]

@@ -12,10 +12,16 @@ y-range is ``shared`` (one panel per signal, every variant in it), ``per-variant
 of panels per variant, each scaled to its own data, so a spike in one variant does not
 flatten the others) or ``auto``: per-variant when the variants' largest values differ by
 more than a factor of :data:`SPREAD`, else shared.
+
+Every figure is drawn with matplotlib's math text off (:func:`plain_text`): a label,
+title or legend shows its text as written, so a variant named ``p$\\foo$`` (a file name
+of the user's) is never read as TeX.
 """
 from __future__ import annotations
 
 import csv
+import functools
+import io
 import re
 import warnings
 from pathlib import Path
@@ -25,14 +31,14 @@ import numpy as np
 from controller.interface import MONITOR_UNITS
 
 from ..cosim.files import atomic_path, ensure_folder
-from ..cosim.observers import read_csv
-from ..errors import UserError
+from ..cosim.observers import parse_csv
+from ..errors import MissingExtraError, UserError, one_line
+from ..inputs import read_text
+from .choices import SPREAD, Y_RANGES
 from .signals import DIRECTIONS, RISER, RiserSignals
 from .variants import safe_name
 
 PLOTS_HINT = "figures need the plots extra: pip install 'riser-cosim[plots]'"
-Y_RANGES = ("auto", "shared", "per-variant")
-SPREAD = 20.0  # auto: per-variant when the peaks differ by more than this factor
 #: unit of a variable by its base name (the direction suffix and station index removed)
 UNITS = {"tip": "m", "tip_vel": "m/s", "tip_slope": "rad", "tip_slope_rate": "rad/s",
          "max_offset": "m", "energy": "J", "station": "m", "force": "N", "backlash": "N",
@@ -52,7 +58,7 @@ def have_matplotlib() -> bool:
 def require_matplotlib(command: str) -> None:
     """A one-line UserError naming the extra when matplotlib is missing."""
     if not have_matplotlib():
-        raise UserError(f"{command}: {PLOTS_HINT}", code=1)
+        raise MissingExtraError(f"{command}: {PLOTS_HINT}")
 
 
 def _pyplot():
@@ -61,6 +67,18 @@ def _pyplot():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     return plt
+
+
+def plain_text(draw):
+    """``draw`` run with matplotlib's math text off (``text.parse_math`` False), from
+    the figure's first text to its saving; matplotlib's settings are put back after."""
+    @functools.wraps(draw)
+    def drawing(*args, **kwargs):
+        import matplotlib  # optional (the plots extra): callers check with have_matplotlib
+
+        with matplotlib.rc_context({"text.parse_math": False}):
+            return draw(*args, **kwargs)
+    return drawing
 
 
 def save(fig, path: Path | str) -> Path:
@@ -96,18 +114,17 @@ class ResultTable:
 
     def __init__(self, path: Path | str):
         path = Path(path)
-        if not path.is_file():
+        if not path.exists():
             raise UserError(f"plot {path}: file not found")
+        text = read_text(path, "result CSV")
         try:
-            with open(path, encoding="utf-8") as f:
-                first = f.readline()
-            if not first.startswith("time,"):
+            if not text.startswith("time,"):
                 raise ValueError("the first column is not 'time'")
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", UserWarning)  # numpy: "no data"; see below
-                self.names, data = read_csv(path)
-        except (ValueError, UnicodeDecodeError, OSError) as error:
-            message = " ".join(str(error).split())
+                self.names, data = parse_csv(text)
+        except (ValueError, csv.Error) as error:
+            message = one_line(error)
             raise UserError(f"plot {path}: not a result CSV of riser-cosim run or "
                             f"compare ({message})") from None
         if data.shape[0] == 0 or data.shape[1] != len(self.names) + 1:
@@ -153,8 +170,13 @@ def _in_report_order(folder: Path, found: list[Path]) -> list[tuple[str, Path]]:
     labels = []
     metrics = folder / "metrics.csv"
     if metrics.is_file():
-        with open(metrics, newline="", encoding="utf-8") as f:
-            labels = [row[0] for row in list(csv.reader(f))[1:] if row]
+        text = read_text(metrics, "metrics table")
+        try:
+            labels = [row[0] for row in list(csv.reader(io.StringIO(text, newline="")))[1:]
+                      if row]
+        except csv.Error as error:
+            raise UserError(f"plot {metrics}: not a metrics table of riser-cosim compare "
+                            f"({one_line(error)})") from None
     by_file = {f"{safe_name(label)}.csv": label for label in labels}
     ordered = [(by_file[p.name], p) for p in found if p.name in by_file]
     ordered.sort(key=lambda item: labels.index(item[0]))
@@ -196,6 +218,7 @@ def choose_y_range(results, columns, y_range: str) -> str:
 Panel = tuple[str, str, list[tuple[str, str, str]]]
 
 
+@plain_text
 def time_series(results, panels: list[Panel], path: Path, y_range: str = "auto",
                 title: str = "") -> Path:
     """One figure of time series: a column of ``panels`` (every variant in each) when the
@@ -277,6 +300,7 @@ def has_stations(results, names: RiserSignals = RISER) -> bool:
     return any(_stations(t, j, names) is not None for _, t in results for j in DIRECTIONS)
 
 
+@plain_text
 def plot_deflection(results, path: Path, names: RiserSignals = RISER) -> Path:
     """Fig. 2 analogue: surfaces of d, e, f over depth fraction z/L and time, one row per
     variant (each surface on its own vertical scale)."""

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..cosim.files import ensure_folder, write_text
+from ..inputs import read_text
 from .metrics import METRIC_COLUMNS, WINDOW, final_window, run_metrics
 from . import plot
 from .signals import DIRECTIONS, RISER, RiserSignals
@@ -124,6 +125,15 @@ def write_report(results, out_dir: Path, plots: bool = True, command: str = "",
 
 #: the list of the files a comparison wrote into its folder
 MANIFEST = ".riser-cosim-compare"
+#: the report's own files in its folder, the figures when there are plots
+REPORT_FILES = ("metrics.md", "metrics.csv", MANIFEST)
+FIGURE_FILES = ("fig2_deflection.png", "fig3_command_force.png")
+
+
+def report_files(out_dir: Path, plots: bool = True) -> list[Path]:
+    """Every file :func:`write_report` may write into ``out_dir`` (for the checks of a
+    command's outputs before it runs)."""
+    return [Path(out_dir) / name for name in (*REPORT_FILES, *(FIGURE_FILES if plots else ()))]
 
 
 def write_manifest(out_dir: Path, files) -> Path:
@@ -139,7 +149,7 @@ def clear_previous(out_dir: Path) -> list[Path]:
     if not manifest.is_file():
         return []
     removed = []
-    for name in manifest.read_text(encoding="utf-8").splitlines():
+    for name in read_text(manifest, "report manifest").splitlines():
         path = out_dir / name
         if name and Path(name).name == name and path.is_file():
             path.unlink()
@@ -155,4 +165,5 @@ def _write_metrics_csv(path: Path, labels: list[str], table: np.ndarray) -> None
     write_text(path, "\n".join(lines) + "\n")
 
 
-__all__ = ["clear_previous", "markdown_table", "metrics_of", "summary_lines", "write_report"]
+__all__ = ["clear_previous", "markdown_table", "metrics_of", "report_files",
+           "summary_lines", "write_report"]

@@ -1,16 +1,17 @@
 """Batches of whole riser runs for the paper reproduction and the tuner, on Dask or here.
 
 A :class:`Job` is plain data (a controller variant, parameter values, a step, a scenario,
-the columns to keep), so it travels to a Dask worker process like a sweep case
-(:mod:`ssp.riser.sweep`). :func:`run_job` runs it and returns its metrics and the kept
-columns. One kind of job needs no FMU: ``hold_q`` runs the three cores in this process with
-q̂ overwritten after every step, because no FMU parameter can hold q̂ (the unit leakage of
-eq. (37) pulls it to γ s Y whatever its start); ``in_process`` runs the same loop without
-holding, to check that loop against the co-simulation.
+the columns to keep), so it travels to a Dask worker process like a sweep case; the jobs
+run as one batch (:mod:`ssp.riser.batch`). Each job is named by a :class:`RunKey`.
+:func:`run_job` runs it and returns its metrics and the kept columns. One kind of job
+needs no FMU: ``hold_q`` runs the three cores in this process with q̂ overwritten after
+every step, because no FMU parameter can hold q̂ (the unit leakage of eq. (37) pulls it
+to γ s Y whatever its start); ``in_process`` runs the same loop without holding, to check
+that loop against the co-simulation.
 """
 from __future__ import annotations
 
-import os
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,14 +23,73 @@ from controller import make_controller
 from ..cosim import Settings, Simulation, read_scenario
 from ..description import Override
 from ..errors import UserError
-from . import builds, sweep
+from . import batch, builds, sweep
 from .metrics import run_metrics
 from .signals import DIRECTIONS, RISER
 
 
+PHIS = ("paper", "nocur")   # the paper scenario with its current, and with Φ = 0
+
+# study -> what joins it to its value in a key's text ("held_q" "2" -> "held_q2")
+STUDIES = {"afftc_P": "", "held_q": "", "k_scan": "", "sens": ":", "faults": ":",
+           "eval": " "}
+
+
+@dataclass(frozen=True)
+class RunKey:
+    """The name of one run of a batch of riser runs (the paper's, the tuner's).
+
+    ``name``: a controller variant (``afftc``, ``pd``, ...), a run of its own
+    (``theta_true``, ``in_process``) or a study of :data:`STUDIES`, which then needs the
+    ``value`` it varies, as text (``afftc_P``: the smoothing P; ``held_q``: the held q̂;
+    ``sens``: the sensitivity case; ``k_scan``: k_d = k_e; ``faults``: scenario and
+    controller; ``eval``: the tuner's evaluation number). ``phi``: the current of the
+    paper scenario, one of :data:`PHIS`, or None. :attr:`text` (``afftc_P1e-4/nocur``)
+    names the run in messages and :meth:`parse` reads it back.
+    """
+
+    name: str
+    value: str | None = None
+    phi: str | None = None
+
+    def __post_init__(self):
+        if (self.value is not None) != (self.name in STUDIES):
+            raise ValueError(f"run key {self.name!r}: a value goes with a study "
+                             f"({', '.join(STUDIES)}) and only with one")
+        if self.phi not in (None, *PHIS):
+            raise ValueError(f"run key {self.name!r}: phi {self.phi!r} is not one of "
+                             f"{', '.join(PHIS)}")
+
+    @property
+    def text(self) -> str:
+        head = self.name if self.value is None else self.name + STUDIES[self.name] + self.value
+        return head if self.phi is None else f"{head}/{self.phi}"
+
+    @classmethod
+    def parse(cls, text: str) -> RunKey:
+        """The key whose :attr:`text` is ``text``."""
+        head, slash, phi = text.rpartition("/")
+        if not (slash and phi in PHIS):
+            head, phi = text, None
+        for study, joint in STUDIES.items():
+            prefix = study + joint
+            if head.startswith(prefix) and len(head) > len(prefix):
+                return cls(study, head[len(prefix):], phi)
+        return cls(head, None, phi)
+
+
+class Results(dict):
+    """Run key -> result; a result can be looked up by its key's text too."""
+
+    def __missing__(self, key):
+        if isinstance(key, str):
+            return self[RunKey.parse(key)]
+        raise KeyError(key)
+
+
 @dataclass(frozen=True)
 class Job:
-    key: str
+    key: RunKey
     variant: str = "afftc"                        # controller FMU stem
     params: tuple[tuple[str, str, str], ...] = ()  # (component, name, text)
     step: float | None = None
@@ -40,7 +100,8 @@ class Job:
     in_process: bool = False                      # the in-process loop without holding
 
     def overrides(self) -> list[Override]:
-        return [Override(c, n, v, f"run {self.key} ({c}.{n}={v})") for c, n, v in self.params]
+        return [Override(c, n, v, f"run {self.key.text} ({c}.{n}={v})")
+                for c, n, v in self.params]
 
     @property
     def cost(self) -> float:
@@ -58,9 +119,10 @@ def controller_system(system, variant: str, build: bool = True, say=None):
     return system.with_source(RISER.controller, path.resolve())
 
 
-def settings_of(job: Job) -> Settings:
+def settings_of(job: Job, workdir: str | None = None) -> Settings:
     return Settings(step=job.step, stop=job.stop, params=job.overrides(), progress=False,
-                    scenario=read_scenario(job.scenario) if job.scenario else None)
+                    scenario=read_scenario(job.scenario) if job.scenario else None,
+                    workdir=workdir)
 
 
 def parameter_values(sim: Simulation) -> dict[str, dict[str, float]]:
@@ -82,13 +144,14 @@ def _kept(names, keep) -> list[str]:
     return [n for n in names if any(n == k or n.startswith(k) for k in keep)]
 
 
-def run_job(systems: dict, job: Job) -> dict:
-    """Run one job; ``systems``: variant -> system. A plain dict: key, metrics, time, the
-    kept columns, the parameter values."""
+def run_job(systems: dict, job: Job, workdir: str | None = None) -> dict:
+    """Run one job, its FMUs unzipped into ``workdir`` (None: the temporary folder);
+    ``systems``: variant -> system. A plain dict: key, metrics, time, the kept columns,
+    the parameter values."""
     system = systems[job.variant]
     if job.hold_q is not None or job.in_process:
         return _run_in_process(system, job)
-    with Simulation(system, settings_of(job)) as sim:
+    with Simulation(system, settings_of(job, workdir)) as sim:
         rec = sim.run()
         values = parameter_values(sim)
     columns = {n: rec.column(n) for n in rec.names}
@@ -137,61 +200,33 @@ def _run_in_process(system, job: Job) -> dict:
             "values": values}
 
 
-def _safe_run(systems, job):
-    try:
-        return run_job(systems, job)
-    except UserError as error:
-        return {"key": job.key, "error": str(error)}
-    except Exception as error:  # reported by the caller with the job's name
-        message = " ".join(str(error).split()) or "no message"
-        return {"key": job.key, "error": f"{type(error).__name__}: {message}"}
-
-
 def run_jobs(systems: dict, jobs: list[Job], workers: int | None = None,
-             client=None, on_done=None) -> dict[str, dict]:
-    """Run every job (longest first): here one by one with ``workers`` = 0, else on
-    ``client`` or a LocalCluster of ``workers`` processes (default one per CPU). Returns
-    key -> result; a failed job is a result with an ``error``."""
+             runner: batch.Batch | None = None, on_done=None) -> Results:
+    """Run every job (longest first) as one batch: on ``runner`` (an open
+    :class:`~ssp.riser.batch.Batch`, for many batches on one cluster), else here one by
+    one with ``workers`` = 0, else on a LocalCluster of ``workers`` processes (default
+    one per CPU) made for this batch. Returns key -> result; a failed job is a result
+    with an ``error``; ``on_done(result)`` as each job ends."""
     if len({j.key for j in jobs}) != len(jobs):
         raise ValueError("job keys must be unique")
     systems = {k: sweep.absolute_sources(s) for k, s in systems.items()}
     order = sorted(jobs, key=lambda j: -j.cost)
-    results = {}
-    if client is None and workers == 0:
-        for job in order:
-            results[job.key] = _safe_run(systems, job)
-            if on_done:
-                on_done(results[job.key])
-        return results
-    from dask.distributed import as_completed  # optional (the sweeps extra)
-
-    own = None
-    if client is None:
-        n = workers if workers is not None else (os.cpu_count() or 1)
-        own = sweep.local_cluster(max(1, min(n, len(jobs))))
-        client = own[1]
-    try:
-        futures = {client.submit(_safe_run, systems, job, pure=False): job for job in order}
-        for future in as_completed(futures):
-            job = futures[future]
-            try:
-                result = future.result()
-            except Exception as error:  # the worker died
-                result = {"key": job.key, "error": f"task failed: {type(error).__name__}"}
-            results[job.key] = result
-            if on_done:
-                on_done(result)
-            future.release()
-    finally:
-        if own is not None:
-            own[1].close()
-            own[0].close()
-    return results
+    func = functools.partial(run_job, systems)
+    report = None if on_done is None else (lambda done: on_done(_result(done)))
+    if runner is not None:
+        done = runner.map(func, order, report)
+    else:
+        done = batch.run(func, order, workers=workers, on_done=report)
+    return Results((d.task.key, _result(d)) for d in done)
 
 
-def require_ok(results: dict[str, dict]) -> None:
+def _result(done: batch.Done) -> dict:
+    return done.value if done.ok else {"key": done.task.key, "error": done.error}
+
+
+def require_ok(results: Results) -> None:
     failed = [(k, r["error"]) for k, r in results.items() if "error" in r]
     if failed:
         key, error = failed[0]
-        raise UserError(f"run {key} failed: {error}"
+        raise UserError(f"run {key.text} failed: {error}"
                         + (f" (and {len(failed) - 1} more)" if len(failed) > 1 else ""))

@@ -9,33 +9,43 @@ text) applied after the .ssd/.ssv bindings and --param, like --param. The cases 
   ``--range component.name=lo:hi`` uniformly in [lo, hi), every --grid axis uniformly
   among its values.
 
-Each case is one task: :func:`run_case` builds its own :class:`ssp.cosim.Simulation`
-(its own FMU instances, loaded in the worker process) from plain data, the system
-description (a frozen dataclass of names, paths and values) and the settings, and returns
-a plain dict: the case's metrics (``ssp.riser.metrics.run_metrics``, the columns of the
-comparison report) or its error. A case that fails (an FMU that rejects a value at
+Each case is one task of a batch (:mod:`ssp.riser.batch`): :func:`run_case` builds its
+own :class:`ssp.cosim.Simulation` (its own FMU instances, loaded in the worker process)
+from plain data, the system description (a frozen dataclass of names, paths and values)
+and the settings, and returns the case's metrics (``ssp.riser.metrics.run_metrics``, the
+columns of the comparison report). A case that fails (an FMU that rejects a value at
 initialisation, a run that diverges, even a worker process that dies) becomes a row with
-its error; the other cases go on.
+its error; the other cases go on. Where the cases run (here, a LocalCluster, a cluster
+at an address) and what happens to the unzipped FMUs is the batch runner's business.
 
-Where the tasks run: ``workers=0`` one after the other in this process (no Dask
-needed); otherwise a ``dask.distributed.LocalCluster(n_workers, threads_per_worker=1,
-processes=True)`` on this machine, or an existing cluster at ``scheduler`` (its workers
-must see the FMU files at the same paths and have this package installed). One thread
-per worker process: pythonfmu slaves run Python code under the GIL, so processes, not
-threads, give parallel co-simulations.
+A cluster at an address shares no files with this machine: the system's FMUs travel to
+each worker once (a :class:`Package`, by content), are written once per worker into its
+own folder (Dask's ``--local-directory``, removed with the worker) under their content
+hash, and every case there runs from that copy (:func:`unpack`).
+
+The results stream: :class:`ResultsFile` appends each case's row to sweep.csv as the case
+ends (whole rows), so a sweep that is stopped keeps every finished case, and at most a
+few cases per worker are in flight (:meth:`ssp.riser.batch.Batch.imap`): the sweep holds
+no row in memory (16 bytes a case, to put the rows in case order when the sweep ends).
+What a process that runs cases keeps is the engine's: each case unzips its FMUs afresh
+and a loaded FMU library stays mapped (:mod:`ssp.cosim.instances`), so that process
+grows with the cases it ran.
 """
 from __future__ import annotations
 
+import array
+import contextlib
 import csv
+import functools
+import hashlib
 import io
 import itertools
-import logging
 import math
 import os
 import shutil
 import sys
 import tempfile
-import time
+from collections.abc import Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -43,20 +53,16 @@ import numpy as np
 from tqdm import tqdm
 
 from ..cosim import Simulation, experiment_times
-from ..cosim.files import ensure_folder, write_text
+from ..cosim.files import atomic_path, default_mode, ensure_folder, write_text
 from ..cosim.scenario import schedule
 from ..description import Override, read_interfaces, resolve_parameters
 from ..description.interface import lookup
 from ..description.plans import coerce, settable
 from ..errors import UserError
-from . import plot
+from . import batch, plot
 from .metrics import METRIC_COLUMNS
 from .report import HEADINGS, format_cell, metrics_of, titles
 from .signals import DIRECTIONS
-
-INSTALL_HINT = ("install the sweeps extra (pip install 'riser-cosim[sweeps]'), or run the "
-                "cases one after the other in this process with --workers 0")
-
 
 # -- axes and cases ---------------------------------------------------------------------
 
@@ -210,162 +216,141 @@ def check_cases(system, settings, axes, cases: list[Case]) -> None:
         raise UserError("sweep: no cases")
 
 
+# -- the system on workers that share no files -----------------------------------------
+
+@dataclass(frozen=True)
+class Package:
+    """A system's FMU files by content: ``files`` (sha256, file name, bytes), one per
+    distinct FMU, ``sources`` (component, sha256); ``digest`` names the whole."""
+
+    digest: str
+    files: tuple[tuple[str, str, bytes], ...]
+    sources: tuple[tuple[str, str], ...]
+
+
+def package(system) -> Package:
+    """The FMU files of ``system`` read into a :class:`Package` (a UserError naming the
+    component and file when one cannot be read)."""
+    files: dict[str, tuple[str, str, bytes]] = {}
+    sources = []
+    for comp in system.components:
+        path = Path(comp.source)
+        try:
+            data = path.read_bytes()
+        except OSError as error:
+            raise UserError(f"component '{comp.name}': cannot read {path}: "
+                            f"{error.strerror or error}") from None
+        sha = hashlib.sha256(data).hexdigest()
+        files.setdefault(sha, (sha, path.name, data))
+        sources.append((comp.name, sha))
+    whole = hashlib.sha256()
+    for sha, name, _ in sorted(files.values()):
+        whole.update(f"{sha} {name}\n".encode())
+    return Package(whole.hexdigest(), tuple(files.values()), tuple(sources))
+
+
+def cache_root() -> Path:
+    """Where a worker keeps the systems it was sent: its Dask local directory, else this
+    process's temporary folder."""
+    distributed = sys.modules.get("distributed")
+    if distributed is not None:
+        with contextlib.suppress(ValueError):  # not in a worker
+            return Path(distributed.get_worker().local_directory)
+    return Path(tempfile.gettempdir())
+
+
+def unpack(system, pack: Package, root: Path | None = None):
+    """``system`` running from the FMUs of ``pack``, written (once: the folder is named
+    by the package's digest, made under a temporary name and renamed) into
+    ``root/riser_systems`` (default :func:`cache_root`)."""
+    folder = Path(root or cache_root()) / "riser_systems" / pack.digest
+    if not folder.is_dir():
+        try:
+            folder.parent.mkdir(parents=True, exist_ok=True)
+            staging = Path(tempfile.mkdtemp(prefix=".unpacking-", dir=folder.parent))
+            try:
+                for sha, name, data in pack.files:
+                    (staging / sha[:16]).mkdir()
+                    (staging / sha[:16] / name).write_bytes(data)
+                os.rename(staging, folder)
+            except OSError:
+                shutil.rmtree(staging, ignore_errors=True)
+                if not folder.is_dir():  # not another task's copy, made meanwhile
+                    raise
+        except OSError as error:
+            raise UserError(f"cannot unpack the system into {folder.parent}: "
+                            f"{error.strerror or error}") from None
+    names = {sha: name for sha, name, _ in pack.files}
+    for comp, sha in pack.sources:
+        system = system.with_source(comp, folder / sha[:16] / names[sha])
+    return system
+
+
 # -- one case -----------------------------------------------------------------------------
 
-def run_case(system, settings, case: Case) -> dict:
-    """Run one case to the end (in whatever process calls it); a plain dict row:
-    ``case``, ``status`` ("ok" or "error"), ``error``, ``seconds`` and the metrics."""
-    started = time.perf_counter()
-    row = {"case": case.number, "status": "ok", "error": ""}
-    try:
-        run_settings = replace(settings, params=[*settings.params, *case.overrides()],
-                               progress=False)
-        with Simulation(system, run_settings) as sim:
-            recorder = sim.run()
-        metrics = metrics_of(recorder)
-        if metrics is None:
-            metrics = {name: math.nan for name in METRIC_COLUMNS}
-        row.update(metrics)
-    except UserError as error:
-        row.update(status="error", error=str(error))
-    except Exception as error:  # a row, never a lost sweep
-        message = " ".join(str(error).split()) or "no message"
-        row.update(status="error", error=f"{type(error).__name__}: {message}")
-    row["seconds"] = time.perf_counter() - started
+def run_case(system, settings, case: Case, workdir: str | None = None,
+             pack: Package | None = None) -> dict:
+    """Run one case to the end (in whatever process calls it), its FMUs unzipped into
+    ``workdir`` (None: as ``settings`` say), from the FMU files of ``pack`` when given
+    (:func:`unpack`); the case's metrics (NaN without a full window). Raises when the
+    case fails: :func:`sweep_rows` makes that an error row."""
+    if pack is not None:
+        system = unpack(system, pack)
+    run_settings = replace(settings, params=[*settings.params, *case.overrides()],
+                           progress=False, workdir=workdir or settings.workdir)
+    with Simulation(system, run_settings) as sim:
+        recorder = sim.run()
+    metrics = metrics_of(recorder)
+    if metrics is None:
+        metrics = {name: math.nan for name in METRIC_COLUMNS}
+    return metrics
+
+
+def case_row(done: batch.Done) -> dict:
+    """The results row of one finished case: ``case``, ``status`` ("ok" or "error"),
+    ``error``, the metrics, ``seconds`` and ``worker`` (the Dask worker's address, ""
+    here)."""
+    row = {"case": done.task.number, "status": "ok" if done.ok else "error",
+           "error": done.error or ""}
+    if done.ok:
+        row.update(done.value)
+    row["seconds"] = done.seconds
+    row["worker"] = done.worker
     return row
-
-
-def _error_row(case: Case, message: str) -> dict:
-    return {"case": case.number, "status": "error", "error": " ".join(message.split()),
-            "seconds": math.nan}
 
 
 # -- many cases ---------------------------------------------------------------------------
 
-def run_serial(system, settings, cases: list[Case], on_done=None) -> list[dict]:
-    rows = []
-    for case in cases:
-        rows.append(run_case(system, settings, case))
-        if on_done:
-            on_done(rows[-1])
-    return rows
-
-
-def run_on_client(client, system, settings, cases: list[Case], on_done=None) -> list[dict]:
-    """Submit one task per case to a ``dask.distributed.Client``; rows in case order."""
-    from dask.distributed import as_completed  # optional (the sweeps extra), checked before
-
-    futures = {client.submit(run_case, system, settings, case, pure=False): case
-               for case in cases}
-    rows = {}
-    for future in as_completed(futures):
-        case = futures[future]
-        try:
-            row = future.result()
-        except Exception as error:  # the task itself died (e.g. its worker was killed)
-            message = " ".join(str(error).split()) or type(error).__name__
-            row = _error_row(case, f"task failed: {type(error).__name__}: {message}")
-        rows[case.number] = row
-        if on_done:
-            on_done(row)
-        future.release()
-    return [rows[case.number] for case in cases]
-
-
-def require_dask() -> None:
-    """A UserError naming the extra to install when Dask distributed is missing."""
-    try:
-        import dask.distributed  # noqa: F401  (optional: the sweeps extra)
-    except ImportError:
-        raise UserError(f"sweep: Dask distributed is not installed; {INSTALL_HINT}") from None
-
-
-class OneLineLog(logging.Filter):
-    """Turns a log record into one line: its traceback becomes ``: Type: message`` at the
-    end (a worker that loses the scheduler while the cluster closes logs a whole
-    traceback per missed heartbeat)."""
-
-    def filter(self, record: logging.LogRecord) -> bool:
-        if record.exc_info:
-            error = record.exc_info[1]
-            if error is not None:
-                detail = " ".join(str(error).split())
-                record.msg = f"{record.getMessage()}: {type(error).__name__}" + (
-                    f": {detail}" if detail else "")
-                record.args = ()
-            record.exc_info = None
-            record.exc_text = None
-        record.stack_info = None
-        if isinstance(record.msg, str) and "\n" in record.msg:
-            record.msg = " ".join(record.getMessage().split())
-            record.args = ()
-        return True
-
-
-def quiet_dask_logs(level: int = logging.WARNING) -> None:
-    """Dask's log at ``level`` (warnings by default), one line per record, in this
-    process: on the ``distributed`` logger and every handler it writes through."""
-    logger = logging.getLogger("distributed")
-    logger.setLevel(level)
-    for handler in [*logger.handlers, *logging.getLogger().handlers]:
-        if not any(isinstance(f, OneLineLog) for f in handler.filters):
-            handler.addFilter(OneLineLog())
-
-
-def local_cluster(workers: int):
-    """A LocalCluster of ``workers`` single-threaded worker processes, and its client;
-    Dask's log at warnings, on one line, here and in every worker."""
-    try:  # optional: the sweeps extra
-        from dask.distributed import Client, LocalCluster
-    except ImportError:
-        raise UserError(f"sweep: Dask distributed is not installed; {INSTALL_HINT}") from None
-    quiet_dask_logs()
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=":0", silence_logs=logging.WARNING)
-    quiet_dask_logs()  # the cluster's handlers, if it made new ones
-    client = Client(cluster)
-    client.run(quiet_dask_logs)
-    return cluster, client
-
-
-def run_sweep(system, settings, cases: list[Case], workers: int | None = None,
-              scheduler: str | None = None, client=None, on_done=None) -> list[dict]:
-    """Run every case; one row each, in case order.
+def sweep_rows(system, settings, cases: list[Case], workers: int | None = None,
+               scheduler: str | None = None, client=None) -> Iterator[tuple[Case, dict]]:
+    """Run every case; yields (case, row) as each ends (in the order they end).
 
     ``client``: an existing ``dask.distributed.Client`` (used as it is); else
     ``scheduler``: the address of a running cluster; else ``workers`` > 0: a LocalCluster
     made and closed here (default: one worker per CPU, at most one per case);
-    ``workers`` = 0: one after the other in this process.
-    """
+    ``workers`` = 0: one after the other in this process (:mod:`ssp.riser.batch`). On a
+    cluster not made here the FMUs travel to the workers (:func:`package`), read before
+    the first case is submitted. Close the generator (``contextlib.closing``) to stop the
+    sweep and its cluster early."""
     system = absolute_sources(system)
-    if client is not None:
-        return run_on_client(client, system, settings, cases, on_done)
-    if scheduler is None and workers == 0:
-        return run_serial(system, settings, cases, on_done)
-    try:  # optional: the sweeps extra
-        from dask.distributed import Client
-    except ImportError:
-        raise UserError(f"sweep: Dask distributed is not installed; {INSTALL_HINT}") from None
-    if scheduler is not None:
-        try:
-            own = Client(scheduler, timeout="10s")
-        except Exception as error:
-            message = " ".join(str(error).split()) or type(error).__name__
-            raise UserError(f"--scheduler {scheduler}: cannot connect: {message}") from None
-        with own:
-            return run_on_client(own, system, settings, cases, on_done)
-    n = workers if workers is not None else (os.cpu_count() or 1)
-    n = max(1, min(n, len(cases)))
-    # the workers unzip their FMUs into a folder of this process, removed at the end:
-    # a worker that dies (killed, out of memory) leaves nothing in the temporary folder
-    workdir = tempfile.mkdtemp(prefix="riser_sweep_")
-    cluster, own = local_cluster(n)
-    try:
-        return run_on_client(own, system, replace(settings, workdir=workdir), cases, on_done)
-    finally:
-        own.close()
-        cluster.close()
-        shutil.rmtree(workdir, ignore_errors=True)
+    func = functools.partial(run_case, system, settings)
+    with batch.Batch(workers, scheduler, client, most=len(cases)) as runner:
+        shared = (package(system),) if runner.remote else ()
+        for done in runner.imap(func, cases, shared):
+            yield done.task, case_row(done)
+
+
+def run_sweep(system, settings, cases: list[Case], workers: int | None = None,
+              scheduler: str | None = None, client=None, on_done=None) -> list[dict]:
+    """Every row of :func:`sweep_rows` in case order; ``on_done(row)`` as each ends."""
+    rows = []
+    with contextlib.closing(sweep_rows(system, settings, cases, workers, scheduler,
+                                       client)) as stream:
+        for _, row in stream:
+            rows.append(row)
+            if on_done is not None:
+                on_done(row)
+    return sorted(rows, key=lambda row: row["case"])
 
 
 def absolute_sources(system):
@@ -380,7 +365,93 @@ def absolute_sources(system):
 # -- the results table and the plot -----------------------------------------------------
 
 def table_columns(axes) -> list[str]:
-    return ["case", *[a.key for a in axes], "status", "error", *METRIC_COLUMNS, "seconds"]
+    return ["case", *[a.key for a in axes], "status", "error", *METRIC_COLUMNS, "seconds",
+            "worker"]
+
+
+def _csv_line(row: dict, case: Case, columns: list[str]) -> str:
+    buffer = io.StringIO()
+    values = {**_case_values(case), **row}
+    csv.writer(buffer, lineterminator="\n").writerow(
+        [_csv_cell(values.get(c, "")) for c in columns])
+    return buffer.getvalue()
+
+
+class ResultsFile:
+    """sweep.csv as the cases end: the header at once, then each case's row appended
+    with one write (a reader, or a sweep stopped or killed mid-way, finds whole rows;
+    the file gets the ordinary mode of :func:`ssp.cosim.files.default_mode`).
+    :meth:`finish` puts the rows in case order (an atomic rewrite); :meth:`discard`
+    removes a file without rows. ``count``/``failed``: the rows so far."""
+
+    def __init__(self, path: Path | str, axes):
+        self.path = Path(path)
+        self.columns = table_columns(axes)
+        ensure_folder(self.path.parent)
+        try:
+            self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC,
+                               default_mode())
+        except OSError as error:
+            raise UserError(f"cannot write {self.path}: {error.strerror or error}") from None
+        self.count = self.failed = 0
+        # each row's case number and where it starts in the file: 16 bytes a row
+        self._cases, self._starts = array.array("q"), array.array("q")
+        buffer = io.StringIO()
+        csv.writer(buffer, lineterminator="\n").writerow(self.columns)
+        self._size = self._write(buffer.getvalue())
+
+    def add(self, case: Case, row: dict) -> None:
+        self._cases.append(case.number)
+        self._starts.append(self._size)
+        self._size += self._write(_csv_line(row, case, self.columns))
+        self.count += 1
+        self.failed += row["status"] != "ok"
+
+    def _write(self, text: str) -> int:
+        data = text.encode("utf-8")
+        view = memoryview(data)
+        while view:
+            view = view[os.write(self._fd, view):]
+        return len(data)
+
+    def close(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+    def finish(self) -> Path:
+        """Close; the rows in case order (when they ended in another order, the file is
+        rewritten atomically, a row at a time)."""
+        self.close()
+        cases = np.frombuffer(self._cases, dtype=np.int64)
+        if np.all(cases[1:] > cases[:-1]):
+            return self.path
+        starts = np.frombuffer(self._starts, dtype=np.int64)
+        ends = np.append(starts[1:], self._size)
+        with open(self.path, "rb") as source, atomic_path(self.path, suffix=".csv.tmp") as tmp:
+            with open(tmp, "wb") as target:
+                target.write(source.read(int(starts[0])))  # the header
+                for i in np.argsort(cases, kind="stable"):
+                    source.seek(int(starts[i]))
+                    target.write(source.read(int(ends[i] - starts[i])))
+        return self.path
+
+    def discard(self) -> None:
+        self.close()
+        with contextlib.suppress(OSError):
+            self.path.unlink()
+
+
+def read_rows(path: Path | str) -> Iterator[dict]:
+    """The rows of a sweep.csv, one at a time: ``case`` an int, the metrics and
+    ``seconds`` floats (an error row's metrics absent), the rest text."""
+    numeric = {*METRIC_COLUMNS, "seconds"}
+    with open(path, newline="", encoding="utf-8") as f:
+        for cells in csv.DictReader(f):
+            row = {k: (float(v) if k in numeric else v) for k, v in cells.items()
+                   if not (k in numeric and v == "")}
+            row["case"] = int(row["case"])
+            yield row
 
 
 def _case_values(case: Case) -> dict[str, str]:
@@ -399,19 +470,41 @@ def write_results(rows: list[dict], cases: list[Case], axes, out_dir: Path,
     by_case = {c.number: c for c in cases}
     columns = table_columns(axes)
     buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(columns)
+    csv.writer(buffer, lineterminator="\n").writerow(columns)
     for row in rows:
-        values = {**_case_values(by_case[row["case"]]), **row}
-        writer.writerow([_csv_cell(values.get(c, "")) for c in columns])
+        buffer.write(_csv_line(row, by_case[row["case"]], columns))
     paths = {"csv": out_dir / "sweep.csv", "markdown": out_dir / "sweep.md"}
     write_text(paths["csv"], buffer.getvalue())
     write_text(paths["markdown"], markdown_table(rows, cases, axes, command, window))
+    paths.update(_plots(rows, cases, axes, out_dir, plots, warn))
+    return paths
+
+
+def finish_results(results: ResultsFile, cases: list[Case], axes, plots: bool = True,
+                   command: str = "", window: float | None = None,
+                   warn=None) -> dict[str, Path]:
+    """The end of a streamed sweep: sweep.csv in case order, then sweep.md and the plot
+    (as :func:`write_results`) made from it, a row at a time."""
+    out_dir = results.path.parent
+    paths = {"csv": results.finish(), "markdown": out_dir / "sweep.md"}
+    with atomic_path(paths["markdown"]) as tmp:
+        with open(tmp, "w", encoding="utf-8", newline="\n") as f:
+            for line in markdown_lines(read_rows(paths["csv"]), cases, axes, command,
+                                       window):
+                f.write(line)
+    wanted = ("case", "status", *[f"settling_{j}" for j in DIRECTIONS])
+    light = ({k: row[k] for k in wanted if k in row} for row in read_rows(paths["csv"]))
+    paths.update(_plots(light, cases, axes, out_dir, plots, warn))
+    return paths
+
+
+def _plots(rows, cases, axes, out_dir: Path, plots: bool, warn) -> dict[str, Path]:
+    paths = {}
     if plots and not plot.have_matplotlib():
         if warn is not None:
             warn(f"no plot: {plot.PLOTS_HINT}")
     elif plots:
-        plotted = plot_settling(rows, cases, axes, out_dir / "sweep_settling.png")
+        plotted = plot_settling(list(rows), cases, axes, out_dir / "sweep_settling.png")
         if plotted is not None:
             paths["plot"] = plotted
     return paths
@@ -425,11 +518,19 @@ def _csv_cell(value):
 
 def markdown_table(rows: list[dict], cases: list[Case], axes, command: str = "",
                    window: float | None = None) -> str:
+    return "".join(markdown_lines(rows, cases, axes, command, window))
+
+
+def markdown_lines(rows, cases: list[Case], axes, command: str = "",
+                   window: float | None = None) -> Iterator[str]:
+    """sweep.md a line at a time (each with its line end), from the rows as they come."""
     by_case = {c.number: c for c in cases}
     head = (["case", *[a.key for a in axes]]
             + [f"{title}, d / e / f" for title in titles([window] if window else ())]
             + ["final energy (J)", "error"])
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    yield "| " + " | ".join(head) + " |\n"
+    yield "|" + "---|" * len(head) + "\n"
+    count = failed = 0
     for row in rows:
         values = _case_values(by_case[row["case"]])
         cells = [str(row["case"]), *[values.get(a.key, "") for a in axes]]
@@ -440,13 +541,12 @@ def markdown_table(rows: list[dict], cases: list[Case], axes, command: str = "",
             cells += [format_cell(row["final_energy"], "{:.3g}"), ""]
         else:
             cells += ["-"] * (len(HEADINGS) + 1) + [row["error"].replace("|", "\\|")]
-        lines.append("| " + " | ".join(cells) + " |")
-    failed = sum(1 for r in rows if r["status"] != "ok")
-    text = "\n".join(lines) + "\n"
-    text += f"\n{len(rows)} cases, {len(rows) - failed} ran to the end, {failed} failed.\n"
+            failed += 1
+        count += 1
+        yield "| " + " | ".join(cells) + " |\n"
+    yield f"\n{count} cases, {count - failed} ran to the end, {failed} failed.\n"
     if command:
-        text += f"\nProduced by: `{command}`\n"
-    return text
+        yield f"\nProduced by: `{command}`\n"
 
 
 def _number(text: str) -> float:
@@ -466,6 +566,7 @@ def _axis_positions(values: list[str]) -> tuple[list[float], list[str] | None]:
     return [float(distinct.index(v)) for v in values], distinct
 
 
+@plot.plain_text
 def plot_settling(rows, cases, axes, path: Path) -> Path | None:
     """Settling time into 0.5 m per direction against the first swept parameter,
     coloured by the second (if any). A case that never settles (inside the run) is not a
@@ -545,16 +646,21 @@ def plot_settling(rows, cases, axes, path: Path) -> Path | None:
 
 
 def summary(rows: list[dict]) -> str:
-    failed = [r for r in rows if r["status"] != "ok"]
-    return (f"{len(rows)} cases: {len(rows) - len(failed)} ran to the end, "
-            f"{len(failed)} failed")
+    failed = sum(1 for r in rows if r["status"] != "ok")
+    return counts(len(rows), failed)
+
+
+def counts(count: int, failed: int) -> str:
+    return f"{count} cases: {count - failed} ran to the end, {failed} failed"
 
 
 def progress_printer(total: int, wanted: bool | None):
-    """A callback that advances a tqdm bar per finished case (on a terminal), or None."""
+    """A callback that advances a tqdm bar per finished case (on a terminal, with the
+    rate and the time left), or None."""
     if wanted is None:
         wanted = sys.stderr.isatty()
     if not wanted:
         return None, None
-    bar = tqdm(total=total, unit="case", desc="sweep", leave=False, file=sys.stderr)
+    bar = tqdm(total=total, unit="case", desc="sweep", leave=False, file=sys.stderr,
+               smoothing=0.1)
     return (lambda row: bar.update(1)), bar

@@ -4,7 +4,7 @@ The optimiser is scipy's differential evolution (``scipy.optimize.differential_e
 no gradient, bounded), without its final gradient polish (the objective comes from whole
 co-simulations and is piecewise constant in places: settling times move in steps of the
 communication step). Each generation's population is one batch of co-simulations, run
-in parallel on Dask like a sweep (:mod:`ssp.riser.runs`), or one by one here.
+in parallel on Dask like a sweep (:mod:`ssp.riser.batch`), or one by one here.
 
 A tuned variable is ``--tune NAME[,NAME...]=low:high``: one value set into every named
 controller parameter (``k_d,k_e=1e6:1.6e7`` keeps d and e equal). Ranges whose bounds are
@@ -22,6 +22,12 @@ dimensionless:
   the reference's.
 
 Default: ``settling``, ``rms_force`` and ``chattering``, weight 1 each.
+
+A term over the reference cannot be computed when the reference's value is zero: the
+terms of the control effort (force and command) for a controller that commands nothing
+(``none``) are refused before any run (:func:`check_terms`), and any other zero (or
+missing) reference value right after the reference run, before the tuning runs; both
+errors name the term and the controller.
 """
 from __future__ import annotations
 
@@ -31,14 +37,18 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import differential_evolution
 
+from ..description.values import convert
 from ..errors import UserError
 from .metrics import BAND, METRIC_COLUMNS
-from .runs import Job, run_jobs
+from .runs import Job, RunKey, run_jobs
 from .signals import DIRECTIONS
 
 DEFAULT_OBJECTIVE = (("settling", 1.0), ("rms_force", 1.0), ("chattering", 1.0))
 WORST_TERMS = ("rms_force", "chattering", "peak_force")
 FAILED = 1e3   # the objective of a run that fails (diverges): worse than any result
+#: metrics of the control effort (the actuator's force, the command): all zero for a
+#: controller that commands nothing
+EFFORT = ("peak_force", "rms_force", "chattering", "command_chattering")
 
 
 @dataclass(frozen=True)
@@ -73,11 +83,9 @@ def parse_tuned(text: str) -> TunedVariable:
     items = tuple(n.strip() for n in names.split(","))
     if not (eq and colon and all(items)):
         raise UserError(f"--tune {text!r}: expected NAME[,NAME...]=low:high")
-    try:
-        low, high = float(low_text), float(high_text)
-    except ValueError:
-        raise UserError(f"--tune {text!r}: the bounds must be numbers") from None
-    if not (math.isfinite(low) and math.isfinite(high) and low < high):
+    low, high = (convert(bound.strip(), "Real", f"--tune {text!r}")
+                 for bound in (low_text, high_text))
+    if not low < high:
         raise UserError(f"--tune {text!r}: need finite bounds with low < high")
     if len(set(items)) != len(items):
         raise UserError(f"--tune {text!r}: a name is listed twice")
@@ -107,6 +115,57 @@ def parse_objective(texts: list[str]) -> tuple[tuple[str, float], ...]:
     return tuple(terms)
 
 
+def is_effort(name: str) -> bool:
+    """Whether the term ``name`` measures the control effort (``rms_force``,
+    ``command_chattering_d``, ...)."""
+    return name in WORST_TERMS or name.rsplit("_", 1)[0] in EFFORT
+
+
+def commands_nothing(variant: str) -> bool:
+    """Whether ``variant`` is a controller of ours whose command is always zero."""
+    from controller.pd import ZeroController
+    from controller.variants import VARIANTS, make_controller
+
+    return variant in VARIANTS and isinstance(make_controller(variant), ZeroController)
+
+
+def check_terms(terms, variant: str) -> None:
+    """Refuse, before any run, a term that ``variant``'s reference run cannot scale: a
+    term of the control effort when the controller commands nothing (its denominator
+    would be zero)."""
+    if not commands_nothing(variant):
+        return
+    for name, _ in terms:
+        if is_effort(name):
+            raise UserError(
+                f"tune: objective term '{name}' cannot be computed for controller "
+                f"'{variant}': it commands nothing, so the reference run's {name} (the "
+                f"term's denominator) is 0; choose --objective terms such as settling, "
+                f"max_tip_last20_d or final_energy")
+
+
+def reference_value(name: str, reference: dict) -> float | None:
+    """The denominator of the term ``name`` from the reference run (None: settling,
+    which has none)."""
+    if name == "settling":
+        return None
+    if name in WORST_TERMS:
+        return max(reference[f"{name}_{j}"] for j in DIRECTIONS)
+    return reference[name]
+
+
+def check_reference(terms, reference: dict, variant: str) -> None:
+    """Refuse a term whose denominator from the reference run is zero or not a number
+    (a metric the run did not record)."""
+    for name, _ in terms:
+        value = reference_value(name, reference)
+        if value is not None and not (math.isfinite(value) and value != 0.0):
+            raise UserError(
+                f"tune: objective term '{name}' cannot be computed for controller "
+                f"'{variant}': the reference run's {name} (the term's denominator) is "
+                f"{value:g}")
+
+
 def term_value(name: str, metrics: dict, reference: dict, stop: float) -> float:
     """One dimensionless term of the objective (module docstring)."""
     if name == "settling":
@@ -115,9 +174,8 @@ def term_value(name: str, metrics: dict, reference: dict, stop: float) -> float:
             return max(times) / stop
         return 1.0 + max(metrics[f"max_tip_last20_{j}"] for j in DIRECTIONS) / BAND
     if name in WORST_TERMS:
-        worst = max(metrics[f"{name}_{j}"] for j in DIRECTIONS)
-        return worst / max(reference[f"{name}_{j}"] for j in DIRECTIONS)
-    return metrics[name] / reference[name]
+        return max(metrics[f"{name}_{j}"] for j in DIRECTIONS) / reference_value(name, reference)
+    return metrics[name] / reference_value(name, reference)
 
 
 def objective_value(terms, metrics: dict | None, reference: dict, stop: float):
@@ -135,13 +193,13 @@ class Tuner:
     """Evaluates parameter vectors by co-simulation, in batches, and remembers them."""
 
     def __init__(self, systems, variant, variables, terms, base_params, step, stop,
-                 scenario, run_length, workers=None, client=None):
+                 scenario, run_length, runner=None):
         self.systems, self.variant = systems, variant
         self.variables, self.terms = variables, terms
         self.base_params = tuple(base_params)
         self.step, self.stop, self.scenario = step, stop, scenario
         self.run_length = run_length
-        self.workers, self.client = workers, client
+        self.runner = runner   # an open ssp.riser.batch.Batch (None: here, one by one)
         self.history: list[dict] = []
         self._cache: dict[tuple, dict] = {}
         self.reference = None
@@ -149,7 +207,7 @@ class Tuner:
     def params_of(self, x) -> dict[str, float]:
         return {name: var.value(u) for var, u in zip(self.variables, x) for name in var.names}
 
-    def _job(self, key, params: dict) -> Job:
+    def _job(self, key: RunKey, params: dict) -> Job:
         extra = tuple(("controller", n, repr(v)) for n, v in params.items())
         return Job(key, self.variant, self.base_params + extra, step=self.step,
                    stop=self.stop, scenario=self.scenario)
@@ -159,9 +217,9 @@ class Tuner:
         keys = [tuple(sorted(p.items())) for p in param_sets]
         todo = {k: p for k, p in zip(keys, param_sets) if k not in self._cache}
         if todo:
-            jobs = [self._job(f"eval {len(self._cache) + i}", p)
+            jobs = [self._job(RunKey("eval", str(len(self._cache) + i)), p)
                     for i, p in enumerate(todo.values())]
-            results = run_jobs(self.systems, jobs, workers=self.workers, client=self.client)
+            results = run_jobs(self.systems, jobs, workers=0, runner=self.runner)
             for key, job in zip(todo, jobs):
                 res = results[job.key]
                 self._cache[key] = res.get("metrics") if "error" not in res else None
@@ -189,6 +247,7 @@ def tune(tuner: Tuner, maxiter: int, popsize: int, seed: int) -> dict:
     defaults = tuner.run([{}])[0]
     if defaults is None:
         raise UserError("tune: the controller fails with its parameters before tuning")
+    check_reference(tuner.terms, defaults, tuner.variant)
     tuner.reference = defaults
     ref_total, ref_parts = objective_value(tuner.terms, defaults, defaults, tuner.run_length)
     result = differential_evolution(

@@ -11,8 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..description import Override, System, read_interface, read_interfaces
-from ..description.interface import check_swap_offers
+from ..description import FmuInterface, Override, System, read_interface, read_interfaces
 from ..description.plans import unclaimed_parameters, without_parameters
 from ..errors import UserError
 from . import builds
@@ -67,6 +66,22 @@ def swap_path(swap: Swap, build: bool, say) -> Path:
     if build:
         path = builds.ensure_fmu(path, say)
     return path
+
+
+def check_swap_offers(system: System, name: str, interface: FmuInterface) -> None:
+    """A swapped-in FMU must offer every connector the system connects to ``name``."""
+    needed = []
+    for c in system.connections:
+        if c.start_element == name:
+            needed.append((c.start_connector, "output"))
+        if c.end_element == name:
+            needed.append((c.end_connector, "input"))
+    for connector, causality in needed:
+        var = interface.variables.get(connector)
+        if var is None or var.causality != causality:
+            have = "has no such variable" if var is None else f"has it as {var.causality}"
+            raise UserError(f"--swap {name}={interface.path}: the FMU lacks the {causality} "
+                            f"'{connector}' that the system connects ({have})")
 
 
 def _apply_swap(system: System, swap: Swap, build: bool, say) -> System:

@@ -1,0 +1,365 @@
+"""The execution: a system's FMUs, the clock, an algorithm, observers and
+manipulators (after libcosim's ``cosim::execution``).
+
+Layers: :mod:`ssp.description` reads the description into a plain data model;
+:mod:`ssp.cosim.layout` lays out the signal vector and the units
+(:mod:`ssp.cosim.units`); a :class:`Simulation` owns them, the FMU instances
+(:mod:`ssp.cosim.instances`) and the clock, and runs them with an algorithm
+(:mod:`ssp.cosim.algorithms`); observers (:mod:`ssp.cosim.observers`) watch each
+recorded communication point and manipulators (:mod:`ssp.cosim.manipulators`) change
+variables before a step.
+
+Stepping counts integer steps: t_k = t0 + k h, never an accumulated float
+(:mod:`ssp.cosim.timeline`). Each doStep gets the step t_{k+1} - t_k of those doubles, as
+libcosim does, so an FMU that adds up its steps lands on the communication points. The
+run ends at the last communication point not after the stop time.
+
+Initialisation (FMI 2.0; FMI 1.0 and 3.0 as :mod:`ssp.cosim.slaves` maps them):
+instantiate, setupExperiment, enterInitializationMode, set parameters (FMU defaults
+stand; then the .ssd/.ssv bindings in order; then ``Settings.params``), exchange the
+connected values read in initialisation mode (as libcosim does), then the algorithm
+takes the FMUs out of initialisation mode and reads the outputs at t0.
+
+Scenario changes (:mod:`ssp.cosim.scenario`, ``Settings.scenario``) run as a
+manipulator: set before the step that starts at their communication point t_k, so row
+k still holds the outputs computed without them and the step [t_k, t_k + h] is the
+first to use them.
+
+Recording: row k holds every output at t_k (plus each connected input, equal to the
+output it is connected to at t_k). An FMU that fails ends the run: the rows up to the
+last completed step are kept and a :class:`SimulationError` names the component and
+the time. Failing means any status above fmi2Warning from any FMI call, or a
+non-finite output (never recorded, never passed on); an fmi2Warning is logged once
+per component (logger ``ssp.cosim.execution``, level WARNING) and the run goes on. A
+failure during initialisation is the FMU refusing its parameters or being unusable:
+bad input (:class:`InitializationError`), no rows.
+"""
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+
+from ..description.interface import connection_links, read_interfaces
+from ..description.model import System
+from ..description.plans import resolve_parameters
+from ..errors import InitializationError, Interrupted, SimulationError
+from . import observers
+from .algorithms import make_algorithm
+from .instances import Instances
+from .interrupts import Interrupts
+from .layout import lay_out
+from .manipulators import Components, Manipulator, scenario_changes
+from .observers import Observer, Progress, Recorder, Signals
+from .scenario import schedule
+from .settings import Settings, check_isolation, experiment_times, recorded_steps
+from .timeline import communication_points
+from .units import StatusError, Unit
+
+logger = logging.getLogger(__name__)
+
+STATUS_NAMES = {1: "fmi2Warning", 2: "fmi2Discard", 3: "fmi2Error", 4: "fmi2Fatal",
+                5: "fmi2Pending"}
+_WHERE = {"fmi2DoStep": "in the step", "fmi2SetReal": "in fmi2SetReal before the step",
+          "fmi2GetReal": "in fmi2GetReal after the step",
+          # the typed exchange (ssp.cosim.exchange), any FMI version
+          "doStep": "in the step", "setInputs": "in setting its inputs before the step",
+          "getOutputs": "in getting its outputs after the step"}
+
+
+class Simulation:
+    """A system ready to instantiate, initialise and step: the execution.
+
+    ``with Simulation(system, settings) as sim: sim.run()``; ``sim.result`` is the
+    recorder (:class:`ssp.cosim.observers.Recorder`) after the run. Before the run,
+    :meth:`add_observer` and :meth:`add_manipulator` add what watches and what changes
+    it. Everything in ``settings`` is checked here, before any FMU is loaded.
+
+    The clock: ``t0``, ``stop``, ``h``, ``n_steps``, ``times`` (the communication points)
+    and ``recorded`` (the step indices observers see). The components: ``units``
+    ({component: :class:`ssp.cosim.units.Unit`}, .ssd order), ``interfaces`` and
+    ``plan`` (the parameter values each gets); ``algorithm`` steps them in ``order``.
+    """
+
+    def __init__(self, system: System, settings: Settings | None = None):
+        self.system = system
+        self.settings = settings or Settings()
+        self.algorithm = make_algorithm(self.settings.algorithm)
+        check_isolation(self.settings)
+        self.t0, self.stop, self.h, self.n_steps = experiment_times(system, self.settings)
+        self.interfaces = read_interfaces(system)
+        self.links = connection_links(system, self.interfaces)
+        self.plan = resolve_parameters(system, self.interfaces, self.settings.params)
+        layout = lay_out(system, self.interfaces, self.links, self.settings.record)
+        self.columns, self.column_index = layout.columns, layout.column_index
+        self.y, self.connected_inputs = layout.y, layout.connected_inputs
+        self.units: dict[str, Unit] = layout.units
+        self._recorded_columns = layout.recorded(system, self.settings.record)
+        self.recorded = recorded_steps(self.settings, self.h, self.n_steps)
+        self.times = communication_points(self.t0, self.h, self.n_steps)
+        self.instances = Instances(self.units, self.interfaces, self.settings)
+        self._instantiated = False
+        self._initialized = False
+        self._warned_units: set[str] = set()
+        self._observers: list[Observer] = []
+        self._manipulators: list[Manipulator] = []
+        self.result = None
+        # scenario changes by step index, applied before the step (checked here, before
+        # any FMU is loaded)
+        self.events: dict[int, tuple] = {}
+        if self.settings.scenario is not None:
+            self.events = schedule(self.settings.scenario, self.interfaces, self.plan,
+                                   self.h, self.n_steps)
+            self.add_manipulator(scenario_changes(self.events))
+        self.algorithm.setup(self)
+        self.order = [unit.name for unit in self.algorithm.units]
+
+    # -- what watches and what changes the run ---------------------------------------
+
+    def add_observer(self, observer: Observer) -> Observer:
+        """Call ``observer`` back during the run (added before :meth:`run`)."""
+        self._observers.append(observer)
+        return observer
+
+    def add_manipulator(self, manipulator: Manipulator) -> Manipulator:
+        """Let ``manipulator`` change variables before the steps it asks for."""
+        self._manipulators.append(manipulator)
+        return manipulator
+
+    def signals(self) -> Signals:
+        """The recorded columns and their current values, as observers see them."""
+        names, index = self._recorded_columns
+        return Signals(names, index, self.y, self.times[self.recorded], self.recorded)
+
+    # -- life cycle ---------------------------------------------------------------
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+    def instantiate(self) -> None:
+        """Unzip, load and instantiate every FMU."""
+        self._instantiated = True
+        self.instances.instantiate(self.t0)
+
+    def close(self) -> None:
+        """Terminate and free every instance and remove the unzipped FMUs
+        (:meth:`ssp.cosim.instances.Instances.close`)."""
+        self.instances.close()
+
+    # -- initialisation -----------------------------------------------------------
+
+    def _init_call(self, name: str, what: str, action, *args, **kwargs) -> None:
+        """One call of the initialisation: a failure is bad input."""
+        self.instances.call(name, what, self.t0, action, *args, error=InitializationError,
+                            **kwargs)
+
+    def initialize(self) -> None:
+        """Initialise every FMU; afterwards ``self.y`` holds the outputs at t0."""
+        if self._initialized:
+            raise RuntimeError("the simulation is initialised already")
+        self._initialized = True
+        if not self._instantiated:
+            self.instantiate()
+        t0 = self.t0
+        for name, unit in self.units.items():
+            self._init_call(name, "setupExperiment", unit.adapter.setup_experiment, t0)
+            self._init_call(name, "enterInitializationMode", unit.adapter.enter_initialization)
+            self._set_parameters(name)
+        # the exchange in initialisation mode, with the values the FMUs report there
+        for _ in range(len(self.units)):
+            for name, unit in self.units.items():
+                self._init_call(name, "getReal (initialisation)", unit.read_outputs)
+            for name, unit in self.units.items():
+                self._init_call(name, "setReal (initialisation)", unit.write_inputs)
+        self.algorithm.initialize(self)
+
+    def _set_parameters(self, name: str) -> None:
+        slave = self.units[name].adapter
+        for var, value in self.plan[name]:
+            self.instances.call(name, f"setting '{var.name}' = {value!r}", self.t0,
+                                slave.set, var.kind, [var.vr], [value],
+                                error=InitializationError,
+                                message=f"rejected parameter '{var.name}' = {value!r}")
+
+    # the calls an algorithm makes to finish the initialisation
+
+    def write_inputs(self, name: str) -> None:
+        """Set the connected inputs of ``name`` from the current outputs."""
+        self._init_call(name, "setReal (initialisation)", self.units[name].write_inputs)
+
+    def leave_initialization(self, name: str) -> None:
+        """exitInitializationMode of ``name``."""
+        unit = self.units[name]
+        rejected = ("rejected its parameters in exitInitializationMode" if self.plan[name]
+                    else None)
+        self._init_call(name, "exitInitializationMode", unit.adapter.exit_initialization,
+                        message=rejected)
+
+    def read_outputs(self, name: str) -> None:
+        """Read the outputs at t0 of ``name`` (after it left initialisation mode); a
+        non-finite one is an :class:`InitializationError`."""
+        unit = self.units[name]
+        self._init_call(name, "getReal", unit.read_outputs)
+        self.check_finite(unit, self.t0, None, error=InitializationError)
+
+    def exchange_late_inputs(self) -> None:
+        """An FMI 1.0 FMU that could not be read before fmiInitializeSlave took no part
+        in the exchange in initialisation mode; repeat that exchange at t0 for the
+        inputs of such FMUs (FMI 1.0 allows setting inputs before the first step)."""
+        late = [u for u in self.units.values() if getattr(u, "missed_init", False)]
+        if not late:
+            return
+        for _ in range(len(self.units)):
+            for name, unit in self.units.items():
+                self._init_call(name, "get outputs (t0)", unit.read_outputs)
+            for unit in late:
+                self._init_call(unit.name, "set inputs (t0)", unit.write_inputs)
+
+    def check_finite(self, unit: Unit, t: float, last_good, error=SimulationError) -> None:
+        """Stop with an error naming the first non-finite output of ``unit`` at ``t``."""
+        if _all_finite(unit.out_view, unit.out_zeros):
+            return
+        bad = int(np.flatnonzero(~np.isfinite(unit.out_view))[0])
+        value = float(unit.out_view[bad])
+        raise error(
+            f"component '{unit.name}' ({unit.interface.path.name}) returned the non-finite "
+            f"output '{unit.outputs[bad].name}' = {value!r} at t = {t:.6g} s",
+            unit.name, t, last_good)
+
+    # -- values -------------------------------------------------------------------
+
+    def read(self, component: str, name: str):
+        """Read one variable back through the FMU (any type)."""
+        return self.instances.read(component, name)
+
+    def set_variable(self, component: str, name: str, value, t: float,
+                     what: str = "setting") -> None:
+        """Set one variable before the step from ``t`` (a manipulator's change)."""
+        self.instances.set(component, name, value, t, what)
+
+    # -- stepping -----------------------------------------------------------------
+
+    def _status(self, unit: Unit, function: str, status: int, t: float) -> None:
+        """A status other than fmi2OK from ``function`` in the step from ``t``: a warning
+        is logged (once per component) and the run goes on; anything else stops it."""
+        if status != 1:
+            raise StatusError(unit, function, status)
+        self._warned(unit, function, t)
+
+    def _warned(self, unit: Unit, function: str, t: float) -> None:
+        """Log an fmi2Warning of ``unit`` once and go on."""
+        if unit.name in self._warned_units:
+            return
+        self._warned_units.add(unit.name)
+        log = self.instances.log
+        detail = log.last_warning(unit.name) if log else None
+        logger.warning("component '%s' (%s) returned fmi2Warning from %s at t = %.6g s%s; "
+                       "further warnings of it are not reported", unit.name,
+                       unit.interface.path.name, function, t,
+                       f": {detail}" if detail else "")
+
+    def run(self, recorder: Recorder | None = None) -> Recorder:
+        """Initialise and run to the stop time; returns the recorder with every row."""
+        recorder = recorder if recorder is not None else Recorder()
+        self.result = recorder
+        if not self._initialized:
+            self.initialize()
+        watchers = [recorder, *self._observers]
+        bar = observers.progress_bar(self.n_steps, self.settings.progress)
+        if bar is not None:
+            watchers.append(Progress(bar, self.n_steps))
+        interrupts = Interrupts()
+        times = self.times.tolist()
+        try:
+            with interrupts:
+                self._loop(watchers, times, interrupts)
+        except (StatusError, SimulationError) as failure:
+            if isinstance(failure, StatusError):  # before anything else: close() needs it
+                failure.unit.status = max(failure.unit.status, failure.status)
+            if interrupts.seen:  # a signal inside an FMU's Python: it reports a failure
+                raise Interrupted(interrupts.seen) from None
+            if isinstance(failure, SimulationError):
+                raise
+            raise self._step_failure(failure, times[failure.step]) from None
+        finally:
+            for watcher in watchers:
+                watcher.simulation_ended()
+        return recorder
+
+    def _loop(self, watchers: list[Observer], times: list[float], interrupts) -> None:
+        """Tell the observers and manipulators the run starts, then step to the end."""
+        signals = self.signals()
+        for watcher in watchers:
+            watcher.simulation_initialized(signals)
+        notify = _one_call([w.step_complete for w in watchers])
+        components = Components(self)
+        act_at = [False] * self.n_steps
+        for manipulator in self._manipulators:
+            manipulator.simulation_initialized(components)
+            due = manipulator.steps(self.n_steps)
+            for k in (range(self.n_steps) if due is None else due):
+                act_at[k] = True
+        commence = _one_call([m.step_commencing for m in self._manipulators])
+        record_at = np.zeros(self.n_steps + 1, dtype=bool)
+        record_at[self.recorded] = True
+        record_at = record_at.tolist()
+        for unit in self.units.values():
+            unit.bind_calls(self._status)
+        step = self.algorithm.step
+        steps = np.diff(self.times).tolist()
+        k = 0
+        try:
+            for k in range(self.n_steps):
+                if act_at[k]:
+                    commence(k, times[k])
+                recorded = record_at[k + 1]
+                step(times[k], steps[k], times[k + 1], recorded)
+                if recorded:
+                    notify(k + 1, times[k + 1])
+        except StatusError as failure:
+            failure.step = k
+            raise
+
+    def _step_failure(self, failure: StatusError, t: float) -> SimulationError:
+        """The error of a failed FMI call in the step from ``t``, with the FMU's message."""
+        unit = failure.unit
+        name = STATUS_NAMES.get(failure.status, f"status {failure.status}")
+        log = self.instances.log
+        detail = log.last_error(unit.name) or f"{failure.function} returned {name}"
+        return SimulationError(
+            f"component '{unit.name}' ({unit.interface.path.name}) failed "
+            f"{_WHERE[failure.function]} from t = {t:.6g} s: {detail}", unit.name, t, t)
+
+
+def _one_call(calls: list):
+    """One callable that makes every call of ``calls`` with its arguments: the call
+    itself when there is one (no loop per step), a no-op when there are none."""
+    if len(calls) == 1:
+        return calls[0]
+    if not calls:
+        return _nothing
+
+    def every(*args):
+        for call in calls:
+            call(*args)
+    return every
+
+
+def _nothing(*args) -> None:
+    pass
+
+
+def _all_finite(x: np.ndarray, zeros: np.ndarray) -> bool:
+    """True when every entry of ``x`` is finite (``zeros``: np.zeros(len(x))): x . zeros
+    is 0 exactly then, and NaN otherwise (or raises under np.seterr(invalid="raise"));
+    one call, cheaper than isfinite().all() on short vectors."""
+    try:
+        if x.dot(zeros) == 0.0:
+            return True
+    except FloatingPointError:
+        pass
+    return bool(np.isfinite(x).all())

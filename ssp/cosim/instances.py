@@ -1,0 +1,185 @@
+"""The FMU instances of a run: unzipped, loaded, instantiated, called, freed.
+
+Each FMU is unzipped into its own ``riser_cosim_*`` temporary folder (in
+``Settings.workdir``, else the system's temporary folder), removed when the instances
+are closed, whatever happened. With ``Settings.isolate`` an FMI 2.0 FMU runs in a
+worker process of its own (:mod:`ssp.cosim.isolation`).
+
+Every FMI call outside the step loop goes through :meth:`Instances.call`: a failure
+becomes a :class:`ssp.errors.SimulationError` (an :class:`InitializationError` before
+the first step) naming the component, its file, the call, the time and the FMU's own
+message.
+"""
+from __future__ import annotations
+
+import functools
+import os
+import shutil
+import tempfile
+import zipfile
+
+from fmpy import extract
+
+from ..description.ssd import check_archive_size
+from ..errors import InitializationError, SettingsError, SimulationError, UserError, one_line
+from . import exchange
+from .fmilog import FmiLog
+from .isolation import IsolatedSlave
+from .settings import Settings
+from .slaves import make_slave
+
+ABANDONED: list = []  # loggers of instances left alive after a fatal error
+
+
+def _text(error: BaseException) -> str:
+    """The error's message on one line, or its type's name when it has none."""
+    return one_line(error) or type(error).__name__
+
+
+class Instances:
+    """The units' FMUs: ``units`` ({component: unit}, .ssd order), ``interfaces``
+    ({component: FmuInterface}); ``log`` (an :class:`FmiLog`) once instantiated."""
+
+    def __init__(self, units: dict, interfaces: dict, settings: Settings):
+        self.units = units
+        self.interfaces = interfaces
+        self.settings = settings
+        self.log: FmiLog | None = None
+
+    def instantiate(self, t0: float) -> None:
+        """Unzip, load and instantiate every FMU."""
+        self.log = FmiLog()
+        for name, unit in self.units.items():
+            fmu = unit.interface
+            where = f"component '{name}' ({fmu.path})"
+            raw_class = self._isolated(fmu, name)  # refuses before anything is unzipped
+            unit.unzipdir = self._work_folder()
+            try:
+                with zipfile.ZipFile(fmu.path) as archive:  # its size, before extracting
+                    check_archive_size(archive, where)
+                extract(str(fmu.path), unzipdir=unit.unzipdir)
+            except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError, ValueError,
+                    NotImplementedError, RuntimeError) as error:
+                raise UserError(f"{where}: corrupt FMU archive: {_text(error)}") from None
+            cwd = os.getcwd()
+            try:
+                slave = make_slave(fmu, unit.unzipdir, name, raw_class)
+            except Exception as error:  # no binary for this platform, a broken library
+                os.chdir(cwd)  # fmpy changes into the binary's folder and stays there
+                raise UserError(f"{where}: cannot load the FMU's binary: "
+                                f"{_text(error)}") from None
+            try:
+                self.call(name, "instantiate", t0, slave.instantiate, self.log,
+                          error=InitializationError)
+            except BaseException:
+                release(slave.raw)
+                raise
+            unit.adapter = slave
+            unit.slave = slave.raw
+
+    def _work_folder(self) -> str:
+        """A new folder to unzip one FMU into, in ``Settings.workdir`` (else the system's
+        temporary folder); an error naming the folder when it cannot be made."""
+        parent = self.settings.workdir
+        try:
+            return tempfile.mkdtemp(prefix="riser_cosim_", dir=parent)
+        except OSError as error:
+            raise SettingsError(
+                "workdir", "cannot make a folder to unzip the FMUs into in {folder}: "
+                "{reason}", folder=parent or tempfile.gettempdir(),
+                reason=error.strerror or _text(error)) from None
+
+    def _isolated(self, fmu, name: str):
+        """With ``Settings.isolate``: the class of an FMI 2.0 FMU's slave, a proxy of
+        fmpy's FMU2Slave whose FMU runs in a worker process of its own
+        (:mod:`ssp.cosim.isolation`); None runs it in this process."""
+        if not self.settings.isolate:
+            return None
+        if fmu.fmi_version != "2.0":
+            raise SettingsError("isolate", "component '{component}' ({file}) is FMI "
+                                "{version}; {isolate} runs FMI 2.0 FMUs only",
+                                component=name, file=fmu.path.name, version=fmu.fmi_version)
+        return functools.partial(IsolatedSlave, log=self.log, timeout=self.settings.timeout)
+
+    def close(self) -> None:
+        """Terminate and free every instance, as far as FMI 2.0 allows: after an error
+        only fmi2FreeInstance, after a fatal error no call at all (the instances are
+        left to the process exit). The unzipped FMUs are removed in every case (a
+        loaded shared library stays mapped; a fatally failed instance is never called
+        again)."""
+        fatal = any(u.status >= 4 for u in self.units.values())
+        if fatal and self.log is not None:
+            ABANDONED.append(self.log)  # the instances may still call the logger
+        stop = None  # a signal during a call: no further calls, the folders still go
+        for unit in self.units.values():
+            slave = unit.adapter
+            if slave is not None and not fatal and stop is None:
+                # free the instance but keep the library loaded (pythonfmu binaries
+                # cannot be unloaded cleanly)
+                calls = [] if unit.status >= 3 else [slave.terminate]
+                calls.append(slave.free)
+                for action in calls:
+                    try:
+                        action()
+                    except Exception:
+                        pass
+                    except KeyboardInterrupt as interrupt:
+                        stop = interrupt
+                        break
+            release(unit.slave)
+            unit.adapter = None
+            unit.slave = None
+            if unit.unzipdir:
+                shutil.rmtree(unit.unzipdir, ignore_errors=True)
+                unit.unzipdir = None
+        if stop is not None:
+            raise stop
+
+    def call(self, name: str, what: str, t: float, action, *args, last_good=None,
+             error=SimulationError, message=None, **kwargs):
+        """Run one FMI call of ``name``, ``action(*args, **kwargs)``; a failure is a
+        SimulationError (``error``: its type) naming the component, the call (``what``)
+        and the time, or ``message`` if given."""
+        try:
+            return action(*args, **kwargs)
+        except UserError:
+            raise
+        except Exception as failure:  # fmpy's FMICallException, or its own Exception
+            self.units[name].status = max(self.units[name].status,
+                                          exchange.status_of(failure))
+            detail = (self.log.last_error(name) if self.log else None) or _text(failure)
+            head = message or f"failed in {what} at t = {t:.6g} s"
+            raise error(
+                f"component '{name}' ({self.interfaces[name].path.name}) {head}: {detail}",
+                name, t, last_good) from None
+
+    def variable(self, component: str, name: str):
+        """The variable ``name`` of ``component``; an error naming both if there is none."""
+        interface = self.interfaces.get(component)
+        if interface is None:
+            raise UserError(f"no component '{component}' in the system")
+        var = interface.variables.get(name)
+        if var is None:
+            raise UserError(f"component '{component}' has no variable '{name}'")
+        return var
+
+    def read(self, component: str, name: str):
+        """Read one variable back through the FMU (any type)."""
+        var = self.variable(component, name)
+        values = self.units[component].adapter.get(var.kind, [var.vr], var.size)
+        return values if var.shape else values[0]
+
+    def set(self, component: str, name: str, value, t: float, what: str = "setting") -> None:
+        """Set one variable during the run (before the step from ``t``); a failure ends
+        the run with the rows up to ``t``."""
+        var = self.variable(component, name)
+        self.call(component, f"{what} '{name}' = {value!r}", t,
+                  self.units[component].adapter.set, var.kind, [var.vr], [value],
+                  last_good=t)
+
+
+def release(slave) -> None:
+    """End the worker process of an isolated FMU (nothing for an in-process one)."""
+    close_process = getattr(slave, "close_process", None) if slave is not None else None
+    if close_process is not None:
+        close_process()
