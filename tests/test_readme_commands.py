@@ -1,20 +1,23 @@
-"""Every `riser-cosim` command of the README, as written, runs (shortened) and leaves
-nothing outside results/.
+"""Every `riser-cosim` command of the README and of the documentation site, as written,
+runs (shortened) and leaves nothing outside results/.
 
-The rule the README follows, so that this test finds its commands:
+The rule the README and the pages of docs/ follow, so that this test finds their commands:
 
-- a command is a line of a code block (fenced with ``` or indented by four spaces) that
-  starts with ``riser-cosim `` (an optional ``$ `` prompt is dropped); a line ending in
+- in the README, a command is a line of a code block (fenced with ``` or indented by four
+  spaces); in a page of docs/, a line of a fenced block marked runnable
+  (```` ```{.sh .runnable} ````), so that synopses and long recipes stay in plain blocks.
+  It starts with ``riser-cosim `` (an optional ``$ `` prompt is dropped); a line ending in
   ``\\`` continues on the next; a trailing ``# comment`` is not part of it;
 - other lines (``python``, ``pip``, ``eval``, ``gcc``, a C host) are not run here;
 - a command with a placeholder (an upper-case word such as FILE, SYSTEM, DIR or NAME, or
   ``[``/``...``) is a synopsis and is not run, nor is one whose comment says
   ``# test: skip`` (say why in the comment), nor ``riser-cosim build`` (the test session
   builds the FMUs) and ``host-env --`` (it replaces the process);
-- run, compare and sweep are shortened: ``--stop`` is set to :data:`STOP` s (added if the
-  command has none), and a sweep runs with ``--workers 0``. Everything else runs as
-  written, in README order, from one fresh folder that has the repository's ``ssp/``
-  and the built FMUs under ``fmus/``, so a command may use the files an earlier one wrote.
+- run, compare, sweep and tune are shortened: ``--stop`` is set to :data:`STOP` s (added
+  if the command has none), and a sweep runs with ``--workers 0``. Everything else runs as
+  written, in the order of the README and then of the site's navigation, from one fresh
+  folder that has the repository's ``ssp/`` and the built FMUs under ``fmus/``, so a
+  command may use the files an earlier one wrote on its page.
 """
 import re
 import shlex
@@ -29,20 +32,25 @@ pytestmark = pytest.mark.integration
 
 ROOT = Path(__file__).resolve().parents[1]
 STOP = "1.2"
-SHORTENED = {"run", "compare", "sweep"}
+SHORTENED = {"run", "compare", "sweep", "tune"}
 NOT_RUN = {"build"}
 _PLACEHOLDER = re.compile(r"(?<![A-Za-z0-9_])[A-Z]{1,}(?![a-z0-9_(])")
 
 
-def readme_commands(text: str) -> list[tuple[int, str, str]]:
-    """(line number, command, comment) of every riser-cosim line in a code block."""
-    found, fenced, pending = [], False, None
+RUNNABLE = re.compile(r"^\s*```\s*\{[^}]*\.runnable\b[^}]*\}\s*$")
+
+
+def readme_commands(text: str, runnable_only: bool = False) -> list[tuple[int, str, str]]:
+    """(line number, command, comment) of every riser-cosim line in a code block (with
+    ``runnable_only``: in a fenced block marked runnable)."""
+    found, fenced, runnable, pending = [], False, False, None
     lines = text.splitlines()
     for number, line in enumerate(lines, start=1):
         if line.lstrip().startswith("```"):
             fenced = not fenced
+            runnable = fenced and bool(RUNNABLE.match(line))
             continue
-        in_block = fenced or line.startswith("    ")
+        in_block = runnable if runnable_only else fenced or line.startswith("    ")
         if pending is not None:
             start, parts = pending
             parts.append(line.strip())
@@ -105,7 +113,28 @@ def shortened(argv: list[str]) -> list[str]:
     return argv
 
 
-COMMANDS = readme_commands((ROOT / "README.md").read_text(encoding="utf-8"))
+def site_pages() -> list[Path]:
+    """The Markdown pages of docs/ in the order of the site's navigation (mkdocs.yml),
+    then any page the navigation does not list."""
+    nav = re.findall(r"^\s*-\s*(?:[^:\n]*:\s*)?([\w./-]+\.md)\s*$",
+                     (ROOT / "mkdocs.yml").read_text(encoding="utf-8"), re.M)
+    listed = [ROOT / "docs" / name for name in nav]
+    rest = sorted(set((ROOT / "docs").rglob("*.md")) - set(listed))
+    return [page for page in listed + rest if page.is_file()]
+
+
+def all_commands() -> list[tuple[str, int, str, str]]:
+    """(file, line number, command, comment): the README's, then each page's."""
+    found = [("README.md", *c)
+             for c in readme_commands((ROOT / "README.md").read_text(encoding="utf-8"))]
+    for page in site_pages():
+        name = page.relative_to(ROOT).as_posix()
+        found += [(name, *c) for c in readme_commands(page.read_text(encoding="utf-8"),
+                                                      runnable_only=True)]
+    return found
+
+
+COMMANDS = all_commands()
 
 
 def test_the_extractor_follows_the_rule():
@@ -134,6 +163,34 @@ def test_the_extractor_follows_the_rule():
     assert shortened(["sweep", "--workers", "2"]) == ["sweep", "--workers", "0", "--stop", STOP]
 
 
+def test_the_pages_run_only_their_runnable_blocks():
+    text = "\n".join([
+        "    riser-cosim run --stop 60",
+        "```sh",
+        "riser-cosim sweep --grid a.b=1",
+        "```",
+        "```{.sh .runnable}",
+        "riser-cosim run --swap controller=pd.fmu \\",
+        "    --stop 6",
+        "```",
+        "```{ .sh .runnable }",
+        "riser-cosim validate",
+        "```",
+    ])
+    assert [(n, c) for n, c, _ in readme_commands(text, runnable_only=True)] == [
+        (6, "riser-cosim run --swap controller=pd.fmu --stop 6"),
+        (10, "riser-cosim validate")]
+    assert len(readme_commands(text)) == 4
+
+
+def test_every_page_of_the_site_is_searched():
+    pages = {p.relative_to(ROOT).as_posix() for p in site_pages()}
+    assert {"docs/index.md", "docs/guide/running.md", "docs/paper.md"} <= pages
+    searched = {file for file, *_ in COMMANDS}
+    assert {"README.md", "docs/guide/running.md", "docs/guide/scenarios.md",
+            "docs/guide/own-controller.md"} <= searched
+
+
 @pytest.fixture(scope="module")
 def workdir(tmp_path_factory, built_fmus):
     """A fresh folder like a clone after `riser-cosim build`: ssp/ and fmus/."""
@@ -148,12 +205,14 @@ def workdir(tmp_path_factory, built_fmus):
 
 
 def test_readme_has_commands():
-    assert len([c for c in COMMANDS if skip_reason(c[1], c[2]) is None]) >= 5
+    readme = [c for c in COMMANDS if c[0] == "README.md"]
+    assert len([c for c in readme if skip_reason(c[2], c[3]) is None]) >= 5
+    assert len([c for c in COMMANDS if skip_reason(c[2], c[3]) is None]) >= 40
 
 
-@pytest.mark.parametrize("number, command, comment", COMMANDS,
-                         ids=[f"line{n}" for n, _, _ in COMMANDS])
-def test_readme_command_runs(number, command, comment, workdir, monkeypatch, capsys):
+@pytest.mark.parametrize("file, number, command, comment", COMMANDS,
+                         ids=[f"{f}:{n}" for f, n, _, _ in COMMANDS])
+def test_readme_command_runs(file, number, command, comment, workdir, monkeypatch, capsys):
     reason = skip_reason(command, comment)
     if reason:
         pytest.skip(reason)
@@ -163,7 +222,7 @@ def test_readme_command_runs(number, command, comment, workdir, monkeypatch, cap
     argv = shortened(shlex.split(command)[1:])
     status = main(argv)
     captured = capsys.readouterr()
-    assert status == 0, f"README line {number}: {command}\n{captured.err}"
+    assert status == 0, f"{file} line {number}: {command}\n{captured.err}"
     assert "Traceback" not in captured.err
     new = {p.name for p in workdir.iterdir()} - before - {"results"}
-    assert not new, f"README line {number} wrote {sorted(new)} outside results/"
+    assert not new, f"{file} line {number} wrote {sorted(new)} outside results/"
