@@ -1,11 +1,13 @@
 """A sweep on a cluster that shares no files with the client: a scheduler and two workers
 started with the Dask command line on 127.0.0.1, each worker in a folder of its own; the
 client's copy of the system is deleted before the first case is submitted."""
+import contextlib
 import csv
 import os
 import shutil
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -37,11 +39,17 @@ def _stop(processes) -> None:
             process.wait(timeout=20)
 
 
-@pytest.fixture(scope="module")
-def cluster(tmp_path_factory):
-    """(scheduler address, {worker name: its local directory}); the processes are
+# a worker without the package: its interpreter finds no module ssp
+_LACKING = ("import sys; sys.modules['ssp'] = None; "
+            "from distributed.cli.dask_worker import main; sys.argv[0] = 'dask-worker'; "
+            "main()")
+
+
+@contextlib.contextmanager
+def _cluster(base: Path, names=("w1", "w2"), lacking=()):
+    """(scheduler address, {worker name: its local directory}) of a scheduler and one
+    worker per name (those in ``lacking`` cannot import this package); the processes are
     stopped at the end whatever happens."""
-    base = tmp_path_factory.mktemp("cluster")
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     scheduler_file = base / "scheduler.json"
     processes = []
@@ -51,12 +59,14 @@ def cluster(tmp_path_factory):
              "--scheduler-file", str(scheduler_file)], cwd=base, env=env,
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
         folders = {}
-        for name in ("w1", "w2"):
+        for name in names:
             folder = base / name
             folder.mkdir()
             folders[name] = folder
+            start = ([sys.executable, "-c", _LACKING, "--no-nanny"] if name in lacking
+                     else [DASK, "worker"])  # no nanny: the worker is this interpreter
             processes.append(subprocess.Popen(
-                [DASK, "worker", "--scheduler-file", str(scheduler_file), "--name", name,
+                [*start, "--scheduler-file", str(scheduler_file), "--name", name,
                  "--host", "127.0.0.1", "--nthreads", "1", "--no-dashboard",
                  "--local-directory", str(folder)], cwd=folder, env=env,
                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
@@ -66,12 +76,18 @@ def cluster(tmp_path_factory):
             assert processes[0].poll() is None, "the scheduler ended"
             time.sleep(0.1)
         with distributed.Client(scheduler_file=str(scheduler_file), timeout="20s") as client:
-            client.wait_for_workers(2, timeout=LIMIT)
+            client.wait_for_workers(len(names), timeout=LIMIT)
             address = client.scheduler.address
         assert address.startswith("tcp://127.0.0.1:")
         yield address, folders
     finally:
         _stop(processes)
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    with _cluster(tmp_path_factory.mktemp("cluster")) as found:
+        yield found
 
 
 @pytest.fixture
@@ -134,3 +150,40 @@ def test_a_scheduler_that_cannot_be_reached_is_one_line(riser_folder, tmp_path, 
     assert "--scheduler tcp://127.0.0.1:9: cannot connect" in err[-1], err
     assert not any("Traceback" in line for line in err), err
     assert not (tmp_path / "sweep.csv").exists()
+
+
+def _worker_of(address: str, name: str) -> str:
+    with distributed.Client(address, timeout="20s") as client:
+        return next(a for a, info in client.scheduler_info()["workers"].items()
+                    if info["name"] == name)
+
+
+def test_a_worker_without_the_package_is_named_and_gets_no_case(riser_copy, tmp_path,
+                                                                  caplog):
+    system = load_system(riser_copy)
+    cases = grid_cases([parse_grid(text) for text in GRID])
+    with _cluster(tmp_path, lacking=("w2",)) as (address, _):
+        good, bad = _worker_of(address, "w1"), _worker_of(address, "w2")
+        with caplog.at_level("WARNING", logger="ssp"):
+            rows = run_sweep(system, Settings(stop=0.12), cases, scheduler=address)
+    assert [row["error"] for row in rows] == [""] * len(cases)
+    assert {row["worker"] for row in rows} == {good}
+    warned = [r.getMessage() for r in caplog.records if r.name.startswith("ssp")]
+    assert len(warned) == 1 and bad in warned[0] and "ModuleNotFoundError" in warned[0], \
+        warned
+
+
+def test_a_cluster_none_of_whose_workers_has_the_package_is_one_line(riser_folder,
+                                                                      tmp_path, capsys):
+    with _cluster(tmp_path, names=("w1",), lacking=("w1",)) as (address, _):
+        bad = _worker_of(address, "w1")
+        status = main(["sweep", str(riser_folder("lacking")), "--grid", GRID[0],
+                       "--stop", "0.12", "--scheduler", address, "--out",
+                       str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert status == 2, err
+    lines = err.strip().splitlines()
+    assert lines == [line for line in lines if line.startswith("riser-cosim: ")], err
+    assert lines[-1].startswith("riser-cosim: error: sweep: no worker of the cluster can "
+                                f"import riser-cosim (worker {bad}: "), err
+    assert not (tmp_path / "out" / "sweep.csv").exists()

@@ -21,7 +21,8 @@ end (:meth:`Batch.imap`) or in task order (:meth:`Batch.map`). What the runner p
   context manager. ``workers=0`` runs the tasks here (no Dask needed); otherwise a
   ``LocalCluster`` of ``workers`` single-threaded worker processes on this machine, or
   an existing cluster at ``scheduler`` (its workers need this package installed, not
-  this machine's files: see :attr:`Batch.remote`; they may be other machines, so there
+  this machine's files: see :attr:`Batch.remote`; a worker that cannot import the
+  package is named in a warning and gets no task; they may be other machines, so there
   the tasks unzip into their own temporary folders, which each run removes when it
   ends). A LocalCluster keeps its workers' folders (``worker-*``, their ``.dirlock``)
   in the work folder, so they go with it. One
@@ -44,6 +45,10 @@ from dataclasses import dataclass, replace
 from ..errors import UserError, one_line
 
 _END = object()
+LOG = logging.getLogger(__name__)
+# what a worker must import to run a task: run there through the builtin exec, which every
+# worker can unpickle, with or without this package
+_WORKER_IMPORT = "import ssp.riser.batch"
 INSTALL_HINT = ("install the sweeps extra (pip install 'riser-cosim[sweeps]'), or run the "
                 "cases one after the other in this process with --workers 0")
 
@@ -285,7 +290,9 @@ class Batch:
         client = self.client
         if window is None:
             window = 4 * max(1, len(client.scheduler_info().get("workers", {})))
-        shared = tuple(client.scatter(value, broadcast=True, hash=True) for value in shared)
+        usable = self._usable_workers() if self.remote else None
+        shared = tuple(client.scatter(value, broadcast=True, hash=True, workers=usable)
+                       for value in shared)
         pending = enumerate(tasks)
         running: dict = {}
         queue = as_completed()
@@ -294,7 +301,8 @@ class Batch:
             item = next(pending, _END)
             if item is _END:
                 return False
-            future = client.submit(runner, func, item[1], self.workdir, *shared, pure=False)
+            future = client.submit(runner, func, item[1], self.workdir, *shared, pure=False,
+                                   workers=usable, allow_other_workers=False)
             running[future.key] = item
             queue.add(future)
             return True
@@ -320,6 +328,26 @@ class Batch:
                 future.cancel()
             for future in shared:
                 future.release()
+
+    def _usable_workers(self) -> list[str] | None:
+        """The workers of a cluster not made here that can import this package (None:
+        all of them). Each one that cannot is named in a warning and gets no task; a
+        cluster of which none can is a UserError."""
+        found = self.client.run(exec, _WORKER_IMPORT, {}, on_error="return")
+        lacking = {address: error for address, error in found.items()
+                   if isinstance(error, BaseException)}
+        if not lacking:
+            return None
+        for address, error in sorted(lacking.items()):
+            LOG.warning("%s: worker %s cannot import riser-cosim (%s): it gets no case",
+                        self.command, address, error_text(error))
+        usable = sorted(set(found) - set(lacking))
+        if not usable:
+            address, error = min(lacking.items())
+            raise UserError(f"{self.command}: no worker of the cluster can import "
+                            f"riser-cosim (worker {address}: {error_text(error)}): install "
+                            f"the package on the workers")
+        return usable
 
     def map(self, func, tasks: list, on_done=None, shared: tuple = ()) -> list[Done]:
         """Run ``func(task, workdir, *shared)`` for every task; one :class:`Done` per
