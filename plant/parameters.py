@@ -3,6 +3,14 @@
 ``RiserParameters`` is one frozen object; ``validate()`` checks every field and raises
 ``ParameterError`` naming the first bad one. ``PARAMETER_TABLE`` lists every field with its
 default, unit and meaning, so an FMU slave can register its variables from it.
+
+Valid values: every real parameter is finite and no subnormal number (a nonzero value
+below 2.2e-308 in magnitude is no physical value, and its reciprocal overflows); the
+physical parameters of :data:`RANGES` lie in their range (positive, with a floor for the
+masses, and an upper bound for the stiffnesses and sizes, so that no stiffness term
+EI/dz^4, EA/dz^2 overflows and the masses per node stay normal numbers);
+``RiserModel`` also refuses parameters whose explicit stability limit is below
+:data:`MIN_INTERNAL_STEP`, naming the parameter that sets it (plant/README.md).
 """
 from __future__ import annotations
 
@@ -15,6 +23,26 @@ from dataclasses import dataclass
 #: the finest grid accepted (dz = 0.1 m on the paper's riser); a finer one would take
 #: days to run and gigabytes to hold, and is most likely a typing error
 MAX_SEGMENTS = 10_000
+#: the smallest internal step the plant takes (s): ten million internal steps per
+#: simulated second; a smaller stability limit comes from a stiffness, a mass or a grid
+#: no riser has, and the run would not end
+MIN_INTERNAL_STEP = 1e-7
+#: the smallest normal double: a nonzero magnitude below it is subnormal
+_SMALLEST_NORMAL = 2.2250738585072014e-308
+#: (low, high, unit) of the physical parameters, both ends included; ``low`` 0 means
+#: "positive" (0 itself refused). Wide around any riser and vessel of practice (the
+#: paper's values are L = 1000, rho = 108, T = 2.75e8, EA = 3.92e8, EI = 1.22e5,
+#: m = 9.6e6) and narrow enough for double precision on the finest grid.
+RANGES: dict[str, tuple[float, float, str]] = {
+    "L": (1.0, 1e5, "m"),
+    "rho": (1e-3, 1e6, "kg/m"),
+    "T": (0.0, 1e12, "N"),
+    "EA": (0.0, 1e13, "N"),
+    "EI": (0.0, 1e13, "N.m2"),
+    "m": (1.0, 1e12, "kg"),
+    "water_density": (1e-3, 1e5, "kg/m3"),
+    "outer_diameter": (1e-3, 1e3, "m"),
+}
 
 
 class ParameterError(ValueError):
@@ -90,6 +118,15 @@ class RiserParameters:
                 raise ParameterError(f.name, value, "must be finite")
             if f.name in _POSITIVE and not value > 0:
                 raise ParameterError(f.name, value, "must be positive")
+            if value != 0 and abs(value) < _SMALLEST_NORMAL:
+                raise ParameterError(f.name, value, "is a subnormal number (nonzero, "
+                                     "below 2.2e-308 in magnitude), no physical value")
+            if f.name in RANGES:
+                low, high, unit = RANGES[f.name]
+                if not low <= value <= high:
+                    ends = (f"must be positive and at most {high:g} {unit}" if low == 0
+                            else f"must be from {low:g} to {high:g} {unit}")
+                    raise ParameterError(f.name, value, ends)
         if not self.drag_coefficient >= 0:
             raise ParameterError("drag_coefficient", self.drag_coefficient, "must be >= 0")
         if not 0 <= self.drag_relative_velocity <= 1:

@@ -25,7 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .parameters import COMPILED_KERNEL, IMEX, RiserParameters
+from .parameters import (COMPILED_KERNEL, IMEX, MIN_INTERNAL_STEP, ParameterError,
+                         RiserParameters)
 
 import ckernel
 
@@ -249,6 +250,7 @@ class RiserModel:
                                    p.stability_safety * self._imex_static_limit())
         else:
             self.dt_internal = p.stability_safety * self._stability_limit()
+        self._check_internal_step()
         self._dt_last = self.dt_internal
         self._fresh = False                     # the kernel's outputs match the state
 
@@ -318,6 +320,25 @@ class RiserModel:
         omega2_axial = 4.0 * p.EA / (p.rho * dz**2)
         omega2_transverse = 4.0 * p.T / (p.rho * dz**2) + 16.0 * p.EI / (p.rho * dz**4)
         return min(2.0 / math.sqrt(max(omega2_axial, omega2_transverse)), self._drag_limit())
+
+    def _check_internal_step(self) -> None:
+        """ParameterError naming the parameter that sets the internal step when the step
+        is below MIN_INTERNAL_STEP (a run of such a plant would not end)."""
+        dt = self.dt_internal
+        if dt >= MIN_INTERNAL_STEP:
+            return
+        p, dz = self.params, self._dz
+        if self._imex and p.implicit_step <= dt:
+            name = "implicit_step"
+        elif self._drag_limit() * p.stability_safety <= dt:
+            name = "drag_relative_velocity"
+        else:  # the largest term of the stiffness per mass
+            terms = {"EA": p.EA / dz**2, "T": p.T / dz**2, "EI": 4.0 * p.EI / dz**4}
+            name = max(terms, key=terms.get)
+        value = getattr(p, name)
+        raise ParameterError(name, value, f"gives an internal step of {dt:.3g} s (with "
+                             f"rho = {p.rho:g} kg/m and dz = L/n_segments = {dz:g} m), "
+                             f"below the plant's least, {MIN_INTERNAL_STEP:g} s")
 
     def _drag_limit(self) -> float:
         """2 / (damping rate) of the explicit relative-velocity drag, |w| taken as twice the
