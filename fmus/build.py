@@ -8,6 +8,13 @@ Slave modules are named ``<component>_slave.py``. pythonfmu takes the model iden
 (and the binary's name) from the slave class, not from the module, which it packs under
 its own name (``resources/slavemodule.txt``). Controller variants share one slave
 module; each variant gets a two-line script whose class name is its model identifier.
+
+An FMU is written as every result file is (``ssp.cosim.files``): pythonfmu builds the
+archive in a private temporary folder, where the caches are stripped and the loader is
+put in, and the finished archive is copied into a new temporary file beside the target
+(created with ``O_EXCL | O_NOFOLLOW``, so a symlink planted there is never followed),
+fsynced and renamed over the target with one ``os.replace``. A failure at any point
+leaves the target as it was and no half-written ``.fmu`` behind.
 """
 from __future__ import annotations
 
@@ -28,6 +35,7 @@ from pathlib import Path
 
 import ckernel
 from fmus import loader
+from ssp.cosim.files import atomic_file, ensure_folder
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -157,8 +165,7 @@ def _stage(recipe: Recipe, tmp: Path) -> Path:
 def build_one(name: str, dest: Path | None = None) -> Path:
     """Build the FMU ``name`` (a key of RECIPES) into ``dest``; return its path."""
     recipe = RECIPES[name]
-    dest = Path(dest) if dest is not None else default_folder()
-    dest.mkdir(parents=True, exist_ok=True)
+    dest = ensure_folder(dest if dest is not None else default_folder())
     target = dest / recipe.file
     with tempfile.TemporaryDirectory(prefix="riser_fmu_") as tmp:
         tmp = Path(tmp)
@@ -171,8 +178,9 @@ def build_one(name: str, dest: Path | None = None) -> Path:
             script = tmp / f"{recipe.identifier}.py"
             script.write_text(_variant_script(recipe))
             project_files.append(HERE / f"{recipe.module}.py")
-        build_slave(script, target, project_files, documentation=docs)
-    add_loader(target, recipe.identifier)
+        built = _build_archive(script, tmp / "out", project_files, documentation=docs)
+        add_loader(built, recipe.identifier)  # in the private folder: the target untouched
+        _land(built, target)
     return target
 
 
@@ -202,34 +210,39 @@ def build_slave(script: Path, target: Path, project_files=(), documentation=None
     The files of :data:`KIT` are always packed; the folder of this module is importable
     while pythonfmu loads the script, so slave modules can import them and each other.
     """
-    FmuBuilder = _pythonfmu_builder()
     target = Path(target)
-    project_files = {Path(p) for p in project_files} | set(KIT)
-    if str(HERE) not in sys.path:
-        sys.path.insert(0, str(HERE))
     with tempfile.TemporaryDirectory(prefix="riser_fmu_") as tmp:
-        partial = Path(tmp) / target.name
-        logging.getLogger("pythonfmu").setLevel(logging.WARNING)
-        with contextlib.redirect_stdout(io.StringIO()):
-            FmuBuilder.build_FMU(script, dest=partial, project_files=project_files,
-                                 documentation_folder=documentation)
-        _strip_caches(partial)
-        _land(partial, target)
+        _land(_build_archive(script, Path(tmp), project_files, documentation), target)
     return target
 
 
+def _build_archive(script: Path, folder: Path, project_files=(), documentation=None) -> Path:
+    """pythonfmu's FmuBuilder run on ``script`` into the private folder ``folder`` (made
+    here); the archive, its caches stripped."""
+    FmuBuilder = _pythonfmu_builder()
+    project_files = {Path(p) for p in project_files} | set(KIT)
+    if str(HERE) not in sys.path:
+        sys.path.insert(0, str(HERE))
+    folder.mkdir(parents=True, exist_ok=True)
+    built = folder / f"{Path(script).stem}.fmu"
+    logging.getLogger("pythonfmu").setLevel(logging.WARNING)
+    with contextlib.redirect_stdout(io.StringIO()):
+        FmuBuilder.build_FMU(script, dest=built, project_files=project_files,
+                             documentation_folder=documentation)
+    _strip_caches(built)
+    return built
+
+
 def _land(built: Path, target: Path) -> None:
-    """Put the finished FMU ``built`` at ``target`` with one rename, from a copy beside
-    it: a half-built or half-copied FMU never lands in the folder, where a concurrent
-    run may read it, even when the temporary folder is on another file system."""
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, partial = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
-    os.close(fd)
-    try:
-        shutil.copy2(built, partial)
-        os.replace(partial, target)
-    finally:
-        Path(partial).unlink(missing_ok=True)
+    """Put the finished FMU ``built`` (in a private temporary folder) at ``target`` with
+    the result writer (``ssp.cosim.files.atomic_file``): a copy into a new temporary file
+    beside the target, never through a symlink, fsynced and renamed over it, so a
+    half-built or half-copied FMU never lands in the folder, where a concurrent run may
+    read it, even when the temporary folder is on another file system. A failure leaves
+    the target as it was and removes the copy."""
+    with open(built, "rb") as source, \
+            atomic_file(target, binary=True, suffix=".fmu.tmp") as copy:
+        shutil.copyfileobj(source, copy, 1 << 20)
 
 
 def _pythonfmu_builder():
@@ -289,7 +302,8 @@ def _strip_caches(fmu: Path) -> None:
             return
         items = [(info, zin.read(info)) for info in zin.infolist()
                  if not _left_behind(info.filename)]
-    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as zout:
+    with atomic_file(fmu, binary=True, suffix=".fmu.tmp") as f, \
+            zipfile.ZipFile(f, "w", zipfile.ZIP_DEFLATED) as zout:
         for info, data in items:
             zout.writestr(info, data)
 
@@ -362,8 +376,7 @@ def build_one_fmi3(name: str, dest: Path | None = None) -> Path:
     from pythonfmu3 import FmuBuilder
 
     recipe = RECIPES[name]
-    folder = fmi3_folder(dest)
-    folder.mkdir(parents=True, exist_ok=True)
+    folder = ensure_folder(fmi3_folder(dest))
     target = folder / recipe.file
     with tempfile.TemporaryDirectory(prefix="riser_fmu3_") as tmp:
         tmp = Path(tmp)

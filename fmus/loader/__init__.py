@@ -29,6 +29,7 @@ import zipfile
 from pathlib import Path
 
 from fmus.hostenv import HostEnvError, libpython_path
+from ssp.cosim.files import atomic_file
 
 SOURCE = Path(__file__).resolve().with_name("fmu_loader.c")
 #: where the recorded Python is written inside the FMU
@@ -95,7 +96,8 @@ def compile_loader(dest: Path, fmi_major: int, cc: str | None = None) -> Path:
 
 def install_loader(fmu: Path, identifier: str, fmi_major: int = 2,
                    runtime: str | None = None) -> Path:
-    """Make the loader the linux binary of the built FMU ``fmu``, in place, atomically.
+    """Make the loader the linux binary of the built FMU ``fmu``, in place, atomically
+    (with the result writer, ``ssp.cosim.files.atomic_file``).
 
     pythonfmu's binary ``binaries/<platform>/<identifier>.so`` is renamed
     ``<identifier>.pythonfmu.so``, the loader takes its name, and ``runtime`` (default
@@ -108,9 +110,11 @@ def install_loader(fmu: Path, identifier: str, fmi_major: int = 2,
     binary = folder + identifier + ".so"
     with tempfile.TemporaryDirectory(prefix="riser_loader_") as tmp:
         loader = compile_loader(Path(tmp), fmi_major).read_bytes()
-        partial = fmu.with_name(f".{fmu.name}.partial")  # same folder: os.replace is atomic
+        # the result writer: a new file beside the FMU (never through a symlink), renamed
+        # over it when complete; removed on any error, the FMU left as it was
         with zipfile.ZipFile(fmu) as zin, \
-                zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zout:
+                atomic_file(fmu, binary=True, suffix=".fmu.tmp") as out, \
+                zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as zout:
             names = zin.namelist()
             if binary not in names:
                 raise LoaderUnavailableError(f"{fmu.name} has no {binary}")
@@ -127,10 +131,6 @@ def install_loader(fmu: Path, identifier: str, fmi_major: int = 2,
             zout.writestr(entry, loader)
             zout.writestr(zipfile.ZipInfo(RUNTIME_MEMBER, entry.date_time), runtime,
                           compress_type=zipfile.ZIP_DEFLATED)
-        try:
-            os.replace(partial, fmu)
-        finally:
-            partial.unlink(missing_ok=True)
     return fmu
 
 

@@ -198,7 +198,10 @@ def write_controller(name: str, folder: Path | str | None = None) -> dict[str, P
 
 def build_controller(script: Path | str, target: Path | str | None = None) -> Path:
     """Build a controller script into an FMU (default: beside it, ``NAME.fmu``), with
-    ``fmus.build.build_slave`` (atomic; the pythonfmu 0.7.0 workarounds packed beside it)."""
+    ``fmus.build.build_slave`` (the pythonfmu 0.7.0 workarounds packed beside it), which
+    writes it with the result writer: atomically, never through a symlink, nothing left
+    behind on failure. The target is checked first against the script and the modules
+    packed beside it."""
     script = Path(script)
     if script.suffix != ".py" or not script.exists():
         raise UserError(f"build-controller {script}: no such Python script")
@@ -207,12 +210,12 @@ def build_controller(script: Path | str, target: Path | str | None = None) -> Pa
     target = Path(target) if target is not None else script.with_suffix(".fmu")
     if target.suffix.lower() != ".fmu":
         raise UserError(f"build-controller --out {target}: not an .fmu file name")
-    check_writable(target, "build-controller --out", [script])
     # the script's folder, so it can import what lies beside it (its own modules); its
     # pythonfmu_compat.py is the one the builder packs anyway
     extra = [p for p in script.parent.glob("*.py")
              if p != script and p.name not in {k.name for k in builder.KIT}
              and not p.name.startswith("test_")]
+    check_writable(target, "build-controller --out", [script, *extra])
     added = str(script.parent.resolve())
     sys.path.insert(0, added)
     try:
