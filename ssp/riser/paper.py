@@ -7,7 +7,10 @@ runs. The document's prose is the Jinja2 template ``templates/paper.md.jinja``; 
 functions here hand it the data and the numbers derived from it. So every number of the
 document comes from a run: the template holds none (the tests render it with every number
 replaced and find no digit outside equation, figure and file names), and the committed
-document is what the command writes.
+document is what the command writes. Every file :func:`make` writes is checked before
+the first run (:func:`output_files`, ``ssp.cosim.files.check_outputs``) against every
+file it reads: the system, its parameter sets and FMUs, the shipped scenarios and the
+tuning results in the document's folder.
 
 Time alignment of the controller's columns (``fmus/controller_slave.py``): the row at
 t_{k+1} holds the command, π, π̇ and s of the law evaluated at t_k (from the measurements
@@ -26,7 +29,7 @@ import numpy as np
 from controller.fuzzy import fuzzy_basis_of_sum
 from plant.reference import GAMMA_GAIN
 
-from ..cosim.files import atomic_path, write_text
+from ..cosim.files import atomic_path, check_outputs, ensure_folder, write_text
 from ..errors import UserError
 from ..inputs import read_text
 from . import shipped_scenarios
@@ -562,12 +565,14 @@ def rerender(folder: Path | str) -> Path:
     source = Path(folder) / DATA_FILE
     if not source.exists():
         raise UserError(f"{source}: no such file (riser-cosim paper writes it)")
+    target = source.parent / DOCUMENT
+    check_outputs([("paper: the document", target)], [source])
     try:
         text = render(json.loads(read_text(source, "paper data")))
     except (OSError, ValueError, LookupError, TypeError, jinja2.UndefinedError) as error:
         raise UserError(f"{source}: not the data of riser-cosim paper "
                         f"({type(error).__name__}: {error})") from None
-    return write_text(source.parent / DOCUMENT, text)
+    return write_text(target, text)
 
 
 # -- figures -----------------------------------------------------------------------------
@@ -779,20 +784,50 @@ def _tuned_fault(data) -> str | None:
     return None
 
 
+#: the controllers whose tuning results (``tune_<name>.json``) the document reads
+TUNED = ("afftc", "pd")
+
+
+def output_files(out_dir: Path, plots: bool = True) -> list[tuple[str, Path]]:
+    """(label, path) of every file :func:`make` writes into ``out_dir``."""
+    out_dir = Path(out_dir)
+    files = [("paper: the figure", out_dir / name) for name in FIGURES.values()] if plots else []
+    return [*files, ("paper: the data", out_dir / DATA_FILE),
+            ("paper: the document", out_dir / DOCUMENT)]
+
+
+def input_files(systems, out_dir: Path) -> list[Path]:
+    """Every file :func:`make` reads: each system's description, parameter sets and
+    FMUs, the shipped scenarios and the tuning results in ``out_dir``."""
+    files = [Path(out_dir) / f"tune_{name}.json" for name in TUNED]
+    files += shipped_scenarios().values()
+    for system in systems:
+        if system.origin:
+            files.append(Path(system.origin))
+        for comp in system.components:
+            files.append(Path(comp.source))
+            files += [Path(b.source) for b in comp.bindings if b.source]
+    return files
+
+
 def make(system, out_dir: Path, workers: int | None = None, build: bool = True,
          plots: bool = True, say=print) -> dict[str, Path]:
-    """Run everything, write paper_data.json, paper.md and the figures into out_dir."""
+    """Run everything, write paper_data.json, paper.md and the figures into out_dir.
+    Every output is checked against every input before the first run."""
     from ..cosim import Simulation, Settings
 
     from .runs import controller_system, parameter_values
 
     started = time.perf_counter()
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    outputs = output_files(out_dir, plots)
+    check_outputs(outputs, input_files([system], out_dir))
+    ensure_folder(out_dir)
     systems = {v: controller_system(system, v, build=build, say=say) for v in VARIANTS}
+    check_outputs(outputs, input_files([system, *systems.values()], out_dir))
     sim = Simulation(systems["afftc"], Settings())
     values = parameter_values(sim)
-    tuned = {name: read_tuned(out_dir / f"tune_{name}.json") for name in ("afftc", "pd")}
+    tuned = {name: read_tuned(out_dir / f"tune_{name}.json") for name in TUNED}
     job_list = jobs(values, tuned)
     where = "this process" if workers == 0 else "a local Dask cluster"
     say(f"riser-cosim: paper: {len(job_list)} runs on {where}")

@@ -13,6 +13,12 @@ of panels per variant, each scaled to its own data, so a spike in one variant do
 flatten the others) or ``auto``: per-variant when the variants' largest values differ by
 more than a factor of :data:`SPREAD`, else shared.
 
+Before any figure is drawn, :func:`plot_results` checks every figure it will write
+against the files the results were read from (:func:`input_files`) with
+``ssp.cosim.files.check_outputs``: a figure named like one of the result files (``plot
+a.csv tips.png``, where ``tips.png`` holds a CSV) or a hard link to one is refused, and
+an unwritable folder is found before the first figure.
+
 Every figure is drawn with matplotlib's math text off (:func:`plain_text`): a label,
 title or legend shows its text as written, so a variant named ``p$\\foo$`` (a file name
 of the user's) is never read as TeX.
@@ -30,7 +36,7 @@ import numpy as np
 
 from controller.interface import MONITOR_UNITS
 
-from ..cosim.files import atomic_path, ensure_folder
+from ..cosim.files import atomic_path, check_outputs, ensure_folder
 from ..cosim.observers import parse_csv
 from ..errors import MissingExtraError, UserError, one_line
 from ..inputs import read_text
@@ -336,32 +342,60 @@ def check_columns(results, columns: list[str]) -> None:
                             f"are component.variable, e.g. {', '.join(hint)})")
 
 
-def plot_results(results, out_dir: Path, prefix: str = "", columns=None,
-                 y_range: str = "auto", names: RiserSignals = RISER) -> dict[str, Path]:
-    """Every figure the results allow, into ``out_dir``: tips.png, fig2_deflection.png
-    (with the plant's stations), fig3_command_force.png (with the forces or commands),
-    and with ``columns`` (``--vars``) only columns.png."""
+def input_files(results) -> list[Path]:
+    """The files ``results`` were read from (each :class:`ResultTable`'s CSV) and the
+    metrics table beside each, which orders a compare folder's variants."""
+    files: list[Path] = []
+    for _, table in results:
+        path = getattr(table, "path", None)
+        if path is not None:
+            files += [path, path.parent / "metrics.csv"]
+    return files
+
+
+def figure_paths(results, out_dir: Path, prefix: str = "", columns=None,
+                 names: RiserSignals = RISER) -> dict[str, Path]:
+    """The figures :func:`plot_results` writes for ``results`` into ``out_dir``, by
+    name; a UserError when the results have none of the signals (or ``columns``)."""
     out_dir = Path(out_dir)
-    ensure_folder(out_dir)
-    paths: dict[str, Path] = {}
 
     def has(column):
         return any(column in table for _, table in results)
 
     if columns:
         check_columns(results, columns)
-        paths["columns"] = plot_columns(results, columns, out_dir / f"{prefix}columns.png",
-                                        y_range)
-        return paths
+        return {"columns": out_dir / f"{prefix}columns.png"}
+    paths: dict[str, Path] = {}
     if any(has(names.tip(j)) for j in DIRECTIONS):
-        paths["tips"] = plot_tips(results, out_dir / f"{prefix}tips.png", y_range, names)
+        paths["tips"] = out_dir / f"{prefix}tips.png"
     if has_stations(results, names):
-        paths["fig2"] = plot_deflection(results, out_dir / f"{prefix}fig2_deflection.png",
-                                        names)
+        paths["fig2"] = out_dir / f"{prefix}fig2_deflection.png"
     if any(has(names.force(j)) or has(names.command(j)) for j in DIRECTIONS):
-        paths["fig3"] = plot_forces(results, out_dir / f"{prefix}fig3_command_force.png",
-                                    y_range, names)
+        paths["fig3"] = out_dir / f"{prefix}fig3_command_force.png"
     if not paths:
         raise UserError(f"plot: no riser signals in the results (no {names.tip('d')}, "
                         f"{names.force('d')} or station columns); choose columns with --vars")
+    return paths
+
+
+def plot_results(results, out_dir: Path, prefix: str = "", columns=None,
+                 y_range: str = "auto", names: RiserSignals = RISER,
+                 inputs=()) -> dict[str, Path]:
+    """Every figure the results allow, into ``out_dir``: tips.png, fig2_deflection.png
+    (with the plant's stations), fig3_command_force.png (with the forces or commands),
+    and with ``columns`` (``--vars``) only columns.png. Each is checked first against
+    the files the results came from and ``inputs`` (``check_outputs``)."""
+    out_dir = Path(out_dir)
+    paths = figure_paths(results, out_dir, prefix, columns, names)
+    check_outputs([("plot: the figure", path) for path in paths.values()],
+                  [*input_files(results), *inputs])
+    ensure_folder(out_dir)
+    if columns:
+        return {"columns": plot_columns(results, columns, paths["columns"], y_range)}
+    if "tips" in paths:
+        plot_tips(results, paths["tips"], y_range, names)
+    if "fig2" in paths:
+        plot_deflection(results, paths["fig2"], names)
+    if "fig3" in paths:
+        plot_forces(results, paths["fig3"], y_range, names)
     return paths
