@@ -129,6 +129,7 @@ def read_interface(component: Component) -> FmuInterface:
     if version not in VERSIONS:
         raise UserError(f"{label}: {path} is FMI {md.fmiVersion}; FMI 1.0, 2.0 or 3.0 "
                         f"is required")
+    _refuse_scheduled_execution(md, f"{label}: {path}")
     if md.coSimulation is None:
         raise UserError(f"{label}: {path} does not support FMI {version} co-simulation "
                         f"(model exchange FMUs are not supported)")
@@ -138,6 +139,19 @@ def read_interface(component: Component) -> FmuInterface:
              for u in (md.unitDefinitions or ())}
     return FmuInterface(path, md.coSimulation.modelIdentifier, md.guid, variables, md,
                         version, units)
+
+
+def _refuse_scheduled_execution(md, where: str) -> None:
+    """Refuse an FMI 3.0 FMU the master cannot drive: one for scheduled execution only,
+    or one with clocks (Clock variables need event mode, which the master never
+    enters)."""
+    if md.coSimulation is None and getattr(md, "scheduledExecution", None) is not None:
+        raise UserError(f"{where} is an FMI 3.0 scheduled-execution FMU (no "
+                        f"co-simulation); scheduled execution is not supported")
+    clocks = [v.name for v in md.modelVariables if v.type == "Clock"]
+    if clocks:
+        raise UserError(f"{where} has clocks (Clock variable '{clocks[0]}'); FMUs with "
+                        f"clocks are not supported")
 
 
 # the rules of fmpy's validate_model_description that the master enforces, by the words
