@@ -55,8 +55,7 @@ CASES = {
                        "component 'gain': only co-simulation is supported"),
     "binary connector": ('<ssd:Connector name="u" kind="input"><ssc:Real/></ssd:Connector>',
                          '<ssd:Connector name="u" kind="input"><ssc:Binary/></ssd:Connector>',
-                         "connector 'u' is of type Binary; Binary connectors are not "
-                         "supported"),
+                         "connector 'u' is declared Binary in"),
     "OSP step size hint": ('</ssd:ParameterBindings>', f'</ssd:ParameterBindings>{OSP_HINT}',
                            "the OSP annotation on Component 'gain' is not supported"),
     "OSP algorithm attribute": ('baseStepSize="0.1"',

@@ -16,7 +16,8 @@ from ssp.description.model import Component, Connection, Connector, LinearTransf
     MappingTransformation, Parameter, ParameterSet, System, Unit
 from ssp.description.plans import Override, resolve_parameters
 from ssp.description.transforms import UnmappedValueError, function
-from ssp.description.types import BOOLEAN, ENUMERATION, FLOAT, INTEGER, STRING, family
+from ssp.description.types import (BINARY, BOOLEAN, ENUMERATION, FLOAT, INTEGER, STRING,
+                                   family)
 from ssp.errors import UserError
 
 SPEED = (0, 1, -1, 0, 0, 0, 0, 0)  # m s^-1
@@ -407,11 +408,19 @@ def test_a_bad_connection_is_named(probes, texts, text):
     (["a.row -> b.pair"], "connection a.row -> b.pair: shapes differ ([1, 2] and [2]); "
                           "connect arrays of one shape, or elements"),
     (["a.m -> b.m_in", "a.x -> b.m_in[2,1]"], "input 'b.m_in' is connected more than once"),
-    (["a.blob -> b.blob_in"], "component 'a': 'blob' is Binary; Binary connections are not "
-                              "supported (a.blob -> b.blob_in)"),
+    (["a.blob -> b.x_in"], "connection a.blob -> b.x_in: the output 'a.blob' is Binary, the "
+                           "input 'b.x_in' is Float64: incompatible types"),
+    (["a.x -> b.blob_in"], "connection a.x -> b.blob_in: the output 'a.x' is Float64, the "
+                           "input 'b.blob_in' is Binary: incompatible types"),
 ])
 def test_a_bad_connection_of_fmi3_variables_is_named(probes, texts, text):
     assert links_error(probes, texts, keys=("p3", "p3")) == text
+
+
+def test_binary_variables_connect_with_each_other(probes):
+    (link,) = links_of(probes, ["a.blob -> b.blob_in"], keys=("p3", "p3"))
+    assert (link.source.var.kind, link.target.var.kind) == ("Binary", "Binary")
+    assert link.function is None or link.function(b"\x00\xff") == b"\x00\xff"
 
 
 @pytest.mark.parametrize("origin, place", [("s.ssd", "s.ssd"), ("", "the .ssd")])
@@ -534,7 +543,7 @@ def test_an_enumeration_mapping_maps_values_through_the_item_names():
 @pytest.mark.parametrize("kind, fam", [
     ("Real", FLOAT), ("Float32", FLOAT), ("Float64", FLOAT), ("Integer", INTEGER),
     ("Int8", INTEGER), ("UInt64", INTEGER), ("Boolean", BOOLEAN), ("String", STRING),
-    ("Enumeration", ENUMERATION), ("Binary", None), ("Clock", None)])
+    ("Enumeration", ENUMERATION), ("Binary", BINARY), ("Clock", None)])
 def test_each_fmi_type_has_its_family(kind, fam):
     assert family(kind) == fam
 

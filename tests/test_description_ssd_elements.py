@@ -116,14 +116,15 @@ def test_a_connector_with_only_an_annotation_has_no_type(tmp_path, notes):
         "'org.example.tool' on Connector 'y' is not known and is skipped"]
 
 
-def test_a_binary_connector_is_refused_by_name(tmp_path):
-    message, path = _error(tmp_path, _edit(
+def test_a_binary_connector_is_read_with_its_type(tmp_path):
+    # whether the FMU's variable is Binary too is checked with the FMU (interface.py)
+    system = _read(tmp_path, _edit(
         '<ssd:Connector name="y" kind="output"><ssc:Real/></ssd:Connector>\n'
         '        </ssd:Connectors>\n        <ssd:ParameterBindings>',
         '<ssd:Connector name="y" kind="output"><ssc:Binary/></ssd:Connector>'
         '</ssd:Connectors><ssd:ParameterBindings>'))
-    assert message == (f"{path}: component 'gain': connector 'y' is of type Binary; Binary "
-                       "connectors are not supported")
+    assert system.component("gain").connectors[1] == Connector("y", "output", "Binary", None,
+                                                               None)
 
 
 # -- connections and their transformations --------------------------------------------

@@ -196,10 +196,6 @@ COMPONENT_REFUSALS = {
     "model exchange": ('<ssd:Component name="gain"',
                        '<ssd:Component implementation="ModelExchange" name="gain"',
                        "component 'gain': only co-simulation is supported"),
-    "binary connector": ('<ssd:Connector name="u" kind="input"><ssc:Real/></ssd:Connector>',
-                         '<ssd:Connector name="u" kind="input"><ssc:Binary/></ssd:Connector>',
-                         "component 'integrator': connector 'u' is of type Binary; Binary "
-                         "connectors are not supported"),
     "OSP annotation on a component": (
         '</ssd:Connectors>', '</ssd:Connectors>' + OSP_ANNOTATIONS.format(p="ssd"),
         f"component 'integrator': the OSP annotation on Component 'integrator' {OSP_NOTE}"),

@@ -26,9 +26,13 @@ Recording: the signal vector ``y`` holds every numeric output element (Boolean a
 integers as doubles: exact up to 2**53), then one column per connected numeric input
 element, holding its source's value after the connection's function: row k holds the
 value computed from the outputs at t_k, as the fast path records an input. String
-values are exchanged but not recorded (the CSV is numeric); read them with
-``Simulation.read``. An FMI 3.0 array ``a`` of shape (2, 3) records as ``a[1,1]`` ...
-``a[2,3]``.
+and FMI 3.0 Binary values are exchanged but not recorded (the CSV is numeric); read
+them with ``Simulation.read``. An FMI 3.0 array ``a`` of shape (2, 3) records as
+``a[1,1]`` ... ``a[2,3]``.
+
+An FMI 3.0 array input connected element by element (``u[1]`` only) is set whole, as
+FMI 3.0 sets arrays: its other elements keep the values the FMU holds when its inputs
+are first set (its start values, or the values its parameter bindings gave it).
 """
 from __future__ import annotations
 
@@ -40,7 +44,8 @@ import numpy as np
 
 from ..description.interface import FmuInterface, Link, Variable
 from ..description.transforms import UnmappedValueError
-from ..description.types import BOOLEAN, FLOAT, INTEGER, STRING, family, in_range, numeric
+from ..description.types import (BINARY, BOOLEAN, FLOAT, INTEGER, STRING, exchanged, family,
+                                 in_range, numeric)
 from ..errors import InitializationError, SimulationError
 from .units import StatusHandler
 
@@ -63,7 +68,7 @@ def element_names(var: Variable) -> list[str]:
 
 def _start_values(var: Variable) -> list:
     fam = family(var.kind)
-    zero = {FLOAT: 0.0, INTEGER: 0, BOOLEAN: False, STRING: ""}.get(fam, 0)
+    zero = {FLOAT: 0.0, INTEGER: 0, BOOLEAN: False, STRING: "", BINARY: b""}.get(fam, 0)
     start = var.start
     if start is None or var.shape:
         return [zero] * var.size
@@ -74,6 +79,8 @@ def _start_values(var: Variable) -> list:
             return [str(start).lower() in ("true", "1")]
         if fam == STRING:
             return [str(start)]
+        if fam == BINARY:
+            return [bytes.fromhex(str(start))]
         return [int(start)]
     except (TypeError, ValueError):
         return [zero]
@@ -111,13 +118,22 @@ class TypedUnit:
         self.n_out = len(self.outputs)
         self.out_zeros = np.zeros(self.n_out)
         self.outgoing: list[tuple[Link, TypedUnit, list | None]] = []  # filled by lay_out
-        self.values = {v.name: _start_values(v) for v in fmu.outputs()}
-        self._out_groups = _groups(fmu.outputs())
+        outputs = [v for v in fmu.outputs() if exchanged(v.kind)]
+        self.values = {v.name: _start_values(v) for v in outputs}
+        self._out_groups = _groups(outputs)
         self._out_cols = out_cols
         self._connected = bool(links)  # links whose target is this unit
         targets = {lk.target.var.name: lk.target.var for lk in links}
         self.inputs = {name: _start_values(var) for name, var in targets.items()}
         self._in_groups = _groups(targets.values())
+        # array inputs connected in part: {name: the elements no connection sets}, taken
+        # from the FMU before its inputs are first set
+        connected: dict[str, set[int]] = {}
+        for lk in links:
+            connected.setdefault(lk.target.var.name, set()).update(
+                range(lk.target.first, lk.target.first + lk.target.count))
+        self._unset = {name: [i for i in range(var.size) if i not in connected[name]]
+                       for name, var in targets.items() if len(connected[name]) < var.size}
         self.on_status = None
         self.missed_init = False  # an FMI 1.0 FMU that could not be read in initialisation
 
@@ -164,9 +180,23 @@ class TypedUnit:
         """Set every connected input to what its sources pushed."""
         if not self._connected:
             return
+        if self._unset:
+            self._keep_unset()
         for kind, (vrs, _, members) in self._in_groups.items():
             flat = [v for var in members for v in self.inputs[var.name]]
             self.adapter.set(kind, vrs, flat)
+
+    def _keep_unset(self) -> None:
+        """Take the elements of partly connected array inputs that no connection sets
+        from the FMU (once, before the inputs are first set), so setting the whole array
+        leaves them as they were."""
+        for name, unset in self._unset.items():
+            var = self.interface.variables[name]
+            held = self.adapter.get(var.kind, [var.vr], var.size)
+            values = self.inputs[name]
+            for i in unset:
+                values[i] = held[i]
+        self._unset = {}
 
     def set_inputs(self, t: float) -> None:
         try:
@@ -213,6 +243,8 @@ class TypedUnit:
             return bool(value)
         if fam == STRING:
             return str(value)
+        if fam == BINARY:
+            return bytes(value)
         value = int(value)
         if not in_range(target.kind, value):
             raise failure(

@@ -20,6 +20,7 @@ import numpy as np
 from ..description.model import System
 from ..errors import SettingsError
 from . import exchange
+from ..description.types import numeric
 from .observers import matches
 from .units import RealUnit
 
@@ -58,8 +59,18 @@ def lay_out(system: System, interfaces: dict, links: list, patterns) -> Layout:
         layout = Layout(columns, list(range(len(columns))), y, connected_inputs, units)
     else:
         layout = _real_layout(system, interfaces, patterns)
-    _check_patterns(layout, patterns, system.origin)
+    _check_patterns(layout, patterns, system.origin, _unrecordable(system, interfaces, links))
     return layout
+
+
+def _unrecordable(system: System, interfaces: dict, links: list) -> dict[str, str]:
+    """{component.variable: type} of the outputs and connected inputs whose values are
+    exchanged but not recorded (String, FMI 3.0 Binary: the results are numeric)."""
+    found = {f"{comp.name}.{v.name}": v.kind for comp in system.components
+             for v in interfaces[comp.name].outputs() if not numeric(v.kind)}
+    found.update({f"{lk.target.component}.{lk.target.var.name}": lk.target.var.kind
+                  for lk in links if not numeric(lk.target.var.kind)})
+    return found
 
 
 def _real_layout(system: System, interfaces: dict, patterns) -> Layout:
@@ -100,13 +111,21 @@ def _real_layout(system: System, interfaces: dict, patterns) -> Layout:
     return Layout(columns, column_index, y, connected_inputs, units)
 
 
-def _check_patterns(layout: Layout, patterns, origin) -> None:
+def _check_patterns(layout: Layout, patterns, origin, unrecordable=None) -> None:
     """Every ``Settings.record`` pattern names at least one column (before any FMU is
-    loaded)."""
+    loaded); one that names only variables of a type never recorded says so."""
     names = [f"{c}.{n}" for c, n in layout.columns] + [
         f"{c}.{n}" for c, n, _ in layout.connected_inputs]
     for pattern in patterns:
         if not any(fnmatch.fnmatchcase(name, pattern) for name in names):
+            named = [name for name in unrecordable or ()
+                     if fnmatch.fnmatchcase(name, pattern)]
+            if named:
+                raise SettingsError(
+                    "record", "{record} {pattern!r}: {variable} is {kind}; {kind} values "
+                    "are exchanged between the FMUs but not recorded (the results are "
+                    "numeric)", pattern=pattern, variable=named[0],
+                    kind=unrecordable[named[0]])
             raise SettingsError("record", "{record} {pattern!r}: no output or connected "
                                 "input of {origin} matches it", pattern=pattern,
                                 origin=origin)

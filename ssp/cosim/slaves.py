@@ -19,8 +19,9 @@ parameters and inputs before fmiInitializeSlave, as it asks; reading an FMI 1.0 
 before then is tried (libcosim does it) but a failure is not an error there
 (``readable_in_init`` is False until fmiInitializeSlave). FMI 3.0 runs without
 event mode; an FMU that asks to terminate in fmi3DoStep ends the run. Values of FMI 3.0
-arrays are read and set flat, row-major, as FMI 3.0 lays them out. Each library stays
-loaded after the instance is freed (the master's rule for pythonfmu binaries).
+arrays are read and set flat, row-major, as FMI 3.0 lays them out; an FMI 3.0 Binary
+value is Python ``bytes``. Each library stays loaded after the instance is freed (the
+master's rule for pythonfmu binaries).
 """
 from __future__ import annotations
 
@@ -35,7 +36,7 @@ _ACCESS = {
     "Real": "Real", "Integer": "Integer", "Boolean": "Boolean", "String": "String",
     "Float32": "Float32", "Float64": "Float64", "Int8": "Int8", "UInt8": "UInt8",
     "Int16": "Int16", "UInt16": "UInt16", "Int32": "Int32", "UInt32": "UInt32",
-    "Int64": "Int64", "UInt64": "UInt64",
+    "Int64": "Int64", "UInt64": "UInt64", "Binary": "Binary",
 }
 
 
@@ -119,6 +120,8 @@ class Slave:
         if kind == "String":
             return [v.decode("utf-8") if isinstance(v, bytes) else ("" if v is None else v)
                     for v in values]
+        if kind == "Binary":
+            return [b"" if v is None else bytes(v) for v in values]
         return list(values)
 
     def set(self, kind: str, vrs: list[int], values: list) -> None:

@@ -26,7 +26,7 @@ from fmpy import read_model_description
 from ..errors import UserError, one_line
 from . import transforms
 from .model import Component, Connection, System, Unit
-from .types import ENUMERATION, FLOAT, SSC_TYPE, family
+from .types import BINARY, ENUMERATION, FLOAT, SSC_TYPE, family
 from .units import conversion, resolve, unit_from_fmpy
 from .values import start_value
 
@@ -189,7 +189,8 @@ def check_model_description(md, version: str, where: str) -> None:
             raise UserError(f"{where}: invalid model description: variable '{v.name}' has "
                             f"the value reference {v.valueReference!r} (an unsigned 32-bit "
                             f"integer is required)")
-        if v.start is not None and not v.shape and family(v.type) is not None:
+        if (v.start is not None and not v.shape and family(v.type) is not None
+                and family(v.type) != BINARY):
             declared = v.declaredType
             items = ({i.name: int(i.value) for i in getattr(declared, "items", ())}
                      if v.type == "Enumeration" and declared is not None else None)

@@ -554,9 +554,6 @@ def _connector(c: Element, where: str) -> Connector:
     kinds = [child for child in c if child.tag.startswith("{%s}" % NS["ssc"])
              and child.tag != _q("ssc", "Annotations")]
     type_name = kinds[0].tag.rpartition("}")[2] if kinds else None
-    if type_name == "Binary":
-        raise UserError(f"{where}: connector '{c.get('name')}' is of type Binary; Binary "
-                        f"connectors are not supported")
     unit = kinds[0].get("unit") if type_name == "Real" else None
     enumeration = kinds[0].get("name") if type_name == "Enumeration" else None
     _annotations(c, where)

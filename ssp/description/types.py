@@ -4,7 +4,8 @@ connected to each other.
 A connection joins two variables of one family: a Real (FMI 1.0/2.0), Float32 or
 Float64 to any of these; an Integer or any FMI 3.0 Int/UInt to any of these (a value
 out of the target's range stops the run); Boolean to Boolean; String to String;
-Enumeration to Enumeration. Nothing here knows XML or an FMU.
+Enumeration to Enumeration; FMI 3.0 Binary to Binary (exchanged, never recorded).
+Nothing here knows XML or an FMU.
 """
 from __future__ import annotations
 
@@ -13,18 +14,19 @@ INTEGER = "integer"
 BOOLEAN = "boolean"
 STRING = "string"
 ENUMERATION = "enumeration"
+BINARY = "binary"
 
 FAMILY = {
     "Real": FLOAT, "Float32": FLOAT, "Float64": FLOAT,
     "Integer": INTEGER, "Int8": INTEGER, "UInt8": INTEGER, "Int16": INTEGER,
     "UInt16": INTEGER, "Int32": INTEGER, "UInt32": INTEGER, "Int64": INTEGER,
     "UInt64": INTEGER,
-    "Boolean": BOOLEAN, "String": STRING, "Enumeration": ENUMERATION,
+    "Boolean": BOOLEAN, "String": STRING, "Enumeration": ENUMERATION, "Binary": BINARY,
 }
 
 # the ssc connector type element each family is declared with in an .ssd
 SSC_TYPE = {FLOAT: "Real", INTEGER: "Integer", BOOLEAN: "Boolean", STRING: "String",
-            ENUMERATION: "Enumeration"}
+            ENUMERATION: "Enumeration", BINARY: "Binary"}
 
 RANGES = {
     "Int8": (-2**7, 2**7 - 1), "UInt8": (0, 2**8 - 1),
@@ -36,9 +38,13 @@ RANGES = {
 
 
 def family(kind: str) -> str | None:
-    """The family of an FMI type name (None for one that cannot be connected: Binary,
-    Clock)."""
+    """The family of an FMI type name (None for one that cannot be connected: Clock)."""
     return FAMILY.get(kind)
+
+
+def exchanged(kind: str) -> bool:
+    """True for types whose values the master reads and sets (every family)."""
+    return kind in FAMILY
 
 
 def numeric(kind: str) -> bool:
