@@ -267,7 +267,7 @@ def test_numpy_warnings_of_a_failing_fmu_stay_quiet(capsys, loop, test_fmus):
 
 
 def test_a_failed_run_leaves_no_unzipped_fmus(capsys, loop, test_fmus, private_tmp):
-    for mode in ("1", "3"):  # discard; a python error, which pythonfmu reports as fatal
+    for mode in ("2", "3"):  # a NaN output; a python error, which pythonfmu reports as fatal
         fails(capsys, ["run", str(loop), "--swap", f"integrator={test_fmus['flaky']}",
                        "--param", f"integrator.mode={mode}", "--out", str(loop.parent / "r.csv")],
               "component 'integrator'", code=1)
@@ -334,15 +334,21 @@ def test_a_non_finite_output_stops_the_run(capsys, loop, test_fmus):
     assert "nan" not in out.read_text()
 
 
-def test_do_step_returning_false_stops_the_run(capsys, loop, test_fmus):
+def test_do_step_returning_false_ends_the_run_as_asked(capsys, loop, test_fmus):
+    # pythonfmu answers a do_step returning False with fmi2Discard, fmi2Terminated true
+    # and fmi2LastSuccessfulTime the step's start: a request to end the run there
     out = loop.parent / "r.csv"
     for algorithm in ("gauss-seidel", "jacobi"):
-        fails(capsys, ["run", str(loop), "--swap", f"integrator={test_fmus['flaky']}",
+        status = main(["run", str(loop), "--swap", f"integrator={test_fmus['flaky']}",
                        "--param", "integrator.mode=1", "--algorithm", algorithm,
-                       "--out", str(out)],
-              "component 'integrator' (flaky.fmu)", "step from t = 1 s",
-              "fmi2DoStep returned fmi2Discard", code=1)
-        assert len(out.read_text().splitlines()) == 12
+                       "--out", str(out)])
+        err = capsys.readouterr().err
+        assert status == 0, err
+        assert ("riser-cosim: note: component 'integrator' (flaky.fmu) asked to end the "
+                "simulation in the step from t = 1 s (reached t = 1 s); the run ends at "
+                "t = 1 s") in err.splitlines()
+        rows = out.read_text().splitlines()
+        assert len(rows) == 12 and rows[-1].startswith("1.0,")
 
 
 def test_swap_skips_parameters_the_new_fmu_lacks(capsys, loop, test_fmus):

@@ -50,13 +50,46 @@ def test_the_raw_slave_is_made_from_the_interface():
                                          "modelIdentifier": "model", "instanceName": "comp"})]
 
 
-@pytest.mark.parametrize("version, terminate, expected", [
-    ("3.0", True, True), ("3.0", False, False), ("2.0", None, False), ("1.0", None, False)])
-def test_do_step_reports_an_fmi3_request_to_end(version, terminate, expected):
-    answers = {"doStep": (False, terminate, False, 0.0) if version == "3.0" else None}
-    s = slave(version, answers)
-    assert s.do_step(0.5, 0.1) is expected
+@pytest.mark.parametrize("version, answer, expected", [
+    ("3.0", (False, True, False, 0.0), 0.6), ("3.0", (False, True, True, 0.55), 0.55),
+    ("3.0", (False, False, False, 0.0), None), ("2.0", None, None), ("1.0", None, None)])
+def test_do_step_reports_a_request_to_end_with_the_time_reached(version, answer, expected):
+    # FMI 3.0: terminateSimulation (the time: the step's end, or lastSuccessfulTime after
+    # an early return); None: the step went on
+    s = slave(version, {"doStep": answer})
+    assert s.do_step(0.5, 0.1) == expected
     assert s.raw.calls[-1] == ("doStep", (0.5, 0.1))
+
+
+class Discarding(Recorder):
+    """fmpy's slave whose doStep fails with fmi2Discard (fmpy's FMICallException text)."""
+
+    def doStep(self, *args):  # noqa: N802 (fmpy's name)
+        self.calls.append(("doStep", args))
+        raise RuntimeError("fmi2DoStep failed with status 2 (discard).")
+
+
+def discarding(version, answers):
+    fmu = SimpleNamespace(fmi_version=version, guid="{guid}", identifier="model")
+    raw = type("Raw", (Discarding,), {"answers": answers})
+    return make_slave(fmu, "/unzipped", "comp", raw_class=raw)
+
+
+def test_an_fmi2_discard_with_terminated_is_a_request_to_end():
+    s = discarding("2.0", {"getBooleanStatus": True, "getRealStatus": 0.55})
+    assert s.do_step(0.5, 0.1) == 0.55
+    assert s.raw.calls[-2:] == [("getBooleanStatus", (3,)), ("getRealStatus", (2,))]
+
+
+@pytest.mark.parametrize("version, answers", [
+    ("2.0", {"getBooleanStatus": False}), ("1.0", {"getBooleanStatus": True})])
+def test_any_other_discard_is_a_failure(version, answers):
+    # FMI 1.0 has no fmiTerminated status kind: its discard is never asked about
+    s = discarding(version, answers)
+    with pytest.raises(RuntimeError, match="status 2"):
+        s.do_step(0.5, 0.1)
+    assert [c[0] for c in s.raw.calls[1:]] == (
+        ["doStep", "getBooleanStatus"] if version == "2.0" else ["doStep"])
 
 
 @pytest.mark.parametrize("version, getter, setter", [

@@ -433,7 +433,8 @@ def test_a_failed_typed_call_in_the_step_loop_names_the_call_and_its_status(
                           f"{function} returned {name}")
 
 
-def test_an_fmu_that_asks_to_end_names_the_step(typed_fmus, tmp_path):
+def test_an_fmu_that_asks_to_end_ends_the_run_after_that_step(typed_fmus, tmp_path, caplog):
+    caplog.set_level(logging.INFO, logger="ssp")
     with Simulation(_typed_pair(typed_fmus, tmp_path)) as sim:
         sim.initialize()
         adapter = sim.units["b"].adapter
@@ -441,14 +442,14 @@ def test_an_fmu_that_asks_to_end_names_the_step(typed_fmus, tmp_path):
 
         def do_step(t, h):
             steps.append(t)
-            return len(steps) == 3  # fmi3DoStep's terminateRequested
+            return t + h if len(steps) == 3 else None  # fmi3DoStep's terminateSimulation
         adapter.do_step = do_step
-        with pytest.raises(SimulationError) as info:
-            sim.run()
-    error = info.value
-    assert str(error) == ("component 'b' (typed.fmu) asked to end the simulation in the "
-                          "step from t = 0.2 s")
-    assert (error.component, error.time, error.last_good_time) == ("b", 0.2, 0.2)
+        rec = sim.run()
+    assert rec.time.tolist() == pytest.approx([0.0, 0.1, 0.2, 0.3])
+    assert rec.ended_early == ("b", rec.time[-1])
+    assert [r.getMessage() for r in caplog.records] == [
+        "component 'b' (typed.fmu) asked to end the simulation in the step from t = 0.2 s "
+        "(reached t = 0.3 s); the run ends at t = 0.3 s"]
 
 
 @pytest.mark.parametrize("call, function, first", [

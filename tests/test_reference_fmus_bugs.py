@@ -1,11 +1,12 @@
-"""The Modelica Reference FMUs (FMI 3.0) where the master once failed them: an FMU with
-Binary variables, an array input connected element by element, and the FMUs the master
-cannot drive (scheduled execution, clocks). Each is checked against fmpy on the same
-FMU.
+"""The Modelica Reference FMUs (FMI 1.0, 2.0, 3.0) where the master once failed them:
+an FMI 3.0 FMU with Binary variables, an FMI 3.0 array input connected element by
+element, an FMU that asks to end the simulation, and the FMUs the master cannot drive
+(scheduled execution, clocks). Each is checked against fmpy on the same FMU.
 
 The FMUs are read from ``shared/thirdparty/reference-fmus`` beside the repository; the
 tests skip when that folder is absent.
 """
+import logging
 import zipfile
 from pathlib import Path
 
@@ -14,11 +15,13 @@ import pytest
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi3 import FMU3Slave
 
+from ssp.cli import main
 from ssp.cosim import Settings, Simulation
-from ssp.description import load_system
+from ssp.description import Override, load_system
 from ssp.description.interface import read_interface
 from ssp.description.model import Component
-from ssp.errors import SettingsError, UserError
+from ssp.errors import SettingsError, SimulationError, UserError
+from systems import write_loop_ssd
 from typed_systems import write_system
 
 pytestmark = pytest.mark.integration
@@ -160,6 +163,126 @@ def test_unconnected_elements_of_an_array_input_keep_their_start_values(tmp_path
     got = np.column_stack([rec.column(f"ss.y[{i}]") for i in (1, 2, 3)])
     np.testing.assert_array_equal(got, expected)
     assert got[-1, 1] != 0 and got[-1, 2] != 0  # y[2], y[3]: the states from u = 2, 3
+
+
+# -- an FMU that asks to end the simulation ---------------------------------------------
+
+@pytest.fixture(params=["fmi2", "fmi3"])
+def stair(request, tmp_path):
+    fmu = reference(f"{request.param}/Stair.fmu")
+    return fmu, system_of(tmp_path / request.param, {"s": fmu}, {"st": "s"}, [], stop=10.0,
+                          step=0.2)
+
+
+@pytest.mark.parametrize("settings", [{}, {"algorithm": "jacobi"}, {"isolate": True}],
+                         ids=["gauss-seidel", "jacobi", "isolated"])
+def test_a_request_to_end_ends_the_run_at_that_time_as_fmpy_does(stair, caplog, settings):
+    fmu, ssd = stair
+    if settings.get("isolate") and "fmi3" in str(fmu):
+        pytest.skip("isolation runs FMI 2.0 FMUs only")
+    caplog.set_level(logging.INFO, logger="ssp")
+    with Simulation(load_system(ssd), Settings(**settings)) as sim:
+        rec = sim.run()
+    expected = fmpy_rows(fmu, 10.0, 0.2)
+    assert expected["time"][-1] == 9.0  # the Reference FMU asks to end at t = 9 s
+    same_times(rec.time, expected["time"])
+    np.testing.assert_array_equal(rec.column("st.counter"), expected["counter"])
+    assert rec.ended_early == sim.ended_early == ("st", 9.0)
+    assert [(r.name, r.levelno, r.getMessage()) for r in caplog.records] == [
+        ("ssp.cosim.execution", logging.INFO,
+         "component 'st' (Stair.fmu) asked to end the simulation in the step from t = 8.8 s "
+         "(reached t = 9 s); the run ends at t = 9 s")]
+
+
+def test_the_row_of_the_end_is_kept_between_recorded_points(stair):
+    _, ssd = stair
+    with Simulation(load_system(ssd), Settings(interval=0.8)) as sim:
+        rec = sim.run()
+    assert rec.time[-3:].tolist() == [8.0, 8.8, 9.0]
+    assert rec.column("st.counter")[-3:].tolist() == [9, 9, 10]
+
+
+def test_a_run_that_reaches_its_stop_time_did_not_end_early(stair):
+    _, ssd = stair
+    with Simulation(load_system(ssd), Settings(stop=5.0)) as sim:
+        rec = sim.run()
+    assert rec.time[-1] == 5.0 and rec.ended_early is None and sim.ended_early is None
+
+
+def test_the_command_line_ends_normally_with_a_note(stair, tmp_path, capsys):
+    fmu, ssd = stair
+    out = tmp_path / "stair.csv"
+    assert main(["run", str(ssd), "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert ("riser-cosim: note: component 'st' (Stair.fmu) asked to end the simulation in "
+            "the step from t = 8.8 s (reached t = 9 s); the run ends at t = 9 s"
+            ) in err.splitlines()
+    assert "error" not in err
+    lines = out.read_text().splitlines()
+    assert lines[-2:] == ["8.8,9.0", "9.0,10.0"] and len(lines) == 1 + 46
+
+
+def _flaky_loop(tmp_path, test_fmus):
+    """The test loop with the integrator whose doStep returns False from t = 1 s (mode
+    1): pythonfmu answers fmi2Discard, then fmi2Terminated true and
+    fmi2LastSuccessfulTime 1 (the step's start), as an FMU asking to end the run."""
+    system = load_system(write_loop_ssd(tmp_path, test_fmus)).with_source(
+        "integrator", test_fmus["flaky"])
+    return system, [Override("integrator", "mode", "1")]
+
+
+@pytest.mark.parametrize("isolate", [False, True], ids=["in-process", "isolated"])
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_a_request_to_end_on_the_real_path_ends_the_run(tmp_path, test_fmus, isolate,
+                                                        algorithm, caplog):
+    caplog.set_level(logging.INFO, logger="ssp")
+    system, params = _flaky_loop(tmp_path, test_fmus)
+    settings = Settings(stop=2.0, isolate=isolate, algorithm=algorithm, params=params)
+    with Simulation(system, settings) as sim:
+        assert type(sim.units["integrator"]).__name__ == "RealUnit"
+        rec = sim.run()
+    # the FMU reached the start of the step only: the run ends there, its row the last
+    assert rec.rows == 11 and rec.time[-1] == 1.0
+    assert rec.ended_early == ("integrator", 1.0)
+    assert [r.getMessage() for r in caplog.records] == [
+        "component 'integrator' (flaky.fmu) asked to end the simulation in the step from "
+        "t = 1 s (reached t = 1 s); the run ends at t = 1 s"]
+
+
+@pytest.mark.parametrize("isolate", [False, True], ids=["in-process", "isolated"])
+def test_a_request_to_end_after_the_whole_step_keeps_its_row(tmp_path, test_fmus, isolate):
+    system, params = _flaky_loop(tmp_path, test_fmus)
+    with Simulation(system, Settings(stop=2.0, isolate=isolate, params=params)) as sim:
+        sim.initialize()
+        raw = sim.units["integrator"].adapter.raw
+        raw.getRealStatus = lambda kind: 1.1  # fmi2LastSuccessfulTime: the whole step
+        rec = sim.run()
+    assert rec.rows == 12 and rec.time[-1] == pytest.approx(1.1)
+    assert rec.ended_early == ("integrator", rec.time[-1])
+
+
+def test_a_discard_without_a_request_to_end_is_still_a_failure(tmp_path, test_fmus):
+    system, params = _flaky_loop(tmp_path, test_fmus)
+    with Simulation(system, Settings(stop=2.0, params=params)) as sim:
+        sim.initialize()
+        sim.units["integrator"].adapter.raw.getBooleanStatus = lambda kind: False
+        with pytest.raises(SimulationError) as info:
+            sim.run()
+        assert sim.result.ended_early is None
+    assert "failed in the step from t = 1 s: fmi2DoStep returned fmi2Discard" in str(
+        info.value)
+
+
+def test_fmi1_stair_runs_to_its_stop_time_as_fmpy_runs_it(tmp_path):
+    # FMI 1.0 has no fmiTerminated status: this Stair counts on to the stop time
+    fmu = reference("fmi1cs/Stair.fmu")
+    ssd = system_of(tmp_path / "fmi1", {"s": fmu}, {"st": "s"}, [], stop=10.0, step=0.2)
+    with Simulation(load_system(ssd)) as sim:
+        rec = sim.run()
+    expected = fmpy_rows(fmu, 10.0, 0.2)
+    same_times(rec.time, expected["time"])
+    np.testing.assert_array_equal(rec.column("st.counter"), expected["counter"])
+    assert rec.ended_early is None
 
 
 # -- FMUs the master cannot drive -------------------------------------------------------

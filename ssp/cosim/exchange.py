@@ -37,7 +37,6 @@ are first set (its start values, or the values its parameter bindings gave it).
 from __future__ import annotations
 
 import itertools
-import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,7 +46,11 @@ from ..description.transforms import UnmappedValueError
 from ..description.types import (BINARY, BOOLEAN, FLOAT, INTEGER, STRING, exchanged, family,
                                  in_range, numeric)
 from ..errors import InitializationError, SimulationError
-from .units import StatusHandler
+from .slaves import status_of
+from .units import EndHandler, StatusHandler
+
+__all__ = ["Column", "TypedUnit", "element_names", "fits_fast_path", "lay_out",
+           "status_of"]
 
 
 @dataclass(frozen=True)
@@ -135,12 +138,14 @@ class TypedUnit:
         self._unset = {name: [i for i in range(var.size) if i not in connected[name]]
                        for name, var in targets.items() if len(connected[name]) < var.size}
         self.on_status = None
+        self.on_end = None
         self.missed_init = False  # an FMI 1.0 FMU that could not be read in initialisation
 
     # -- the Unit interface (ssp.cosim.units.Unit) -----------------------------------
 
-    def bind_calls(self, on_status: StatusHandler) -> None:
+    def bind_calls(self, on_status: StatusHandler, on_end: EndHandler | None = None) -> None:
         self.on_status = on_status
+        self.on_end = on_end
 
     def read_outputs(self, t: float | None = None) -> None:
         """Read every output and push it, converted, to the inputs it feeds. An FMI 1.0
@@ -206,14 +211,17 @@ class TypedUnit:
 
     def do_step(self, t: float, h: float) -> None:
         try:
-            terminate = self.adapter.do_step(t, h)
+            reached = self.adapter.do_step(t, h)
         except Exception as error:
             self.on_status(self, "doStep", status_of(error), t)
             return
-        if terminate:
+        if reached is None:
+            return
+        if self.on_end is None:
             raise SimulationError(
                 f"component '{self.name}' ({self.interface.path.name}) asked to end the "
                 f"simulation in the step from t = {t:.6g} s", self.name, t, t)
+        self.on_end(self, t, reached)
 
     def get_outputs(self, t: float, recorded: bool = True) -> None:
         try:
@@ -265,12 +273,6 @@ def _groups(variables) -> dict[str, tuple[list[int], int, list[Variable]]]:
         vrs, n, members = groups.get(var.kind, ([], 0, []))
         groups[var.kind] = (vrs + [var.vr], n + var.size, members + [var])
     return groups
-
-
-def status_of(error: Exception) -> int:
-    """The FMI status of a failed call (fmpy puts it in the message only)."""
-    found = re.search(r"with status (\d)", str(error))
-    return int(found.group(1)) if found else 3
 
 
 def lay_out(system, interfaces: dict[str, FmuInterface], links: list[Link]):

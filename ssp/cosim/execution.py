@@ -33,6 +33,15 @@ non-finite output (never recorded, never passed on); an fmi2Warning is logged on
 per component (logger ``ssp.cosim.execution``, level WARNING) and the run goes on. A
 failure during initialisation is the FMU refusing its parameters or being unusable:
 bad input (:class:`InitializationError`), no rows.
+
+An FMU that asks to end the simulation (:mod:`ssp.cosim.slaves`: FMI 3.0's
+``terminateSimulation``, FMI 2.0's fmi2Discard with fmi2Terminated) ends the run as a
+normal stop: the step it asked in is completed by every FMU and recorded (recorded
+point or not), and the run ends there; an FMU that reached less than the whole step
+ends the run at the step's start instead (its row is the last). One note (logger
+``ssp.cosim.execution``, level INFO) names the component and the times;
+``Simulation.ended_early`` and the recorder's ``ended_early`` hold (component, time),
+None for a run that reached its stop time.
 """
 from __future__ import annotations
 
@@ -101,6 +110,8 @@ class Simulation:
         self._instantiated = False
         self._initialized = False
         self._warned_units: set[str] = set()
+        self._endings: list[tuple[Unit, float, float]] = []  # (unit, t, reached)
+        self.ended_early: tuple[str, float] | None = None
         self._observers: list[Observer] = []
         self._manipulators: list[Manipulator] = []
         self.result = None
@@ -262,9 +273,16 @@ class Simulation:
                        unit.interface.path.name, function, t,
                        f": {detail}" if detail else "")
 
+    def _end(self, unit: Unit, t: float, reached: float) -> None:
+        """``unit`` asked to end the simulation in the step from ``t``, at ``reached``:
+        the step goes on for the others, and the run ends after it."""
+        self._endings.append((unit, t, reached))
+
     def run(self, recorder: Recorder | None = None) -> Recorder:
-        """Initialise and run to the stop time; returns the recorder with every row."""
+        """Initialise and run to the stop time, or to the time an FMU asks to end the
+        simulation at (``ended_early``); returns the recorder with every row."""
         recorder = recorder if recorder is not None else Recorder()
+        recorder.ended_early = None
         self.result = recorder
         if not self._initialized:
             self.initialize()
@@ -308,9 +326,10 @@ class Simulation:
         record_at[self.recorded] = True
         record_at = record_at.tolist()
         for unit in self.units.values():
-            unit.bind_calls(self._status)
+            unit.bind_calls(self._status, self._end)
         step = self.algorithm.step
         steps = np.diff(self.times).tolist()
+        endings = self._endings
         k = 0
         try:
             for k in range(self.n_steps):
@@ -318,11 +337,41 @@ class Simulation:
                     commence(k, times[k])
                 recorded = record_at[k + 1]
                 step(times[k], steps[k], times[k + 1], recorded)
+                if endings:
+                    self._stop_early(k, times[k + 1], recorded, notify)
+                    return
                 if recorded:
                     notify(k + 1, times[k + 1])
         except StatusError as failure:
             failure.step = k
             raise
+
+    def _stop_early(self, k: int, t_next: float, recorded: bool, notify) -> None:
+        """End the run after step ``k``, which an FMU asked to end the simulation in.
+
+        An FMU that reached the end of the step ends the run there, with the row of
+        ``t_next`` (recorded point or not). One that reached less (FMI 2.0's
+        fmi2LastSuccessfulTime before ``t_next``; a pythonfmu FMU whose do_step
+        returned False reports the start of the step) ends it at the step's start,
+        whose row is the last: the values after the step are not those of one time.
+        One note per FMU that asked."""
+        t = float(self.times[k])
+        slack = 1e-9 * max(1.0, abs(t_next))
+        ends = [(unit, t_from, reached, t_next if reached >= t_next - slack else t)
+                for unit, t_from, reached in self._endings]
+        end = min(e for *_, e in ends)
+        if end == t_next:
+            if not recorded:  # outputs only read at recorded points: read them now
+                for unit in self.units.values():
+                    unit.get_outputs(t, True)
+            notify(k + 1, t_next)
+        first = next(unit for unit, *_, e in ends if e == end)
+        self.ended_early = (first.name, float(end))
+        self.result.ended_early = self.ended_early
+        for unit, t_from, reached, _ in ends:
+            logger.info("component '%s' (%s) asked to end the simulation in the step from "
+                        "t = %.6g s (reached t = %.6g s); the run ends at t = %.6g s",
+                        unit.name, unit.interface.path.name, t_from, reached, end)
 
     def _step_failure(self, failure: StatusError, t: float) -> SimulationError:
         """The error of a failed FMI call in the step from ``t``, with the FMU's message."""

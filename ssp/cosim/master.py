@@ -34,7 +34,8 @@ def check_scenario(scenario: Scenario, system: System, settings: Settings) -> di
 
 
 def simulate(system: System, settings: Settings | None = None) -> Recorder:
-    """Run ``system``; return the recorder (rows up to the stop time)."""
+    """Run ``system``; return the recorder (rows up to the stop time, or up to the time
+    an FMU asked to end the simulation at: the recorder's ``ended_early``)."""
     with Simulation(system, settings) as sim:
         return sim.run()
 

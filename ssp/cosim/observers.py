@@ -95,9 +95,12 @@ class Recorder(Observer):
     """Rows of every recorded column (:attr:`Signals.names`), one per recorded
     communication point: ``Settings.record`` (fnmatch patterns) keeps the columns it
     names, and ``Settings.interval`` the rows of every m-th communication point and the
-    last one. Empty until the run starts."""
+    last one. Empty until the run starts. ``ended_early``: (component, time) when an
+    FMU asked to end the simulation before the stop time (the last row is that time),
+    else None."""
 
     def __init__(self):
+        self.ended_early: tuple[str, float] | None = None
         self.names: list[str] = []
         self.data = np.empty((0, 0))
         self.rows = 0
@@ -110,14 +113,15 @@ class Recorder(Observer):
         self._position = {name: j for j, name in enumerate(self.names)}
         self._vector = signals.vector
         self._index = signals.positions(self.names)
-        self._times = signals.times
+        self._times = np.array(signals.times, dtype=float)  # each row's own time
         self.data = np.empty((len(self._times), len(self.names)))
         self.rows = 0
         self.step_complete(0, float(signals.times[0]))
 
     def step_complete(self, step: int, time: float) -> None:
-        """Keep the recorded columns at the recorded point ``step``."""
+        """Keep the recorded columns at the recorded point ``step``, at ``time``."""
         self._vector.take(self._index, out=self.data[self.rows])
+        self._times[self.rows] = time
         self.rows += 1
 
     @property

@@ -18,15 +18,23 @@ FMI 2.0 maps one to one (setupExperiment, enterInitializationMode, ...). FMI 1.0
 parameters and inputs before fmiInitializeSlave, as it asks; reading an FMI 1.0 FMU
 before then is tried (libcosim does it) but a failure is not an error there
 (``readable_in_init`` is False until fmiInitializeSlave). FMI 3.0 runs without
-event mode; an FMU that asks to terminate in fmi3DoStep ends the run. Values of FMI 3.0
-arrays are read and set flat, row-major, as FMI 3.0 lays them out; an FMI 3.0 Binary
-value is Python ``bytes``. Each library stays loaded after the instance is freed (the
-master's rule for pythonfmu binaries).
+event mode. Values of FMI 3.0 arrays are read and set flat, row-major, as FMI 3.0 lays
+them out; an FMI 3.0 Binary value is Python ``bytes``. Each library stays loaded after
+the instance is freed (the master's rule for pythonfmu binaries).
+
+A request to end the simulation comes back from :meth:`Slave.do_step` as the time the
+FMU reached: FMI 3.0's ``terminateSimulation`` output of fmi3DoStep, or FMI 2.0's
+fmi2DoStep returning fmi2Discard with fmi2GetBooleanStatus(fmi2Terminated) true (the
+time is fmi2GetRealStatus(fmi2LastSuccessfulTime)). FMI 1.0 has no such status kind
+(its fmiStatusKind ends at fmiLastSuccessfulTime): an fmiDiscard of fmiDoStep is a
+failure.
 """
 from __future__ import annotations
 
+import re
+
 from fmpy.fmi1 import FMU1Slave
-from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi2 import FMU2Slave, fmi2LastSuccessfulTime, fmi2Terminated
 from fmpy.fmi3 import FMU3Slave
 
 from ..description.interface import FmuInterface
@@ -38,6 +46,13 @@ _ACCESS = {
     "Int16": "Int16", "UInt16": "UInt16", "Int32": "Int32", "UInt32": "UInt32",
     "Int64": "Int64", "UInt64": "UInt64", "Binary": "Binary",
 }
+DISCARD = 2  # fmi1Discard, fmi2Discard
+
+
+def status_of(error: Exception) -> int:
+    """The FMI status of a failed call (fmpy puts it in the message only)."""
+    found = re.search(r"with status (\d)", str(error))
+    return int(found.group(1)) if found else 3
 
 
 class Slave:
@@ -89,13 +104,38 @@ class Slave:
             self.raw.exitInitializationMode()
         self.initialized = True
 
-    def do_step(self, t: float, h: float) -> bool:
-        """One step; True when the FMU asks to end the simulation (FMI 3.0)."""
+    def do_step(self, t: float, h: float) -> float | None:
+        """One step from ``t``; None, or the time the FMU reached when it asks to end the
+        simulation (see the module text). Any other failure raises."""
         if self.version == "3.0":
-            _, terminate, _, _ = self.raw.doStep(t, h)
-            return bool(terminate)
-        self.raw.doStep(t, h)
-        return False
+            _, terminate, early, reached = self.raw.doStep(t, h)
+            if not terminate:
+                return None
+            return float(reached) if early else t + h
+        try:
+            self.raw.doStep(t, h)
+        except Exception as error:
+            reached = self.ending(t + h) if status_of(error) == DISCARD else None
+            if reached is None:
+                raise
+            return reached
+        return None
+
+    def ending(self, t_next: float) -> float | None:
+        """After fmi2DoStep returned fmi2Discard: the time the FMU reached if it asks to
+        end the simulation (fmi2Terminated; ``t_next`` when it cannot tell its last
+        successful time), else None (the discard is a failure)."""
+        if self.version != "2.0":
+            return None
+        try:
+            if not self.raw.getBooleanStatus(fmi2Terminated):
+                return None
+        except Exception:  # the FMU cannot say: the discard stands
+            return None
+        try:
+            return float(self.raw.getRealStatus(fmi2LastSuccessfulTime))
+        except Exception:
+            return t_next
 
     def terminate(self) -> None:
         self.raw.terminate()

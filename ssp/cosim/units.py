@@ -23,6 +23,10 @@ from ..description.interface import FmuInterface
 
 # on_status(unit, function, status, t): a status other than OK from an FMI call
 StatusHandler = Callable[["Unit", str, int, float], None]
+# on_end(unit, t, reached): the FMU asked to end the simulation in the step from t,
+# having reached the time ``reached``
+EndHandler = Callable[["Unit", float, float], None]
+DISCARD = 2  # fmi2Discard
 
 
 @runtime_checkable
@@ -40,9 +44,11 @@ class Unit(Protocol):
     out_view: np.ndarray  # its outputs in the signal vector
     out_zeros: np.ndarray  # zeros of that length (the finiteness check)
 
-    def bind_calls(self, on_status: StatusHandler) -> None:
+    def bind_calls(self, on_status: StatusHandler, on_end: EndHandler | None = None) -> None:
         """Before the first step: take the step's calls; ``on_status`` handles a status
-        other than OK of a step's call (it raises, or returns for a warning)."""
+        other than OK of a step's call (it raises, or returns for a warning);
+        ``on_end`` takes the FMU's request to end the simulation (the step's other
+        calls still run; without ``on_end`` the request is an error)."""
 
     def read_outputs(self, t: float | None = None) -> None:
         """Read every output (initialisation: ``t`` None, or the start time); a failure
@@ -109,15 +115,17 @@ class RealUnit:
         self.u = np.zeros(self.n_in)
         self.in_ptr = self.u.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
 
-    def bind_calls(self, on_status: StatusHandler) -> None:
+    def bind_calls(self, on_status: StatusHandler, on_end: EndHandler | None = None) -> None:
         """Take the step's three functions from the instantiated slave's library (at
-        the start of a run); ``on_status`` handles a status other than OK."""
+        the start of a run); ``on_status`` handles a status other than OK, ``on_end``
+        the FMU's request to end the simulation (fmi2Discard with fmi2Terminated)."""
         slave = self.slave
         self.component = slave.component
         self._set_real = slave.dll.fmi2SetReal
         self._do_step = slave.dll.fmi2DoStep
         self._get_real = slave.dll.fmi2GetReal
         self.on_status = on_status
+        self.on_end = on_end
 
     def set_inputs(self, t: float) -> None:
         """fmi2SetReal of the connected inputs from the signal vector."""
@@ -130,6 +138,11 @@ class RealUnit:
     def do_step(self, t: float, h: float) -> None:
         status = self._do_step(self.component, t, h, 1)
         if status:
+            if status == DISCARD and self.on_end is not None:
+                reached = self.adapter.ending(t + h)
+                if reached is not None:
+                    self.on_end(self, t, reached)
+                    return
             self.on_status(self, "fmi2DoStep", status, t)
 
     def get_outputs(self, t: float, recorded: bool = True) -> None:

@@ -1,8 +1,9 @@
 """Test FMU: an integrator that misbehaves from t >= ``at`` (default 1 s) as its Integer
 parameter ``mode`` says: 0 never, 1 doStep returns False (pythonfmu reports
-fmi2Discard), 2 the output becomes NaN, 3 a RuntimeWarning and then an exception, 4 a
-SIGINT to its own process (Ctrl-C) while its Python runs. A negative ``x0`` is rejected
-in exitInitializationMode."""
+fmi2Discard, then fmi2Terminated: a request to end the run at the step's start), 2 the
+output becomes NaN, 3 a RuntimeWarning and then an exception, 4 a SIGINT to its own
+process (Ctrl-C) while its Python runs. A negative ``x0`` is rejected in
+exitInitializationMode."""
 import os
 import signal
 import time
