@@ -26,7 +26,7 @@ from fmpy import read_model_description
 from ..errors import UserError, one_line
 from . import transforms
 from .model import Component, Connection, System, Unit
-from .types import ENUMERATION, FLOAT, SSC_TYPE, family
+from .types import BINARY, ENUMERATION, FLOAT, SSC_TYPE, family
 from .units import conversion, resolve, unit_from_fmpy
 from .values import start_value
 
@@ -129,6 +129,7 @@ def read_interface(component: Component) -> FmuInterface:
     if version not in VERSIONS:
         raise UserError(f"{label}: {path} is FMI {md.fmiVersion}; FMI 1.0, 2.0 or 3.0 "
                         f"is required")
+    _refuse_scheduled_execution(md, f"{label}: {path}")
     if md.coSimulation is None:
         raise UserError(f"{label}: {path} does not support FMI {version} co-simulation "
                         f"(model exchange FMUs are not supported)")
@@ -138,6 +139,19 @@ def read_interface(component: Component) -> FmuInterface:
              for u in (md.unitDefinitions or ())}
     return FmuInterface(path, md.coSimulation.modelIdentifier, md.guid, variables, md,
                         version, units)
+
+
+def _refuse_scheduled_execution(md, where: str) -> None:
+    """Refuse an FMI 3.0 FMU the master cannot drive: one for scheduled execution only,
+    or one with clocks (Clock variables need event mode, which the master never
+    enters)."""
+    if md.coSimulation is None and getattr(md, "scheduledExecution", None) is not None:
+        raise UserError(f"{where} is an FMI 3.0 scheduled-execution FMU (no "
+                        f"co-simulation); scheduled execution is not supported")
+    clocks = [v.name for v in md.modelVariables if v.type == "Clock"]
+    if clocks:
+        raise UserError(f"{where} has clocks (Clock variable '{clocks[0]}'); FMUs with "
+                        f"clocks are not supported")
 
 
 # the rules of fmpy's validate_model_description that the master enforces, by the words
@@ -175,7 +189,8 @@ def check_model_description(md, version: str, where: str) -> None:
             raise UserError(f"{where}: invalid model description: variable '{v.name}' has "
                             f"the value reference {v.valueReference!r} (an unsigned 32-bit "
                             f"integer is required)")
-        if v.start is not None and not v.shape and family(v.type) is not None:
+        if (v.start is not None and not v.shape and family(v.type) is not None
+                and family(v.type) != BINARY):
             declared = v.declaredType
             items = ({i.name: int(i.value) for i in getattr(declared, "items", ())}
                      if v.type == "Enumeration" and declared is not None else None)
