@@ -71,8 +71,9 @@ CASES = {
     "binding type": ('<ssd:ParameterBinding>',
                      '<ssd:ParameterBinding type="application/x-other">',
                      "type 'application/x-other' is not supported"),
-    "parameter unit": ('<ssv:Real value="-0.5"/>', '<ssv:Real value="-0.5" unit="m"/>',
-                       "the unit attribute of a parameter value is not supported"),
+    "SSP version": (' version="1.0" name="loop"', ' version="3.0" name="loop"',
+                    "SSP version '3.0' (the version of SystemStructureDescription) is not "
+                    "supported; this reader reads SSP 1.0 and 2.0 files"),
     "enumeration parameter": ('<ssv:Real value="-0.5"/>', '<ssv:Enumeration value="on"/>',
                               "Enumeration parameter values (item names) are not supported"),
     "mapping type": (f'{INLINE_K}</ssd:ParameterBinding>',
@@ -94,10 +95,13 @@ CASES = {
     "other OSP algorithm": ('<osp:FixedStepAlgorithm baseStepSize="0.1"/>',
                             '<osp:VariableStepAlgorithm baseStepSize="0.1"/>',
                             "only the osp:FixedStepAlgorithm is supported"),
-    "parameter set units": ('</ssv:Parameters></ssv:ParameterSet>',
-                            '</ssv:Parameters><ssv:Units><ssc:Unit name="m"><ssc:BaseUnit '
-                            'm="1"/></ssc:Unit></ssv:Units></ssv:ParameterSet>',
-                            "ssv:Units in a parameter set are not supported"),
+    "SSP 2.0 array parameter": ('version="1.0" name="gain_values"><ssv:Parameters>'
+                                '<ssv:Parameter name="k"><ssv:Real value="-0.5"/>',
+                                'version="2.0" name="gain_values"><ssv:Parameters>'
+                                '<ssv:Parameter name="k"><ssv:Real value="-0.5"/>'
+                                '<ssc:Dimension size="2"/>',
+                                "parameter 'k': array parameters (ssc:Dimension, SSP 2.0) "
+                                "are not supported"),
 }
 
 

@@ -107,8 +107,9 @@ INT_MAP = ('<ssc:IntegerMappingTransformation><ssc:MapEntry source="7" target="3
     (SSM.replace('target="k"', ""), "{ssm}: not valid against the SSP schema"),
     ('<ParameterMapping version="1.0"/>', "{ssm}: not an SSP parameter mapping (root "
      "element 'ParameterMapping', expected ssm:ParameterMapping)"),  # no namespace
-    (SSM.replace('source="count"', 'source="gain_value"'),
-     "{ssm}: parameter 'gain_value' is mapped twice"),
+    (SSM.replace('target="n"', 'target="k"'),
+     "{ssm}: 'k' is the target of two mapping entries (sources 'gain_value' and 'count'); "
+     "a name takes one parameter"),
     (SSM.replace('factor="2"', 'factor="x"'), "{ssm}: not valid against the SSP schema"),
 ])
 def test_an_ssm_file_error_names_the_file(tmp_path, test_fmus, ssm, message):
@@ -133,7 +134,8 @@ def test_a_mapping_reference_error_names_the_binding(tmp_path, test_fmus, edit, 
 
 
 @pytest.mark.parametrize("edit, message", [
-    (('source="count"', 'source="gain_value"'), "parameter 'gain_value' is mapped twice"),
+    (('target="n"', 'target="k"'), "'k' is the target of two mapping entries (sources "
+     "'gain_value' and 'count'); a name takes one parameter"),
     ((INT_MAP, '<ssc:LinearTransformation factor="2"/>'),
      "mapping of 'count' to 'n': LinearTransformation needs a Real value, not Integer"),
     ((INT_MAP, '<ssc:BooleanMappingTransformation><ssc:MapEntry source="true" '
@@ -169,7 +171,10 @@ def test_an_inline_mapping_error_names_the_binding(tmp_path, test_fmus, edit, me
 @pytest.mark.parametrize("binding", [INLINE, FROM_FILE], ids=["inline", "ssm-file"])
 def test_a_mapped_parameter_set_keeps_its_order_kinds_name_and_origin(tmp_path, test_fmus,
                                                                       binding):
-    """An unmapped parameter first, then the mapped ones; the linear map with an offset."""
+    """The mapped parameters in the set's order, the linear map with an offset; a
+    parameter no entry maps (k0) is not applied (SSP, ParameterMapping: "All parameters
+    of the parameter source which are not referenced in a mapping entry will not be
+    applied")."""
     binding = binding.replace(
         '<ssv:Parameters>', '<ssv:Parameters><ssv:Parameter name="k0"><ssv:Real value="1.5"/>'
         '</ssv:Parameter>').replace('factor="2" offset="0"', 'factor="2" offset="0.75"')
@@ -177,8 +182,7 @@ def test_a_mapped_parameter_set_keeps_its_order_kinds_name_and_origin(tmp_path, 
     (tmp_path / "gain.ssm").write_text(SSM.replace('offset="0"', 'offset="0.75"'))
     pset = load_system(ssd).component("gain").bindings[0]
     assert [(p.name, p.kind, p.value) for p in pset.parameters] == [
-        ("k0", "Real", 1.5), ("k", "Real", 0.25), ("on", "Boolean", True),
-        ("n", "Integer", 3)]
+        ("k", "Real", 0.25), ("on", "Boolean", True), ("n", "Integer", 3)]
     assert (pset.name, pset.origin, pset.source) == (
         "gain_values", f"{ssd} (inline parameter set 'gain_values')", None)
 

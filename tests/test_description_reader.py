@@ -219,8 +219,9 @@ SSV = ('<?xml version="1.0" encoding="UTF-8"?>\n<ssv:ParameterSet version="1.0" 
     (SSV.replace(' name="k"', ""), "{ssv}: not valid against the SSP schema"),
     ('<ParameterSet version="1.0" name="p"/>', "{ssv}: not an SSP parameter set (root "
      "element 'ParameterSet', expected ssv:ParameterSet)"),  # no namespace
-    (SSV.replace('value="2.5"', 'value="2.5" unit="m"'),
-     "{ssv}: parameter 'k': the unit attribute of a parameter value is not supported"),
+    (SSV.replace('ParameterSet version="1.0"', 'ParameterSet version="3.0"'),
+     "{ssv}: SSP version '3.0' (the version of ParameterSet) is not supported; this reader "
+     "reads SSP 1.0 and 2.0 files"),
 ])
 def test_an_ssv_file_error_names_the_file(tmp_path, text, message):
     path = tmp_path / "p.ssv"

@@ -336,13 +336,7 @@ SET_REFUSALS = {
                     "supported; give the item's value as an ssv:Integer"),
     "binary": ('<ssv:Real value="2.5"/>', '<ssv:Binary value="00"/>',
                "parameter 'k': type Binary is not supported (Real, Integer, Boolean, String, "
-               "Enumeration)"),
-    "unit": ('<ssv:Real value="2.5"/>', '<ssv:Real value="2.5" unit="m"/>',
-             "parameter 'k': the unit attribute of a parameter value is not supported (give "
-             "the value in the variable's own unit)"),
-    "units": ('</ssv:Parameters>', '</ssv:Parameters><ssv:Units><ssc:Unit name="m">'
-              '<ssc:BaseUnit m="1"/></ssc:Unit></ssv:Units>',
-              "ssv:Units in a parameter set are not supported"),
+               "Enumeration; of SSP 2.0 also Float64, Float32, Int8 .. UInt64)"),
     "OSP annotation": ('</ssv:Parameters>',
                        '</ssv:Parameters>' + OSP_ANNOTATIONS.format(p="ssv"),
                        f"the OSP annotation on ParameterSet 'p' {OSP_NOTE}"),

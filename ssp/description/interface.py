@@ -25,6 +25,7 @@ from fmpy import read_model_description
 
 from ..errors import UserError, one_line
 from . import transforms
+from .archives import shown
 from .model import Component, Connection, System, Unit
 from .types import ENUMERATION, FLOAT, SSC_TYPE, family
 from .units import conversion, resolve, unit_from_fmpy
@@ -99,8 +100,8 @@ class MissingFmuError(UserError):
     """
 
     def __init__(self, component: str, path: Path, source: str):
-        super().__init__(f"component '{component}': FMU not found: {path} (source "
-                         f"'{source}')")
+        super().__init__(f"component '{component}': FMU not found: {shown(path)} "
+                         f"(source '{source}')")
         self.component, self.path, self.source = component, Path(path), source
 
     def __reduce__(self):
@@ -111,6 +112,7 @@ def read_interface(component: Component) -> FmuInterface:
     """Read the model description of a component's FMU; errors name the component."""
     path = Path(component.source)
     label = f"component '{component.name}'"
+    named = shown(path)  # archive.ssp!resources/x.fmu for an FMU of an .ssp
     try:
         found = path.is_file()
     except (OSError, ValueError):  # a name the system refuses (too long, a NUL byte)
@@ -120,21 +122,21 @@ def read_interface(component: Component) -> FmuInterface:
     try:
         md = read_model_description(str(path), validate=False)
     except zipfile.BadZipFile:
-        raise UserError(f"{label}: {path} is not an FMU (not a zip archive)") from None
+        raise UserError(f"{label}: {named} is not an FMU (not a zip archive)") from None
     except Exception as error:  # fmpy reports a bad description in several ways
         message = one_line(error) or type(error).__name__
-        raise UserError(f"{label}: {path}: unreadable model description: {message}") from None
+        raise UserError(f"{label}: {named}: unreadable model description: {message}") from None
     version = str(md.fmiVersion)
     version = next((v for v in VERSIONS if version.startswith(v[0] + ".")), version)
     if version not in VERSIONS:
-        raise UserError(f"{label}: {path} is FMI {md.fmiVersion}; FMI 1.0, 2.0 or 3.0 "
+        raise UserError(f"{label}: {named} is FMI {md.fmiVersion}; FMI 1.0, 2.0 or 3.0 "
                         f"is required")
     if md.coSimulation is None:
-        raise UserError(f"{label}: {path} does not support FMI {version} co-simulation "
+        raise UserError(f"{label}: {named} does not support FMI {version} co-simulation "
                         f"(model exchange FMUs are not supported)")
-    check_model_description(md, version, f"{label}: {path}")
+    check_model_description(md, version, f"{label}: {named}")
     variables = {v.name: _variable(v, version) for v in md.modelVariables}
-    units = {u.name: unit_from_fmpy(u, f"{label}: {path}")
+    units = {u.name: unit_from_fmpy(u, f"{label}: {named}")
              for u in (md.unitDefinitions or ())}
     return FmuInterface(path, md.coSimulation.modelIdentifier, md.guid, variables, md,
                         version, units)

@@ -12,11 +12,14 @@ from pathlib import Path
 
 @dataclass(frozen=True)
 class Parameter:
-    """One value of a parameter set: ``kind`` is "Real", "Integer" or "Boolean"."""
+    """One value of a parameter set: ``kind`` is "Real", "Integer", "Boolean" or
+    "String"; ``unit`` the unit a Real value is given in (ssv:Real unit), converted
+    into the unit of the variable it sets (None: set as given)."""
 
     name: str
     kind: str
-    value: float | int | bool
+    value: float | int | bool | str
+    unit: "Unit | None" = None
 
 
 @dataclass(frozen=True)

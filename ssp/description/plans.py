@@ -11,8 +11,9 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from ..errors import UserError
-from .interface import FmuInterface, Variable, lookup
+from .interface import FmuInterface, Variable, _unit_of, lookup
 from .model import System
+from .units import value_in_unit
 from .values import coerce
 
 SETTABLE = {"parameter", "input"}
@@ -74,7 +75,11 @@ def resolve_parameters(system: System, interfaces: dict[str, FmuInterface],
                 claimed[key] = True
                 where = f"{pset.origin}: parameter '{p.name}' (component '{comp.name}')"
                 settable(var, where)
-                plan[comp.name].append((var, coerce(p.value, var, where, p.kind)))
+                value = p.value
+                if p.unit is not None and not var.shape:  # given in a unit: the variable's
+                    value = value_in_unit(value, p.unit, _unit_of(
+                        system, interfaces, comp.name, p.name, var, where), where)
+                plan[comp.name].append((var, coerce(value, var, where, p.kind)))
     for (origin, name), found in claimed.items():
         if not found:
             users = [c.name for c in system.components

@@ -1,4 +1,4 @@
-"""Read SSP 1.0 files (.ssd, .ssv, .ssp) into the plain data model of
+"""Read SSP 1.0 and 2.0 files (.ssd, .ssv, .ssm, .ssp) into the plain data model of
 :mod:`ssp.description.model`.
 
 This is the project's one SSD reader. Every file is parsed once, with lxml:
@@ -8,13 +8,18 @@ This is the project's one SSD reader. Every file is parsed once, with lxml:
 2. it is parsed by a hardened lxml parser (no entity substitution, no DTD loading, no
    network); a DOCTYPE the byte check cannot see (UTF-16) is refused from the parsed
    document, and so is nesting deeper than MAX_XML_DEPTH;
-3. that tree is validated against the SSP 1.0 schemas that fmpy ships
-   (``fmpy/ssp/schema``, each read once per process); an inline ``ssv:ParameterSet``
-   is validated against the SSV schema on its own, because the SSD schema checks it
-   laxly;
+3. that tree is validated against the schemas of its ``version``: ``1.x`` against
+   the SSP 1.0 schemas that fmpy ships (``fmpy/ssp/schema``), ``2.0`` against the SSP
+   2.0 schemas shipped beside this module (``schema/2.0``), each read once per
+   process; any other version is refused by name. An inline ``ssv:ParameterSet`` or
+   ``ssm:ParameterMapping`` is validated on its own, against the schemas of its own
+   version, because the SSD schema checks it laxly. SSP 2.0 keeps the SSP 1.0
+   namespaces; what it adds that the master does not implement is refused by name
+   (:func:`_refuse_ssp2_parts`);
 4. the data model is read from that same tree.
 
-Every problem is a :class:`ssp.errors.UserError` whose one-line message names the file.
+Every problem is a :class:`ssp.errors.UserError` whose one-line message names the file;
+a file inside an .ssp archive as ``archive.ssp!entry`` (:mod:`ssp.description.archives`).
 
 Component sources are resolved first relative to the folder of the .ssd (inside an .ssp
 archive that is where ``resources/`` lives) and then, by file name, in the fallback
@@ -32,6 +37,7 @@ import shutil
 import tempfile
 import threading
 import zipfile
+from dataclasses import replace
 from pathlib import Path, PurePosixPath
 from urllib.parse import unquote, urlparse
 
@@ -40,9 +46,11 @@ from lxml import etree
 
 from ..errors import UserError, one_line
 from ..inputs import check_regular, check_uri, read_bytes
+from .archives import in_message, register, shown
 from .model import (Component, Connection, Connector, DefaultExperiment,
                     LinearTransformation, MappingTransformation, Parameter, ParameterSet,
                     System, Unit)
+from .types import RANGES
 from .units import BASE_NAMES, checked_unit
 from .values import convert, number
 
@@ -54,6 +62,7 @@ NS = {
     "ssm": "http://ssp-standard.org/SSP1/SystemStructureParameterMapping",
 }
 OSP_ANNOTATION = "com.opensimulationplatform"
+OMS_ANNOTATION = "org.openmodelica"  # OMSimulator's annotations
 SSD_SCHEMA = "SystemStructureDescription.xsd"
 SSV_SCHEMA = "SystemStructureParameterValues.xsd"
 SSM_SCHEMA = "SystemStructureParameterMapping.xsd"
@@ -168,34 +177,57 @@ def _short(error: BaseException) -> str:
 
 
 SCHEMAS = Path(fmpy.__file__).resolve().parent / "ssp" / "schema"  # fmpy's SSP 1.0 schemas
+SCHEMAS_2 = Path(__file__).resolve().parent / "schema" / "2.0"  # the SSP 2.0 schemas
+SCHEMA_FOLDERS = {"1.0": SCHEMAS, "2.0": SCHEMAS_2}
+_VERSION_1 = re.compile(r"1[.][0-9]+(-.*)?")  # the versions the SSP 1.0 schemas accept
 _SCHEMA_LOCK = threading.Lock()  # an lxml schema validates one tree at a time
 
 
+def ssp_version(element: Element, origin: str) -> str:
+    """The SSP version whose schemas ``element`` (an ssd:SystemStructureDescription,
+    ssv:ParameterSet or ssm:ParameterMapping) is read with: "1.0" for ``1.x`` (and for
+    no version at all, which the 1.0 schema then names), "2.0" for ``2.0``; any other
+    version is refused by name."""
+    text = element.get("version")
+    if text is None or _VERSION_1.fullmatch(text):
+        return "1.0"
+    if text == "2.0":
+        return "2.0"
+    tag = element.tag.rpartition("}")[2]
+    raise UserError(f"{origin}: SSP version {text!r} (the version of {tag}) is not "
+                    f"supported; this reader reads SSP 1.0 and 2.0 files")
+
+
 @functools.lru_cache(maxsize=None)
-def _schema(name: str) -> etree.XMLSchema:
-    """One of the SSP 1.0 schemas, read once per process."""
-    return etree.XMLSchema(etree.parse(str(SCHEMAS / name)))
+def _schema(version: str, name: str) -> etree.XMLSchema:
+    """One of the SSP schemas of ``version``, read once per process."""
+    return etree.XMLSchema(etree.parse(str(SCHEMA_FOLDERS[version] / name)))
 
 
-def _validate(element: Element, schema: str, origin: str) -> None:
+def _validate(element: Element, schema: str, origin: str) -> str:
     """Validate ``element`` (the root of a parsed file, or an element inside one, with
-    the lines of that file) against one of the SSP schemas; the first problem becomes
-    the message, with a count of the others."""
+    the lines of that file) against the SSP schema ``schema`` of its version; the first
+    problem becomes the message, with a count of the others. Returns the version."""
+    version = ssp_version(element, origin)
     with _SCHEMA_LOCK:
-        checker = _schema(schema)
+        checker = _schema(version, schema)
         if checker.validate(element):
-            return
+            return version
         lines = [f"{entry.level_name} (line {entry.line}, column {entry.column}): "
                  f"{entry.message}" for entry in checker.error_log]
     first = lines[0]
     for prefix in ("ssd", "ssv", "ssc", "ssm"):
         first = first.replace("{%s}" % NS[prefix], f"{prefix}:")
     more = f" (and {len(lines) - 1} more)" if len(lines) > 1 else ""
-    raise UserError(f"{origin}: not valid against the SSP schema {schema}: {first}{more}")
+    which = "SSP schema" if version == "1.0" else f"SSP {version} schema"
+    raise UserError(f"{origin}: not valid against the {which} {schema}: {first}{more}")
 
 
 def _read_bytes(path: Path, what: str) -> bytes:
-    return read_bytes(path, what, MAX_FILE_BYTES)
+    try:
+        return read_bytes(path, what, MAX_FILE_BYTES)
+    except UserError as error:  # a file of an archive named as its entry
+        raise UserError(in_message(str(error), path)) from None
 
 
 # -- parameter sets -----------------------------------------------------------------
@@ -206,12 +238,22 @@ def _xs_boolean(text: str) -> bool:
     return text.strip() in ("true", "1")
 
 
+# the typed value elements of an .ssv (SSP 2.0 adds Float64, Float32 and Int8 .. UInt64),
+# each read as the SSP 1.0 type of its family (which the variable's type is checked
+# against); its own type's range applies to the value
+SSV_KINDS = {"Real": "Real", "Float64": "Real", "Float32": "Real", "Integer": "Integer",
+             **{t: "Integer" for t in RANGES if t not in ("Integer", "Enumeration")},
+             "Boolean": "Boolean", "String": "String"}
+
+
 def _number(kind: str, text: str | None, name: str, origin: str):
     """The value of an ssv value element of type ``kind``, read by the one parser
-    (:mod:`ssp.description.values`): a Real must be finite."""
-    if kind not in ("Real", "Integer", "Boolean", "String"):
+    (:mod:`ssp.description.values`): a Real must be finite, an Int8 .. UInt64 within
+    its range."""
+    if kind not in SSV_KINDS:
         raise UserError(f"{origin}: parameter '{name}': type {kind} is not supported "
-                        f"(Real, Integer, Boolean, String, Enumeration)")
+                        f"(Real, Integer, Boolean, String, Enumeration; of SSP 2.0 also "
+                        f"Float64, Float32, Int8 .. UInt64)")
     if text is None:
         raise UserError(f"{origin}: parameter '{name}': {text!r} is not a valid "
                         f"{kind} value")
@@ -219,41 +261,60 @@ def _number(kind: str, text: str | None, name: str, origin: str):
 
 
 def _parameter_set(element: Element, origin: str, source: str | None) -> ParameterSet:
-    params = []
+    units = _read_units(element.findall("ssv:Units/ssc:Unit", NS), origin)
+    params, undefined = [], {}
     for p in element.findall("ssv:Parameters/ssv:Parameter", NS):
         name = p.get("name")
+        where = f"{origin}: parameter '{name}'"
         value_element = next(iter(p), None)
         if value_element is None:
             raise UserError(f"{origin}: parameter '{name}' has no value")
         kind = value_element.tag.rpartition("}")[2]
-        if value_element.get("unit"):
-            raise UserError(f"{origin}: parameter '{name}': the unit attribute of a "
-                            f"parameter value is not supported (give the value in the "
-                            f"variable's own unit)")
+        if p.find("ssc:Dimension", NS) is not None:
+            raise UserError(f"{where}: array parameters (ssc:Dimension, SSP 2.0) are not "
+                            f"supported")
+        if value_element.find("ssv:Value", NS) is not None:
+            raise UserError(f"{where}: array values (ssv:{kind}/ssv:Value, SSP 2.0) are "
+                            f"not supported")
         if kind == "Enumeration":
             # an ssv:Enumeration value is the item name; set by name is not known to
             # FMI: refuse rather than guess the item's value
             raise UserError(f"{origin}: parameter '{name}': Enumeration parameter values "
                             f"(item names) are not supported; give the item's value as "
                             f"an ssv:Integer")
-        params.append(Parameter(name, kind, _number(kind, value_element.get("value"),
-                                                    name, origin)))
+        value = _number(kind, value_element.get("value"), name, origin)
+        _annotations(p, origin)
+        # the unit of a Real, Float64 or Float32 value: the value is converted into
+        # its variable's unit when it is set
+        unit_name = value_element.get("unit")
+        unit = units.get(unit_name) if unit_name else None
+        if unit_name and unit is None:
+            undefined.setdefault(unit_name, []).append(name)
+        params.append(Parameter(name, SSV_KINDS[kind], value, unit))
+    if undefined:
+        # the standard says a value's unit must be defined in the set's ssv:Units; one
+        # that is not converts nothing
+        count = sum(len(names) for names in undefined.values())
+        _note(f"{origin}: unit{'' if len(undefined) == 1 else 's'} {_listed(list(undefined))} "
+              f"of {count} parameter value{'' if count == 1 else 's'} (parameter "
+              f"{_listed(sum(undefined.values(), []), 1)}) "
+              f"{'is' if len(undefined) == 1 else 'are'} not defined in the parameter "
+              f"set's ssv:Units; those values are set as given, without unit conversion")
     _annotations(element, origin)
-    if element.find("ssv:Units", NS) is not None:
-        raise UserError(f"{origin}: ssv:Units in a parameter set are not supported")
     return ParameterSet(element.get("name", ""), tuple(params), origin, source)
 
 
 def read_ssv(path: Path | str) -> ParameterSet:
     """Read and validate one .ssv file."""
     path = Path(path)
+    origin = shown(path)
     data = _read_bytes(path, "parameter set")
-    root = parse_xml(data, str(path))
+    root = parse_xml(data, origin)
     if root.tag != _q("ssv", "ParameterSet"):
-        raise UserError(f"{path}: not an SSP parameter set (root element "
+        raise UserError(f"{origin}: not an SSP parameter set (root element "
                         f"{root.tag.rpartition('}')[2]!r}, expected ssv:ParameterSet)")
-    _validate(root, SSV_SCHEMA, str(path))
-    return _parameter_set(root, str(path), str(path))
+    _validate(root, SSV_SCHEMA, origin)
+    return _parameter_set(root, origin, str(path))
 
 
 def _bindings(parent: Element, base: Path, origin: str) -> list[ParameterSet]:
@@ -314,8 +375,12 @@ def _transformation(parent: Element, origin: str):
 
 
 def _parameter_mapping(element: Element, base: Path, where: str):
-    """{source name: (target name, transformation)} of an ssd:ParameterMapping (inline
-    or an .ssm file)."""
+    """{source name: [(target name, transformation, label, suppressUnitConversion)]}
+    of an ssd:ParameterMapping (inline or an .ssm file), the targets of each source in
+    file order: SSP lets one parameter be mapped onto several names, never several
+    parameters onto one name. An entry with an empty source (which the schema allows)
+    names no parameter of the set: it maps nothing, and its target keeps the value it
+    has (noted)."""
     kind = element.get("type", MAPPING_TYPE)
     if kind != MAPPING_TYPE:
         raise UserError(f"{where}: ParameterMapping type {kind!r} is not supported")
@@ -325,13 +390,13 @@ def _parameter_mapping(element: Element, base: Path, where: str):
             raise UserError(f"{where}: ParameterMapping sourceBase='component' is not "
                             f"supported")
         path = _local_path(source, base, where)
+        label = shown(path)
         data = _read_bytes(path, "parameter mapping")
-        root = parse_xml(data, str(path))
+        root = parse_xml(data, label)
         if root.tag != _q("ssm", "ParameterMapping"):
-            raise UserError(f"{path}: not an SSP parameter mapping (root element "
+            raise UserError(f"{label}: not an SSP parameter mapping (root element "
                             f"{root.tag.rpartition('}')[2]!r}, expected ssm:ParameterMapping)")
-        _validate(root, SSM_SCHEMA, str(path))
-        label = str(path)
+        _validate(root, SSM_SCHEMA, label)
     else:
         root = element.find("ssm:ParameterMapping", NS)
         if root is None:
@@ -340,51 +405,91 @@ def _parameter_mapping(element: Element, base: Path, where: str):
         label = f"{where} (inline parameter mapping)"
         _validate(root, SSM_SCHEMA, label)
     _annotations(root, label)
-    entries = {}
+    entries: dict[str, list] = {}
+    targets: dict[str, str] = {}  # target: the source mapped onto it
+    empty = []
     for entry in root.findall("ssm:MappingEntry", NS):
-        name = entry.get("source")
-        if name in entries:
-            raise UserError(f"{label}: parameter '{name}' is mapped twice")
-        # suppressUnitConversion is read as given: parameter values are never
-        # unit-converted (units of parameters are refused)
+        name, target = entry.get("source"), entry.get("target")
         _annotations(entry, label)
-        entries[name] = (entry.get("target"), _transformation(entry, label), label)
+        if name == "":
+            empty.append(target)
+            continue
+        if target in targets:
+            raise UserError(f"{label}: '{target}' is the target of two mapping entries "
+                            f"(sources '{targets[target]}' and '{name}'); a name takes one "
+                            f"parameter")
+        targets[target] = name
+        entries.setdefault(name, []).append(
+            (target, _transformation(entry, label), label,
+             _xs_boolean(entry.get("suppressUnitConversion", "false"))))
+    if len(empty) == 1:
+        _note(f"{label}: 1 mapping entry with an empty source maps no parameter (target "
+              f"'{empty[0]}' keeps its value)")
+    elif empty:
+        _note(f"{label}: {len(empty)} mapping entries with an empty source map no "
+              f"parameter (targets {_listed(empty)} keep their values)")
     return entries
 
 
+def _listed(names: list[str], most: int = 3) -> str:
+    shown_names = ", ".join(f"'{n}'" for n in names[:most])
+    return shown_names + (f" and {len(names) - most} more" if len(names) > most else "")
+
+
 def _mapped(pset: ParameterSet, entries: dict) -> ParameterSet:
-    """``pset`` with the names and values its mapping gives (unmapped names as they are)."""
+    """``pset`` with the names and values its mapping gives: each mapped parameter
+    under every name it is mapped onto, in the set's order. A parameter no entry maps
+    is not applied (SSP, ParameterMapping), with a note."""
     present = {p.name for p in pset.parameters}
-    for name, (_, _, label) in entries.items():
+    for name, targets in entries.items():
         if name not in present:
-            raise UserError(f"{label}: mapping entry source '{name}' is not a parameter "
-                            f"of {pset.origin}")
-    params = []
+            raise UserError(f"{targets[0][2]}: mapping entry source '{name}' is not a "
+                            f"parameter of {pset.origin}")
+    params, unmapped = [], []
     for p in pset.parameters:
         if p.name not in entries:
-            params.append(p)
+            unmapped.append(p.name)
             continue
-        target, transformation, label = entries[p.name]
-        value, kind = p.value, p.kind
-        where = f"{label}: mapping of '{p.name}' to '{target}'"
-        if isinstance(transformation, LinearTransformation):
-            if kind != "Real":
-                raise UserError(f"{where}: LinearTransformation needs a Real value, "
-                                f"not {kind}")
-            value = transformation.factor * value + transformation.offset
-        elif isinstance(transformation, MappingTransformation):
-            if transformation.kind == "Enumeration":
-                raise UserError(f"{where}: EnumerationMappingTransformation of parameter "
-                                f"values is not supported (Enumeration values are refused)")
-            if transformation.kind != kind:
-                raise UserError(f"{where}: {transformation.kind}MappingTransformation "
-                                f"needs a {transformation.kind} value, not {kind}")
-            table = transformation.table()
-            if value not in table:
-                raise UserError(f"{where}: no mapping entry for the value {value!r}")
-            value = table[value]
-        params.append(Parameter(target, kind, value))
+        for target, transformation, label, suppress in entries[p.name]:
+            params.append(_mapped_one(p, target, transformation, suppress,
+                                      f"{label}: mapping of '{p.name}' to '{target}'"))
+    if unmapped:
+        _note(f"{pset.origin}: {len(unmapped)} parameter{'' if len(unmapped) == 1 else 's'} "
+              f"no mapping entry maps {'is' if len(unmapped) == 1 else 'are'} not applied "
+              f"({_listed(unmapped)})")
     return ParameterSet(pset.name, tuple(params), pset.origin, pset.source)
+
+
+def _mapped_one(p: Parameter, target: str, transformation, suppress: bool,
+                where: str) -> Parameter:
+    """The parameter ``p`` mapped onto ``target``: its value transformed; its unit kept
+    (to convert it into the target's unit when it is set), or dropped when the entry
+    suppresses unit conversion."""
+    value, kind = p.value, p.kind
+    unit = None if suppress else p.unit
+    if isinstance(transformation, LinearTransformation):
+        if kind != "Real":
+            raise UserError(f"{where}: LinearTransformation needs a Real value, "
+                            f"not {kind}")
+        if unit is not None:
+            # SSP: the transformation applies after the conversion into the target's
+            # unit, which the variable's FMU gives only when the value is set
+            raise UserError(f"{where}: a LinearTransformation of a value with a unit "
+                            f"('{unit.name}') is not supported; give "
+                            f"suppressUnitConversion=\"true\" or the value without unit")
+        value = transformation.factor * value + transformation.offset
+    elif isinstance(transformation, MappingTransformation):
+        if transformation.kind == "Enumeration":
+            raise UserError(f"{where}: EnumerationMappingTransformation of parameter "
+                            f"values is not supported (Enumeration values are refused)")
+        if transformation.kind != kind:
+            raise UserError(f"{where}: {transformation.kind}MappingTransformation "
+                            f"needs a {transformation.kind} value, not {kind}")
+        table = transformation.table()
+        if value not in table:
+            raise UserError(f"{where}: no mapping entry for the value {value!r}")
+        value = table[value]
+    return Parameter(target, kind, value, unit)
 
 
 # -- sources ------------------------------------------------------------------------
@@ -435,8 +540,10 @@ def _note(text: str) -> None:
 
 def _annotations(parent: Element, origin: str, known: str | None = None) -> list:
     """The ssc:Annotation elements under ``parent`` of the type ``known``; every other
-    annotation is skipped with a note (SSP 1.0 lets a tool ignore annotations it does
-    not know)."""
+    annotation is skipped with a note (SSP lets a tool ignore annotations it does not
+    know), except OSP's, refused (libcosim would act on them), and OMSimulator's on the
+    SystemStructureDescription, its System and DefaultExperiment, which
+    :func:`_experiment` reads."""
     kept = []
     for group in (parent.find("ssd:Annotations", NS), parent.find("ssc:Annotations", NS),
                   parent.find("ssv:Annotations", NS), parent.find("ssm:Annotations", NS)):
@@ -451,6 +558,8 @@ def _annotations(parent: Element, origin: str, known: str | None = None) -> list
                                 f"{parent.tag.rpartition('}')[2]} '{parent.get('name', '')}' "
                                 f"is not supported (only osp:FixedStepAlgorithm on "
                                 f"DefaultExperiment)")
+            elif kind == OMS_ANNOTATION and _experiment_place(parent):
+                continue  # read by _experiment
             else:
                 _note(f"{origin}: annotation of type '{kind}' on "
                       f"{parent.tag.rpartition('}')[2]} '{parent.get('name', '')}' is not "
@@ -458,12 +567,94 @@ def _annotations(parent: Element, origin: str, known: str | None = None) -> list
     return kept
 
 
+def _experiment_place(element: Element) -> bool:
+    """True for the SystemStructureDescription, its System and its DefaultExperiment:
+    the elements whose OMSimulator annotations :func:`_experiment` reads."""
+    above = element.getparent()
+    if element.tag == _q("ssd", "SystemStructureDescription"):
+        return above is None
+    return (element.tag in (_q("ssd", "System"), _q("ssd", "DefaultExperiment"))
+            and above is not None and above.getparent() is None
+            and above.tag == _q("ssd", "SystemStructureDescription"))
+
+
+def _local(element: Element) -> str:
+    return element.tag.rpartition("}")[2]
+
+
+def _oms_step(root: Element, origin: str) -> tuple[float, str] | None:
+    """The step size OMSimulator's annotations (type ``org.openmodelica``) give its
+    fixed-step master (``oms:FixedStepMaster stepSize``) and where, or None. What they
+    set that the master does not act on is refused by name (another master or solver);
+    the result-file settings and the tolerances (of model-exchange solvers, which the
+    master does not run) are skipped with a note."""
+    places = [root, root.find("ssd:System", NS), root.find("ssd:DefaultExperiment", NS)]
+    found = None
+    for parent in places:
+        if parent is None:
+            continue
+        label = f"{_local(parent)} '{parent.get('name', '')}'"
+        where = f"{origin}: OMSimulator annotation on {label}"
+        for group in (parent.find("ssd:Annotations", NS), parent.find("ssc:Annotations", NS)):
+            for annotation in group if group is not None else ():
+                if annotation.get("type") != OMS_ANNOTATION:
+                    continue
+                for top in annotation:
+                    if _local(top) != "Annotations":
+                        raise UserError(f"{where}: oms:{_local(top)} is not supported "
+                                        f"(only oms:Annotations/oms:SimulationInformation)")
+                    for info in top:
+                        if _local(info) != "SimulationInformation":
+                            raise UserError(f"{where}: oms:{_local(info)} is not supported "
+                                            f"(only oms:SimulationInformation)")
+                        if info.attrib:
+                            _note(f"{where}: oms:SimulationInformation "
+                                  f"{', '.join(sorted(info.attrib))} (result-file settings) "
+                                  f"skipped: the master records every step")
+                        for master in info:
+                            step = _oms_master(master, where)
+                            if step is not None:
+                                found = (step, label)
+    return found
+
+
+def _oms_master(master: Element, where: str) -> float | None:
+    """The stepSize of an oms:FixedStepMaster; any other master or solver refused."""
+    if _local(master) != "FixedStepMaster":
+        raise UserError(f"{where}: oms:{_local(master)} is not supported (only "
+                        f"oms:FixedStepMaster, whose stepSize the master uses)")
+    others = sorted(set(master.attrib) - {"description", "stepSize"})
+    if others:
+        _note(f"{where}: oms:FixedStepMaster {', '.join(others)} skipped (tolerances of "
+              f"model-exchange solvers, which the master does not run)")
+    if master.get("stepSize") is None:
+        return None
+    return number(master.get("stepSize"), f"{where}: oms:FixedStepMaster stepSize")
+
+
 def _experiment(root: Element, origin: str) -> DefaultExperiment:
+    """ssd:DefaultExperiment: its start and stop time, and the step size of
+    osp:FixedStepAlgorithm (OSP's annotation) or, where that gives none, of
+    OMSimulator's oms:FixedStepMaster (with a note)."""
     element = root.find("ssd:DefaultExperiment", NS)
-    if element is None:
-        return DefaultExperiment()
-    start = number(element.get("startTime", "0"), f"{origin}: DefaultExperiment startTime")
-    stop = element.get("stopTime")
+    oms = _oms_step(root, origin)
+    start, stop, step = 0.0, None, None
+    if element is not None:
+        start = number(element.get("startTime", "0"),
+                       f"{origin}: DefaultExperiment startTime")
+        stop = element.get("stopTime")
+        step = _osp_step(element, origin)
+        if stop is not None:
+            stop = number(stop, f"{origin}: DefaultExperiment stopTime")
+    if step is None and oms is not None:
+        step, label = oms
+        _note(f"{origin}: step size {step!r} s from OMSimulator's oms:FixedStepMaster "
+              f"(org.openmodelica annotation on {label}): ssd:DefaultExperiment gives none")
+    return DefaultExperiment(start, stop, step)
+
+
+def _osp_step(element: Element, origin: str) -> float | None:
+    """The baseStepSize of osp:FixedStepAlgorithm on DefaultExperiment, or None."""
     step = None
     for annotation in _annotations(element, origin, OSP_ANNOTATION):
         for child in annotation:
@@ -478,25 +669,24 @@ def _experiment(root: Element, origin: str) -> DefaultExperiment:
             if name != "baseStepSize":
                 raise UserError(f"{origin}: osp:FixedStepAlgorithm attribute {name!r} is "
                                 f"not supported (only baseStepSize)")
-        if fixed is not None and fixed.get("baseStepSize") is not None:
+        if fixed.get("baseStepSize") is not None:
             step = number(fixed.get("baseStepSize"),
                           f"{origin}: FixedStepAlgorithm baseStepSize")
-    if stop is not None:
-        stop = number(stop, f"{origin}: DefaultExperiment stopTime")
-    return DefaultExperiment(start, stop, step)
+    return step
 
 
 def read_ssd(path: Path | str, fallbacks: tuple[Path, ...] = ()) -> System:
     """Read and validate one .ssd file (and the .ssv files it binds)."""
     path = Path(path)
-    origin = str(path)
+    origin = shown(path)
     data = _read_bytes(path, "system description")
     root = parse_xml(data, origin)
     if root.tag != _q("ssd", "SystemStructureDescription"):
         raise UserError(f"{origin}: not an SSP system description (root element "
                         f"{root.tag.rpartition('}')[2]!r}, expected "
                         f"ssd:SystemStructureDescription)")
-    _validate(root, SSD_SCHEMA, origin)
+    if _validate(root, SSD_SCHEMA, origin) == "2.0":
+        _refuse_ssp2_parts(root, origin)
     base = path.resolve().parent
     system = root.find("ssd:System", NS)
     _refuse_system_parts(system, origin)
@@ -512,6 +702,31 @@ def read_ssd(path: Path | str, fallbacks: tuple[Path, ...] = ()) -> System:
                   units=_units(root, origin), enumerations=_enumerations(root, origin))
 
 
+def _refuse_ssp2_parts(root: Element, origin: str) -> None:
+    """Refuse, by name, what SSP 2.0 adds to an .ssd that the master does not implement:
+    array connectors (ssc:Dimension), connections of array elements (startIndices,
+    endIndices); ssc:MetaData and ssc:Signature, which carry no value the run uses, are
+    skipped with a note. (Clock and Binary connectors and the ScheduledExecution
+    implementation are refused where connectors and components are read.)"""
+    for dimension in root.iter(_q("ssc", "Dimension")):
+        connector = next((a for a in dimension.iterancestors(_q("ssd", "Connector"))), None)
+        if connector is not None:
+            raise UserError(f"{origin}: connector '{connector.get('name')}': array "
+                            f"connectors (ssc:Dimension, SSP 2.0) are not supported")
+    for c in root.iter(_q("ssd", "Connection")):
+        for name in ("startIndices", "endIndices"):
+            if c.get(name) is not None:
+                raise UserError(f"{origin}: connection {c.get('startElement', '')}."
+                                f"{c.get('startConnector')} -> {c.get('endElement', '')}."
+                                f"{c.get('endConnector')}: {name} (connections of array "
+                                f"elements, SSP 2.0) are not supported")
+    for tag in ("MetaData", "Signature"):
+        count = sum(1 for _ in root.iter(_q("ssc", tag)))
+        if count:
+            _note(f"{origin}: {count} ssc:{tag} element{'' if count == 1 else 's'} "
+                  f"skipped (information the run does not use)")
+
+
 def _refuse_system_parts(system: Element, origin: str) -> None:
     """Refuse, by name, the parts of an ssd:System the master does not implement."""
     name = system.get("name", "")
@@ -524,8 +739,13 @@ def _refuse_system_parts(system: Element, origin: str) -> None:
 
 
 def _units(root: Element, origin: str) -> dict[str, Unit]:
+    return _read_units(root.findall("ssd:Units/ssc:Unit", NS), origin)
+
+
+def _read_units(elements: list, origin: str) -> dict[str, Unit]:
+    """The ssc:Unit elements of an ssd:Units or ssv:Units, by name."""
     units = {}
-    for u in root.findall("ssd:Units/ssc:Unit", NS):
+    for u in elements:
         base = u.find("ssc:BaseUnit", NS)
         attrs = base.attrib if base is not None else {}
         try:
@@ -550,13 +770,20 @@ def _enumerations(root: Element, origin: str) -> dict[str, dict[str, int]]:
     return enums
 
 
+# SSP 2.0's connector types, declared as the SSP 1.0 type of their family (the variable's
+# own type is the FMU's)
+SSC_FAMILY_TYPES = {"Float64": "Real", "Float32": "Real",
+                    **{t: "Integer" for t in RANGES if t not in ("Integer", "Enumeration")}}
+
+
 def _connector(c: Element, where: str) -> Connector:
     kinds = [child for child in c if child.tag.startswith("{%s}" % NS["ssc"])
              and child.tag != _q("ssc", "Annotations")]
     type_name = kinds[0].tag.rpartition("}")[2] if kinds else None
-    if type_name == "Binary":
-        raise UserError(f"{where}: connector '{c.get('name')}' is of type Binary; Binary "
-                        f"connectors are not supported")
+    if type_name in ("Binary", "Clock"):
+        raise UserError(f"{where}: connector '{c.get('name')}' is of type {type_name}; "
+                        f"{type_name} connectors are not supported")
+    type_name = SSC_FAMILY_TYPES.get(type_name, type_name)  # SSP 2.0's Float64, Int8, ...
     unit = kinds[0].get("unit") if type_name == "Real" else None
     enumeration = kinds[0].get("name") if type_name == "Enumeration" else None
     _annotations(c, where)
@@ -616,7 +843,7 @@ def _with_system_bindings(components: list[Component], system_sets: list[Paramet
                                 f"not name a component (component.variable); components: "
                                 f"{', '.join(names)}")
         for comp in names:
-            picked = tuple(Parameter(p.name.partition(".")[2], p.kind, p.value)
+            picked = tuple(replace(p, name=p.name.partition(".")[2])
                            for p in pset.parameters if p.name.partition(".")[0] == comp)
             if picked:
                 extra[comp].append(ParameterSet(pset.name, picked, pset.origin, pset.source))
@@ -676,7 +903,8 @@ def _cleanup() -> None:
 
 
 def extract_ssp(path: Path | str) -> Path:
-    """Extract an .ssp archive into a private temporary folder; return the .ssd path."""
+    """Extract an .ssp archive into a private temporary folder; return the .ssd path.
+    Messages about its files name them ``archive.ssp!entry`` (the archive as given)."""
     path = Path(path)
     origin = str(path)
     if not path.exists():
@@ -692,6 +920,7 @@ def extract_ssp(path: Path | str) -> Path:
             raise UserError(f"{origin}: the archive has no SystemStructure.ssd at its root")
         folder = tempfile.mkdtemp(prefix="riser_ssp_")
         _EXTRACTED.append(folder)
+        register(folder, origin)  # messages name its files archive.ssp!entry
         try:
             archive.extractall(folder)
         except (zipfile.BadZipFile, OSError, EOFError, ValueError, NotImplementedError,

@@ -1,4 +1,5 @@
-"""Unit conversion on connections (SSP 1.0 ssc:Units, FMI unit definitions).
+"""Unit conversion on connections and of parameter values (SSP ssc:Units, FMI unit
+definitions).
 
 A unit is its SI base-unit exponents (kg, m, s, A, K, mol, cd, rad) with a factor and an
 offset: value in base units = factor * value + offset (FMI 2.0 and SSP 1.0 alike). Two
@@ -12,6 +13,11 @@ UnitDefinitions). When either side declares no unit, nothing is converted (the v
 passes as it is), as the SSP leaves it to the tool; the same name on both sides
 converts nothing either. A unit named but defined nowhere, or two units with different
 base units, is a load-time error.
+
+A parameter value given with a unit (``ssv:Real unit``, defined in the set's ssv:Units)
+is converted by the same rule into the unit of the variable it sets
+(:func:`value_in_unit`): the unit its connector declares in the .ssd, else the FMU
+variable's.
 """
 from __future__ import annotations
 
@@ -75,3 +81,20 @@ def resolve(name: str | None, defined: dict[str, Unit], where: str) -> Unit | No
         raise UserError(f"{where}: unit '{name}' is not defined (no unit definition "
                         f"of that name)")
     return unit
+
+
+def value_in_unit(value: float, unit: Unit, target: Unit | None, where: str) -> float:
+    """A parameter value given in ``unit`` as a value in ``target``, the unit of the
+    variable it sets (None: the variable has none, the value is set as given); a
+    UserError naming both units when they do not convert."""
+    if target is None or target.name == unit.name:
+        return value
+    if target.exponents is None:
+        raise UserError(f"{where}: unit '{target.name}' of the variable has no definition "
+                        f"(neither in ssd:Units nor in the FMU's UnitDefinitions); cannot "
+                        f"convert the value from '{unit.name}'")
+    affine = conversion(unit, target, where)
+    if affine is None:
+        return value
+    a, b = affine
+    return a * value + b
