@@ -419,3 +419,15 @@ def test_an_archive_file_is_named_archive_bang_entry(tmp_path, test_fmus):
     assert message.startswith(f"{archive}!SystemStructure.ssd: not valid against the SSP "
                               f"2.0 schema"), message
     assert ssd.ssd_path(archive).parent.name.startswith("riser_ssp_")
+
+
+def test_metadata_and_signatures_are_skipped_with_a_note(tmp_path, caplog):
+    ssv = tmp_path / "p.ssv"
+    ssv.write_text(f'<ssv:ParameterSet {SSV_NS} version="2.0" name="p"><ssv:Parameters>'
+                   '<ssv:Parameter name="x"><ssv:Real value="1"/></ssv:Parameter>'
+                   '</ssv:Parameters><ssc:MetaData kind="general" type="text/plain" '
+                   'source="about.txt"/></ssv:ParameterSet>')
+    with caplog.at_level(logging.INFO, logger="ssp"):
+        assert [p.value for p in read_ssv(ssv).parameters] == [1.0]
+    assert [r.getMessage() for r in caplog.records] == [
+        f"{ssv}: 1 ssc:MetaData element skipped (information the run does not use)"]

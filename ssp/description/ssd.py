@@ -313,7 +313,8 @@ def read_ssv(path: Path | str) -> ParameterSet:
     if root.tag != _q("ssv", "ParameterSet"):
         raise UserError(f"{origin}: not an SSP parameter set (root element "
                         f"{root.tag.rpartition('}')[2]!r}, expected ssv:ParameterSet)")
-    _validate(root, SSV_SCHEMA, origin)
+    if _validate(root, SSV_SCHEMA, origin) == "2.0":
+        _skip_information(root, origin)
     return _parameter_set(root, origin, str(path))
 
 
@@ -396,7 +397,8 @@ def _parameter_mapping(element: Element, base: Path, where: str):
         if root.tag != _q("ssm", "ParameterMapping"):
             raise UserError(f"{label}: not an SSP parameter mapping (root element "
                             f"{root.tag.rpartition('}')[2]!r}, expected ssm:ParameterMapping)")
-        _validate(root, SSM_SCHEMA, label)
+        if _validate(root, SSM_SCHEMA, label) == "2.0":
+            _skip_information(root, label)
     else:
         root = element.find("ssm:ParameterMapping", NS)
         if root is None:
@@ -720,6 +722,12 @@ def _refuse_ssp2_parts(root: Element, origin: str) -> None:
                                 f"{c.get('startConnector')} -> {c.get('endElement', '')}."
                                 f"{c.get('endConnector')}: {name} (connections of array "
                                 f"elements, SSP 2.0) are not supported")
+    _skip_information(root, origin)
+
+
+def _skip_information(root: Element, origin: str) -> None:
+    """Note the SSP 2.0 ssc:MetaData and ssc:Signature elements of a file: skipped (they
+    describe the file and its parts; no value of the run comes from them)."""
     for tag in ("MetaData", "Signature"):
         count = sum(1 for _ in root.iter(_q("ssc", tag)))
         if count:
