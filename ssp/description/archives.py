@@ -23,7 +23,7 @@ def shown(path: Path | str) -> str:
     """``path`` as messages name it: ``archive.ssp!entry`` for a file extracted from an
     archive, else the path as it is."""
     path = Path(path)
-    for folder, archive in _FOLDERS.items():
+    for folder, archive in list(_FOLDERS.items()):  # another thread may extract one
         try:
             entry = path.relative_to(folder)
         except ValueError:
