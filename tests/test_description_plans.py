@@ -27,7 +27,13 @@ def test_a_param_text_splits_at_its_first_dot_and_first_equals_sign(text, parsed
                                            f"{parsed[2]}")
 
 
-@pytest.mark.parametrize("text", ["plant.EI", "EI=3", ".EI=3", "plant.=3"])
+def test_a_param_text_without_a_dot_names_a_connector_of_the_root_system():
+    o = Override.parse("Input_cref=-3.7")
+    assert (o.component, o.name, o.text, o.qualified) == ("", "Input_cref", "-3.7",
+                                                          "Input_cref")
+
+
+@pytest.mark.parametrize("text", ["plant.EI", ".EI=3", "plant.=3"])
 def test_a_malformed_param_text_is_named(text):
     with pytest.raises(UserError, match=rf"^parameter override '{text}': expected "
                                         r"component.name=value$"):

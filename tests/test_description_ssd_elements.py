@@ -424,8 +424,9 @@ def test_enumerations_are_read_by_name_with_their_items(tmp_path):
 
 @pytest.mark.parametrize("old, new, message", [
     ('<ssd:System name="loop">', '<ssd:System name="loop"><ssd:Connectors><ssd:Connector '
-     'name="x" kind="input"><ssc:Real/></ssd:Connector></ssd:Connectors>',
-     "system 'loop': system-level connectors (ssd:System/ssd:Connectors) are not supported"),
+     'name="x" kind="input"><ssc:Real/></ssd:Connector><ssd:Connector name="x" '
+     'kind="input"><ssc:Real/></ssd:Connector></ssd:Connectors>',
+     "system 'loop': connector 'x' is declared twice"),
     ('</ssd:Connections>', '</ssd:Connections><ssd:SignalDictionaries><ssd:SignalDictionary '
      'name="d"/></ssd:SignalDictionaries>',
      "system 'loop': signal dictionaries (ssd:SignalDictionaries) are not supported"),

@@ -183,8 +183,9 @@ def test_a_source_the_system_cannot_look_up_falls_back_by_name(tmp_path):
 # -- components refused -----------------------------------------------------------------
 
 COMPONENT_REFUSALS = {
-    "nested system": ('<ssd:Elements>', '<ssd:Elements><ssd:System name="sub"/>',
-                      "element 'sub' is a nested system; nested systems are not supported"),
+    "nested system named as a component": (
+        '<ssd:Elements>', '<ssd:Elements><ssd:System name="gain"/>',
+        "element name 'gain' is used twice"),
     "signal dictionary reference": (
         '<ssd:Elements>', '<ssd:Elements><ssd:SignalDictionaryReference name="r" '
         'dictionary="d"/>', "element 'r' is a SignalDictionaryReference; only FMU components "
@@ -205,11 +206,12 @@ COMPONENT_REFUSALS = {
         f"component 'integrator': the OSP annotation on Component 'integrator' {OSP_NOTE}"),
     "name used twice": ('<ssd:Component name="integrator"', '<ssd:Component name="gain"',
                         "component name 'gain' is used twice"),
-    "system connectors": ('<ssd:System name="loop">',
-                          '<ssd:System name="loop"><ssd:Connectors><ssd:Connector name="x" '
-                          'kind="input"><ssc:Real/></ssd:Connector></ssd:Connectors>',
-                          "system 'loop': system-level connectors (ssd:System/ssd:Connectors) "
-                          "are not supported"),
+    "system connector declared twice": (
+        '<ssd:System name="loop">',
+        '<ssd:System name="loop"><ssd:Connectors><ssd:Connector name="x" kind="input">'
+        '<ssc:Real/></ssd:Connector><ssd:Connector name="x" kind="parameter"><ssc:Real/>'
+        '</ssd:Connector></ssd:Connectors>',
+        "system 'loop': connector 'x' is declared twice"),
 }
 
 

@@ -241,7 +241,8 @@ def status_of(error: Exception) -> int:
     return int(found.group(1)) if found else 3
 
 
-def lay_out(system, interfaces: dict[str, FmuInterface], links: list[Link]):
+def lay_out(system, interfaces: dict[str, FmuInterface], links: list[Link],
+            extra: int = 0):
     """The typed path's signal vector and units: (columns, y, connected_inputs, units),
     in the master's conventions (columns: (component, output element) per numeric
     output element, .ssd order; connected_inputs: (component, input element, column))."""
@@ -271,7 +272,7 @@ def lay_out(system, interfaces: dict[str, FmuInterface], links: list[Link]):
         next_col += len(names)
         in_cols.append(cols)
         connected_inputs += [(target.component, n, col) for n, col in zip(names, cols)]
-    y = np.zeros(next_col)
+    y = np.zeros(next_col + extra)  # ``extra`` trailing places: the system's values
     units: dict[str, TypedUnit] = {}
     for comp in system.components:
         mine = [lk for lk in links if lk.target.component == comp.name]

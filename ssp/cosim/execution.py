@@ -42,7 +42,7 @@ import numpy as np
 
 from ..description.interface import connection_links, read_interfaces
 from ..description.model import System
-from ..description.plans import resolve_parameters
+from ..description.plans import connector_values, resolve_parameters
 from ..errors import InitializationError, Interrupted, SimulationError
 from . import observers
 from .algorithms import make_algorithm
@@ -90,7 +90,10 @@ class Simulation:
         self.interfaces = read_interfaces(system)
         self.links = connection_links(system, self.interfaces)
         self.plan = resolve_parameters(system, self.interfaces, self.settings.params)
-        layout = lay_out(system, self.interfaces, self.links, self.settings.record)
+        # the values of the system's connectors (recorded as columns of their own)
+        self.values = connector_values(system, self.settings.params)
+        layout = lay_out(system, self.interfaces, self.links, self.settings.record,
+                         self.values)
         self.columns, self.column_index = layout.columns, layout.column_index
         self.y, self.connected_inputs = layout.y, layout.connected_inputs
         self.units: dict[str, Unit] = layout.units

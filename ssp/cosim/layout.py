@@ -13,12 +13,12 @@ name at least one.
 from __future__ import annotations
 
 import fnmatch
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..description.model import System
-from ..errors import SettingsError
+from ..errors import SettingsError, UserError
 from . import exchange
 from .observers import matches
 from .units import RealUnit
@@ -36,6 +36,8 @@ class Layout:
     connected_inputs: list
     units: dict
 
+    system_columns: list = field(default_factory=list)  # (name, place in y)
+
     def recorded(self, system: System, patterns) -> tuple[list[str], list[int]]:
         """(names, places in y) of the recorded columns."""
         order = []
@@ -45,24 +47,58 @@ class Layout:
             order += [(f"{c}.{name}", i) for (c, name), i in zip(self.columns,
                                                                  self.column_index)
                       if c == comp]
+        order += self.system_columns
         if patterns:
             order = [(name, i) for name, i in order if matches(name, patterns)]
         return [name for name, _ in order], [i for _, i in order]
 
 
-def lay_out(system: System, interfaces: dict, links: list, patterns) -> Layout:
+def lay_out(system: System, interfaces: dict, links: list, patterns,
+            values: dict | None = None) -> Layout:
     """The layout of ``system``'s signals; the Real path reads only the outputs that
     ``patterns`` (``Settings.record``) keep at the recorded points."""
+    extra = len(system.values)
     if not exchange.fits_fast_path(interfaces, links):
-        columns, y, connected_inputs, units = exchange.lay_out(system, interfaces, links)
+        columns, y, connected_inputs, units = exchange.lay_out(system, interfaces, links,
+                                                               extra)
         layout = Layout(columns, list(range(len(columns))), y, connected_inputs, units)
     else:
-        layout = _real_layout(system, interfaces, patterns)
+        needed = {(a.component, a.variable) for a in system.aliases
+                  if not patterns or matches(a.name, patterns)}
+        layout = _real_layout(system, interfaces, patterns, needed, extra)
+    if system.values or system.aliases:
+        layout.system_columns = _system_columns(system, layout, values or {})
     _check_patterns(layout, patterns, system.origin)
     return layout
 
 
-def _real_layout(system: System, interfaces: dict, patterns) -> Layout:
+def _system_columns(system: System, layout: Layout, values: dict) -> list:
+    """The columns of the system's connectors: each connector that holds a value (in
+    the trailing places of y, set here: they never change during a run), then the
+    root outputs, each in the place of the variable that feeds it."""
+    first = len(layout.y) - len(system.values)
+    places = {}
+    for i, item in enumerate(system.values):
+        value = values.get(item.name, item.value)
+        layout.y[first + i] = float(value) if isinstance(value, (int, float)) else 0.0
+        places[item.name] = first + i
+    outputs = dict(zip(layout.columns, layout.column_index))
+    columns = list(places.items())
+    for alias in system.aliases:
+        if alias.component == "":
+            columns.append((alias.name, places[alias.variable]))
+            continue
+        place = outputs.get((alias.component, alias.variable))
+        if place is None:
+            raise UserError(f"{system.origin}: system output '{alias.name}': "
+                            f"'{alias.component}.{alias.variable}' is not an output of "
+                            f"component '{alias.component}'")
+        columns.append((alias.name, place))
+    return columns
+
+
+def _real_layout(system: System, interfaces: dict, patterns, needed=frozenset(),
+                 extra: int = 0) -> Layout:
     def records(name: str) -> bool:
         return not patterns or matches(name, patterns)
 
@@ -72,7 +108,8 @@ def _real_layout(system: System, interfaces: dict, patterns) -> Layout:
         outs = interfaces[comp.name].outputs()
         linked = {c.start_connector for c in system.connections
                   if c.start_element == comp.name}
-        recorded = {v.name for v in outs if records(f"{comp.name}.{v.name}")}
+        recorded = {v.name for v in outs if records(f"{comp.name}.{v.name}")
+                    or (comp.name, v.name) in needed}
         ordered = ([v for v in outs if v.name in linked]
                    + [v for v in outs if v.name not in linked and v.name in recorded]
                    + [v for v in outs if v.name not in linked | recorded])
@@ -85,7 +122,7 @@ def _real_layout(system: System, interfaces: dict, patterns) -> Layout:
     columns = [(comp.name, v.name) for comp in system.components
                for v in interfaces[comp.name].outputs()]
     column_index = [index[col] for col in columns]
-    y = np.zeros(len(index))
+    y = np.zeros(len(index) + extra)
     connected_inputs: list[tuple[str, str, int]] = []  # (comp, input, source column)
     units: dict[str, RealUnit] = {}
     for comp in system.components:
@@ -104,7 +141,8 @@ def _check_patterns(layout: Layout, patterns, origin) -> None:
     """Every ``Settings.record`` pattern names at least one column (before any FMU is
     loaded)."""
     names = [f"{c}.{n}" for c, n in layout.columns] + [
-        f"{c}.{n}" for c, n, _ in layout.connected_inputs]
+        f"{c}.{n}" for c, n, _ in layout.connected_inputs] + [
+        name for name, _ in layout.system_columns]
     for pattern in patterns:
         if not any(fnmatch.fnmatchcase(name, pattern) for name in names):
             raise SettingsError("record", "{record} {pattern!r}: no output or connected "

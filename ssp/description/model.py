@@ -100,6 +100,47 @@ class Connection:
 
 
 @dataclass(frozen=True)
+class SystemValue:
+    """A system connector that holds a value of its own (:mod:`ssp.description.systems`):
+    an input, parameter or inout connector of the root system, or of a nested system
+    when nothing is connected to it from outside. ``name`` is its hierarchical name
+    (``Input_cref`` on the root, ``sub.F`` on the nested system ``sub``); ``value`` the
+    one the system-level bindings give it (None: none; SSP 1.0 connectors have no start
+    value), ``origin`` where that value came from."""
+
+    name: str
+    kind: str
+    type: str | None
+    value: float | int | bool | None = None
+    origin: str = ""
+    unit: str | None = None
+
+
+@dataclass(frozen=True)
+class Feed:
+    """A connection from a system connector (``source``, a :class:`SystemValue` name)
+    to a component variable: the engine sets the variable to the connector's value,
+    transformed, at initialisation, after every binding and override."""
+
+    source: str
+    component: str
+    variable: str
+    transformation: LinearTransformation | MappingTransformation | None = None
+    path: str = ""  # the connections it was resolved from, for messages
+
+
+@dataclass(frozen=True)
+class OutputAlias:
+    """An output or calculatedParameter connector of the root system, recorded under
+    its own name: the value of ``component.variable`` (or, with ``component`` "", of
+    the :class:`SystemValue` named ``variable``)."""
+
+    name: str
+    component: str
+    variable: str
+
+
+@dataclass(frozen=True)
 class DefaultExperiment:
     start_time: float = 0.0
     stop_time: float | None = None
@@ -117,6 +158,17 @@ class System:
     origin: str = ""
     units: dict[str, Unit] = field(default_factory=dict)  # ssd:Units, by name
     enumerations: dict[str, dict[str, int]] = field(default_factory=dict)  # name: {item: value}
+    # system connectors, resolved (ssp.description.systems): their values, what they
+    # feed, and the root outputs recorded under their names
+    values: tuple[SystemValue, ...] = ()
+    feeds: tuple[Feed, ...] = ()
+    aliases: tuple[OutputAlias, ...] = ()
+    subsystems: tuple[str, ...] = ()  # hierarchical names of the nested systems
+
+    def owners(self) -> list[str]:
+        """The names a qualified variable name can start with: every component and
+        every nested system, longest first."""
+        return sorted({*self.component_names(), *self.subsystems}, key=len, reverse=True)
 
     def component(self, name: str) -> Component:
         for c in self.components:

@@ -12,13 +12,14 @@ from dataclasses import dataclass, replace
 
 from ..errors import UserError
 from .interface import FmuInterface, Variable, lookup
-from .model import System
-from .values import coerce
+from .model import LinearTransformation, System
+from .systems import split_name
+from .values import coerce, convert
 
 SETTABLE = {"parameter", "input"}
 ORIGIN = "parameter override"  # an Override's origin in messages when none is given
-__all__ = ["Override", "coerce", "resolve_parameters", "settable", "unclaimed_parameters",
-           "without_parameters"]
+__all__ = ["Override", "coerce", "connector_values", "resolve_parameters", "settable",
+           "unclaimed_parameters", "without_parameters"]
 
 
 @dataclass(frozen=True)
@@ -36,13 +37,55 @@ class Override:
         """``component.name=value`` (UserError if malformed)."""
         name, eq, value = text.partition("=")
         comp, dot, var = name.partition(".")
+        if eq and not dot and comp.strip():  # a connector of the root system
+            return cls("", comp.strip(), value.strip(), where)
         if not (eq and dot and comp.strip() and var.strip()):
             raise UserError(f"{where or ORIGIN} {text!r}: expected component.name=value")
         return cls(comp.strip(), var.strip(), value.strip(), where)
 
     @property
+    def qualified(self) -> str:
+        """``component.name`` (``name`` alone for a connector of the root system)."""
+        return f"{self.component}.{self.name}" if self.component else self.name
+
+    @property
     def origin(self) -> str:
-        return self.where or f"{ORIGIN} {self.component}.{self.name}={self.text}"
+        return self.where or f"{ORIGIN} {self.qualified}={self.text}"
+
+    def split(self, system: System) -> "Override":
+        """The override with its name split after the longest component or nested
+        system name it starts with (``sub.comp.k``: component ``sub.comp``, name ``k``);
+        the same override in a system without nested systems."""
+        if not system.subsystems and self.component in system.component_names():
+            return self
+        owner, name = split_name(self.qualified, system.owners(), self.origin)
+        if not owner:
+            return self  # no such component: reported as it is named
+        return replace(self, component=owner, name=name, where=self.origin)
+
+
+def connector_values(system: System, overrides: list[Override]) -> dict[str, object]:
+    """{system connector: value} of the connectors that hold one (bindings, then the
+    overrides that name them, ``Input_cref`` or ``sub.F``); None where none is given."""
+    values = {v.name: v.value for v in system.values}
+    kinds = {v.name: v for v in system.values}
+    for item in overrides:
+        item = item.split(system)
+        full = f"{item.component}.{item.name}" if item.component else item.name
+        if item.component in system.component_names():
+            continue
+        if full not in kinds:
+            if not item.component:
+                names = ", ".join(kinds) or "none"
+                raise UserError(f"{item.origin}: '{item.name}' is not a connector of the "
+                                f"root system that takes a value (connectors: {names}); "
+                                f"name a component variable as component.name")
+            continue  # reported by resolve_parameters as an unknown component
+        connector = kinds[full]
+        kind = {"Enumeration": "Integer", None: "Real"}.get(connector.type, connector.type)
+        values[full] = convert(item.text, kind, f"{item.origin} (system connector "
+                                                 f"'{full}')")
+    return values
 
 
 def settable(var: Variable, where: str) -> None:
@@ -81,11 +124,41 @@ def resolve_parameters(system: System, interfaces: dict[str, FmuInterface],
                      if any(s.origin == origin for s in c.bindings)]
             raise UserError(f"{origin}: parameter '{name}' is not a variable of "
                             f"{' or '.join(repr(u) for u in users)}")
+    values = connector_values(system, overrides)
     for item in overrides:
+        item = item.split(system)
+        if item.qualified in values:
+            continue  # a system connector's value
         _, var = lookup(interfaces, item.component, item.name, item.origin)
         settable(var, item.origin)
         plan[item.component].append((var, coerce(item.text, var, item.origin)))
+    for feed in system.feeds:  # the connected value wins over bindings and overrides
+        value = values.get(feed.source)
+        where = f"{system.origin}: connection {feed.path}"
+        _, var = lookup(interfaces, feed.component, feed.variable, where)
+        settable(var, where)
+        if value is None:
+            continue  # the connector has no value: the variable keeps its own
+        plan[feed.component].append((var, coerce(fed_value(value, feed, where), var,
+                                                 where)))
     return plan
+
+
+def fed_value(value, feed, where: str):
+    """``value`` after the transformation of ``feed``."""
+    t = feed.transformation
+    if t is None:
+        return value
+    if isinstance(t, LinearTransformation):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise UserError(f"{where}: LinearTransformation needs a Real value, not "
+                            f"{value!r}")
+        return t.factor * value + t.offset
+    table = t.table()
+    if value not in table:
+        raise UserError(f"{where}: {t.kind}MappingTransformation has no entry for the "
+                        f"value {value!r}")
+    return table[value]
 
 
 def unclaimed_parameters(system: System, interfaces: dict[str, FmuInterface]

@@ -43,6 +43,7 @@ from ..inputs import check_regular, check_uri, read_bytes
 from .model import (Component, Connection, Connector, DefaultExperiment,
                     LinearTransformation, MappingTransformation, Parameter, ParameterSet,
                     System, Unit)
+from .systems import Level, flatten, is_flat
 from .units import BASE_NAMES, checked_unit
 from .values import convert, number
 
@@ -487,7 +488,8 @@ def _experiment(root: Element, origin: str) -> DefaultExperiment:
 
 
 def read_ssd(path: Path | str, fallbacks: tuple[Path, ...] = ()) -> System:
-    """Read and validate one .ssd file (and the .ssv files it binds)."""
+    """Read and validate one .ssd file (and the .ssv files it binds); system connectors
+    and nested systems are resolved into the flat system (:mod:`.systems`)."""
     path = Path(path)
     origin = str(path)
     data = _read_bytes(path, "system description")
@@ -499,25 +501,65 @@ def read_ssd(path: Path | str, fallbacks: tuple[Path, ...] = ()) -> System:
     _validate(root, SSD_SCHEMA, origin)
     base = path.resolve().parent
     system = root.find("ssd:System", NS)
-    _refuse_system_parts(system, origin)
     _annotations(root, origin)
+    level = _level(system, base, tuple(fallbacks), origin, "")
+    units = _units(root, origin)
+    common = dict(name=system.get("name", root.get("name", "")),
+                  experiment=_experiment(root, origin), origin=origin, units=units,
+                  enumerations=_enumerations(root, origin))
+    if is_flat(level):  # no system connectors, no nested systems
+        components = _with_system_bindings(level.elements, level.bindings)
+        names = [c.name for c in components]
+        return System(components=tuple(components),
+                      connections=tuple(_connections(system, names, origin)), **common)
+    flat = flatten(level, origin, units)
+    for text in flat.notes:
+        _note(text)
+    return System(components=tuple(flat.components), connections=tuple(flat.connections),
+                  values=tuple(flat.values), feeds=tuple(flat.feeds),
+                  aliases=tuple(flat.aliases), subsystems=tuple(flat.subsystems), **common)
+
+
+def _level(system: Element, base: Path, fallbacks: tuple[Path, ...], origin: str,
+           path: str) -> Level:
+    """One ssd:System: the root (``path`` "") or the nested system ``path``, with the
+    systems in it."""
+    where = f"{origin}: system '{path or system.get('name', '')}'"
+    prefix = f"{path}." if path else ""
+    _refuse_system_parts(system, origin, path or None)
     _annotations(system, origin)
-    components = _components(system, base, tuple(fallbacks), origin)
-    components = _with_system_bindings(components, _bindings(system, base, origin))
-    names = [c.name for c in components]
-    return System(name=system.get("name", root.get("name", "")),
-                  components=tuple(components),
-                  connections=tuple(_connections(system, names, origin)),
-                  experiment=_experiment(root, origin), origin=origin,
-                  units=_units(root, origin), enumerations=_enumerations(root, origin))
+    connectors = tuple(_connector(c, where)
+                       for c in system.findall("ssd:Connectors/ssd:Connector", NS))
+    elements = []
+    for item in _components(system, base, fallbacks, origin, prefix):
+        if isinstance(item, Component):
+            elements.append(item)
+        else:
+            elements.append(_level(item, base, fallbacks, origin,
+                                   prefix + item.get("name")))
+    flat = not path and not connectors and all(isinstance(e, Component) for e in elements)
+    return Level(system.get("name", ""), where, connectors, elements,
+                 [] if flat else _system_connections(system, where),
+                 _bindings(system, base, origin))
 
 
-def _refuse_system_parts(system: Element, origin: str) -> None:
+def _system_connections(system: Element, where: str) -> list[Connection]:
+    """The connections of a system with connectors or nested systems, as written (the
+    names are checked when the tree is resolved)."""
+    connections = []
+    for c in system.findall("ssd:Connections/ssd:Connection", NS):
+        connection = Connection(c.get("startElement", ""), c.get("startConnector"),
+                                c.get("endElement", ""), c.get("endConnector"),
+                                _transformation(c, where),
+                                _xs_boolean(c.get("suppressUnitConversion", "false")))
+        _annotations(c, f"{where}: connection {connection}")
+        connections.append(connection)
+    return connections
+
+
+def _refuse_system_parts(system: Element, origin: str, path: str | None = None) -> None:
     """Refuse, by name, the parts of an ssd:System the master does not implement."""
-    name = system.get("name", "")
-    if system.find("ssd:Connectors", NS) is not None:
-        raise UserError(f"{origin}: system '{name}': system-level connectors "
-                        f"(ssd:System/ssd:Connectors) are not supported")
+    name = path if path is not None else system.get("name", "")
     if system.find("ssd:SignalDictionaries", NS) is not None:
         raise UserError(f"{origin}: system '{name}': signal dictionaries "
                         f"(ssd:SignalDictionaries) are not supported")
@@ -564,16 +606,17 @@ def _connector(c: Element, where: str) -> Connector:
 
 
 def _components(system: Element, base: Path, fallbacks: tuple[Path, ...],
-                origin: str) -> list[Component]:
-    """The FMU components of ``system``, in .ssd order; anything else is refused."""
+                origin: str, prefix: str = "") -> list:
+    """The FMU components of ``system`` and its nested ssd:System elements (as they
+    are), in .ssd order; anything else is refused."""
     components = []
     elements = system.find("ssd:Elements", NS)
     for element in elements if elements is not None else ():
         tag = element.tag.rpartition("}")[2]
         name = element.get("name")
         if tag == "System":
-            raise UserError(f"{origin}: element '{name}' is a nested system; nested "
-                            f"systems are not supported")
+            components.append(element)
+            continue
         if tag != "Component":
             raise UserError(f"{origin}: element '{name}' is a {tag}; only FMU components "
                             f"are supported")
@@ -583,7 +626,7 @@ def _components(system: Element, base: Path, fallbacks: tuple[Path, ...],
                             f"({FMU_TYPE}) are supported")
         if element.get("implementation", "CoSimulation") not in ("CoSimulation", "any"):
             raise UserError(f"{origin}: component '{name}': only co-simulation is supported")
-        where = f"{origin}: component '{name}'"
+        where = f"{origin}: component '{prefix}{name}'"
         source = element.get("source")
         connectors = tuple(_connector(c, where)
                            for c in element.findall("ssd:Connectors/ssd:Connector", NS))
@@ -592,10 +635,15 @@ def _components(system: Element, base: Path, fallbacks: tuple[Path, ...],
             name=name, source=resolve_source(source, base, fallbacks, where),
             source_text=source, connectors=connectors,
             bindings=tuple(_bindings(element, base, origin))))
-    names = [c.name for c in components]
+    names = [c.get("name") if isinstance(c, Element) else c.name for c in components]
     duplicates = sorted({n for n in names if names.count(n) > 1})
     if duplicates:
-        raise UserError(f"{origin}: component name '{duplicates[0]}' is used twice")
+        inside = f" in system '{prefix[:-1]}'" if prefix else ""
+        raise UserError(f"{origin}: element name '{duplicates[0]}' is used twice{inside}"
+                        if len(names) != len([c for c in components
+                                              if isinstance(c, Component)])
+                        else f"{origin}: component name '{duplicates[0]}' is used "
+                             f"twice{inside}")
     return components
 
 
