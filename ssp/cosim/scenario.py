@@ -53,6 +53,7 @@ from pathlib import Path
 
 from ..description.interface import lookup
 from ..description.plans import coerce
+from ..description.systems import split_name
 from ..errors import UserError, one_line
 from ..inputs import read_text
 from .timeline import decimal, step_index, steps_before
@@ -266,7 +267,8 @@ def schedule(scenario: Scenario, interfaces: dict, plan: dict, h: float,
     for c in scenario.changes:
         where = (f"{scenario.origin}: event {c.number} (t = {c.time:g} s, "
                  f"{c.component}.{c.variable})")
-        fmu, var = lookup(interfaces, c.component, c.variable, where)
+        component, variable = _split(c, interfaces)
+        fmu, var = lookup(interfaces, component, variable, where)
         if var.causality != "parameter" or var.variability != "tunable":
             kind = (f"a {var.variability} parameter" if var.causality == "parameter"
                     else f"an {var.causality}")
@@ -276,13 +278,13 @@ def schedule(scenario: Scenario, interfaces: dict, plan: dict, h: float,
         if _after_run(c.time, h, n_steps):
             continue  # checked like the others, but the run is over before it applies
         k = step_index(c.time, h, n_steps, where)
-        key = (k, c.component, c.variable)
+        key = (k, component, variable)
         if key in seen:
             raise UserError(f"{where}: event {seen[key]} already sets this variable at "
                             f"this time")
         seen[key] = c.number
-        events.setdefault(k, []).append((c.component, var, value))
-        changed.setdefault((c.component, c.variable), var)
+        events.setdefault(k, []).append((component, var, value))
+        changed.setdefault((component, variable), var)
     if scenario.end is not None and changed:
         # the revert is due at the first point at or after 'end'; at the last point
         # (the end of the run) or later no step follows it
@@ -291,6 +293,16 @@ def schedule(scenario: Scenario, interfaces: dict, plan: dict, h: float,
             for (comp, _), var in changed.items():
                 events.setdefault(k, []).append((comp, var, _value_before(plan, comp, var)))
     return {k: tuple(v) for k, v in sorted(events.items())}
+
+
+def _split(change: Change, interfaces: dict) -> tuple[str, str]:
+    """(component, variable) of ``change``: its model when that is a component, else
+    its model.variable split after the longest component name it starts with (a model
+    ``sub`` with the variable ``comp.k`` is the component ``sub.comp``)."""
+    if change.component in interfaces:
+        return change.component, change.variable
+    owner, name = split_name(f"{change.component}.{change.variable}", interfaces, "")
+    return (owner, name) if owner else (change.component, change.variable)
 
 
 def _after_run(time: float, h: float, n_steps: int) -> bool:
