@@ -65,13 +65,13 @@ def component(name: str, fmu: str, bindings: str = "") -> str:
 
 # The system: the root "top" holds the component ft2 and the system "sub"; sub holds
 # the component ft and the system "inner"; inner holds the component dq.
-#   top.gain_in (input, 2.5) -> sub.u -> [2x+1] ft.Float64_continuous_input
+#   top.gain_in (input, 2.5) -> [1.5x+0.5] sub.u -> [2x+1] ft.Float64_continuous_input
 #   top.gain_in -> sub.p (inout) -> ft.Float64_discrete_input
 #   top.k_top (parameter, 0.7) -> sub.kp -> ft.Float64_fixed_parameter
 #   sub.inner.k (parameter: sub binds 0.3, top binds 0.8) -> [x/2] dq.k
 #   dq.x -> inner.b -> sub.x -> [3x] ft2.Float64_continuous_input
 #   ft.Float64_continuous_output -> sub.y -> top.x_out (output)
-#   ft2.Float64_continuous_output -> top.echo (output)
+#   ft2.Float64_continuous_output -> top.echo (output; written end to start)
 #   top.k_top -> top.k_echo (calculatedParameter)
 def nested_ssd(edit=lambda text: text) -> str:
     inner = ('<ssd:System name="inner"><ssd:Connectors>'
@@ -103,10 +103,12 @@ def nested_ssd(edit=lambda text: text) -> str:
                      sub__ft__Float64_tunable_parameter=3.0)
             + '<ssd:Elements>' + component("ft2", "Feedthrough") + sub
             + '</ssd:Elements><ssd:Connections>'
-            + connection(".gain_in", "sub.u") + connection(".gain_in", "sub.p")
+            + connection(".gain_in", "sub.u", linear(1.5, 0.5))
+            + connection(".gain_in", "sub.p")
             + connection(".k_top", "sub.kp") + connection("sub.y", ".x_out")
             + connection("sub.x", f"ft2.{IN}", linear(3))
-            + connection(f"ft2.{OUT}", ".echo") + connection(".k_top", ".k_echo")
+            + connection(".echo", f"ft2.{OUT}")  # start and end do not give the direction
+            + connection(".k_top", ".k_echo")
             + '</ssd:Connections></ssd:System>'
             '<ssd:DefaultExperiment startTime="0" stopTime="1"/>'
             '</ssd:SystemStructureDescription>')
@@ -158,7 +160,7 @@ def reference_loop(folder: Path, h: float, n: int) -> dict[str, float]:
     set_("sub.ft", TUNABLE, 3.0)  # the root's binding wins over sub's and ft's
     set_("sub.inner.dq", "k", 0.5 * 0.8)  # the root's binding of sub.inner.k, halved
     set_("sub.ft", FIXED, k_top)
-    set_("sub.ft", IN, 2 * gain_in + 1)
+    set_("sub.ft", IN, 2 * (1.5 * gain_in + 0.5) + 1)
     set_("sub.ft", DIN, gain_in)
     set_("ft2", IN, 3 * get("sub.inner.dq", "x"))
     for slave, _ in fmus.values():
@@ -192,7 +194,7 @@ def test_a_two_level_system_runs_as_the_loop_written_on_fmpy(folder):
                  "echo"):
         assert result.column(name)[-1] == expected[name], name
     assert (tunable, k) == (expected["ft.tunable"], expected["dq.k"]) == (3.0, 0.4)
-    assert result.column("x_out")[-1] == 6.0 and result.column(f"sub.ft.{DOUT}")[-1] == 2.5
+    assert result.column("x_out")[-1] == 9.5 and result.column(f"sub.ft.{DOUT}")[-1] == 2.5
     # the connectors that hold values, and the calculated parameter fed by one
     for name, value in (("gain_in", 2.5), ("k_top", 0.7), ("sub.inner.k", 0.8),
                         ("k_echo", 0.7)):
@@ -244,7 +246,7 @@ def test_qualified_names_in_param_record_and_scenario(folder, tmp_path):
     header, *rows = out.read_text().splitlines()
     assert header == "time,sub.inner.dq.x,gain_in,x_out"
     last = [float(v) for v in rows[-1].split(",")]
-    assert last[2:] == [4.0, 9.0]  # 2 * 4 + 1
+    assert last[2:] == [4.0, 14.0]  # 2 (1.5 * 4 + 0.5) + 1
     k = 0.5 * 2  # dq.k from the overridden connector
     assert last[1] == pytest.approx(np.exp(-k * 1.0), rel=0.1)
 
@@ -285,7 +287,7 @@ REFUSALS = {
         "FILE: system 'top': connection .k_top -> .gain_in: connects two sources (k_top and "
         "gain_in); one end must feed the other"),
     "a mapping composed with another transformation": (
-        lambda t: t.replace(connection(".gain_in", "sub.u"), connection(
+        lambda t: t.replace(connection(".gain_in", "sub.u", linear(1.5, 0.5)), connection(
             ".gain_in", "sub.u", '<ssc:BooleanMappingTransformation><ssc:MapEntry '
             'source="true" target="false"/><ssc:MapEntry source="false" target="true"/>'
             '</ssc:BooleanMappingTransformation>')),
@@ -300,7 +302,8 @@ REFUSALS = {
         "variable that feeds it)"),
     "a transformation through a connector with a unit": (
         lambda t: t.replace(connector("u", "input"), connector("u", "input", "m")).replace(
-            connection(".gain_in", "sub.u"), connection(".gain_in", "sub.u", linear(2))
+            connection(".gain_in", "sub.u", linear(1.5, 0.5)),
+            connection(".gain_in", "sub.u", linear(2))
         ).replace("<ssd:DefaultExperiment", '<ssd:Units><ssc:Unit name="m"><ssc:BaseUnit '
                   'm="1"/></ssc:Unit></ssd:Units><ssd:DefaultExperiment'),
         "FILE: system 'top': connection .gain_in -> sub.u: cannot compose the "
