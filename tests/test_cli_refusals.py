@@ -27,15 +27,15 @@ def _edit(path, old, new):
 
 
 CASES = {
-    "nested system": ('<ssd:Elements>', '<ssd:Elements><ssd:System name="sub"/>',
-                      "element 'sub' is a nested system; nested systems are not supported"),
-    "system connectors": ('<ssd:System name="loop">',
-                          f'<ssd:System name="loop"><ssd:Connectors>{REAL_IN}</ssd:Connectors>',
-                          "system-level connectors (ssd:System/ssd:Connectors) are not "
-                          "supported"),
+    "nested system named as a component": ('<ssd:Elements>',
+                                           '<ssd:Elements><ssd:System name="gain"/>',
+                                           "element name 'gain' is used twice"),
+    "system connector declared twice": (
+        '<ssd:System name="loop">',
+        f'<ssd:System name="loop"><ssd:Connectors>{REAL_IN}{REAL_IN}</ssd:Connectors>',
+        "system 'loop': connector 'x' is declared twice"),
     "system connection": ('startElement="integrator" startConnector="y"',
-                          'startConnector="y"', "connections to the system's own connectors "
-                          "are not supported"),
+                          'startConnector="y"', "system 'loop' has no connector 'y'"),
     "signal dictionaries": ('</ssd:Connections>', '</ssd:Connections><ssd:SignalDictionaries>'
                             '<ssd:SignalDictionary name="d"/></ssd:SignalDictionaries>',
                             "signal dictionaries (ssd:SignalDictionaries) are not supported"),

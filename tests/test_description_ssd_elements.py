@@ -207,10 +207,9 @@ def test_a_mapping_transformation_that_maps_a_value_twice_is_refused(tmp_path, k
 
 @pytest.mark.parametrize("old, new, message", [
     (FIRST, FIRST.replace('startElement="integrator" ', ''),
-     "connection .y -> gain.u: connections to the system's own connectors are not supported"),
+     "connection .y -> gain.u: system 'loop' has no connector 'y'"),
     (FIRST, FIRST.replace('endElement="gain" ', ''),
-     "connection integrator.y -> .u: connections to the system's own connectors are not "
-     "supported"),
+     "connection integrator.y -> .u: system 'loop' has no connector 'u'"),
     (SECOND, SECOND.replace('endElement="integrator"', 'endElement="nowhere"'),
      "connection gain.y -> nowhere.u: unknown component 'nowhere' (components: integrator, "
      "gain)"),

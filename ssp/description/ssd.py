@@ -680,10 +680,11 @@ def _connections(system: Element, names: list[str], origin: str) -> list[Connect
                                 _transformation(c, origin),
                                 _xs_boolean(c.get("suppressUnitConversion", "false")))
         _annotations(c, f"{origin}: connection {connection}")
-        for element in (connection.start_element, connection.end_element):
-            if element == "":
-                raise UserError(f"{origin}: connection {connection}: connections to the "
-                                f"system's own connectors are not supported")
+        for element, name in ((connection.start_element, connection.start_connector),
+                              (connection.end_element, connection.end_connector)):
+            if element == "":  # this system declares no connectors
+                raise UserError(f"{origin}: connection {connection}: system "
+                                f"'{system.get('name', '')}' has no connector '{name}'")
             if element not in names:
                 raise UserError(f"{origin}: connection {connection}: unknown component "
                                 f"'{element}' (components: {', '.join(names)})")
