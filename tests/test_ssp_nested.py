@@ -340,3 +340,20 @@ def test_a_param_naming_no_root_connector_is_one_line(folder):
                                         r"gain_in, k_top, sub.inner.k\)"):
         ssp.simulate(system, ssp.Settings(step=0.1, params=[
             ssp.Override("", "nope", "1", "--param nope=1")]))
+
+
+def test_a_swap_names_a_component_of_a_nested_system(folder, tmp_path):
+    path = write(folder, nested_ssd())
+    other = tmp_path / "other.fmu"
+    shutil.copy(REFERENCE / "Feedthrough.fmu", other)
+    out = tmp_path / "swap.csv"
+    run = subprocess.run(
+        [sys.executable, "-m", "ssp.cli", "run", str(path), "--step", "0.1", "--no-build",
+         "--swap", f"sub.ft={other}@{TUNABLE}=7", "--record", "x_out", "--out", str(out)],
+        capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert out.read_text().splitlines()[-1] == "1.0,9.5"
+    run = subprocess.run(
+        [sys.executable, "-m", "ssp.cli", "run", str(path), "--step", "0.1", "--no-build",
+         "--swap", f"sub.nope={other}", "--out", str(out)], capture_output=True, text=True)
+    assert run.returncode == 2 and len(run.stderr.strip().splitlines()) == 1, run.stderr
