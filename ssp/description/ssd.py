@@ -43,7 +43,7 @@ from ..inputs import check_regular, check_uri, read_bytes
 from .model import (Component, Connection, Connector, DefaultExperiment,
                     LinearTransformation, MappingTransformation, Parameter, ParameterSet,
                     System, Unit)
-from .systems import Level, flatten, is_flat
+from .systems import Level, flatten, is_flat, split_name
 from .units import BASE_NAMES, checked_unit
 from .values import convert, number
 
@@ -649,23 +649,24 @@ def _components(system: Element, base: Path, fallbacks: tuple[Path, ...],
 
 def _with_system_bindings(components: list[Component], system_sets: list[ParameterSet]
                           ) -> list[Component]:
-    """System-level bindings use hierarchical names (component.variable) and win over
-    component-level ones (SSP 1.0, ParameterBinding): each component gets the part of
-    every set that names it, after its own bindings."""
+    """System-level bindings use hierarchical names (component.variable, split after
+    the longest component name) and win over component-level ones (SSP 1.0,
+    ParameterBinding): each component gets the part of every set that names it, after
+    its own bindings."""
     if not system_sets:
         return components
     names = [c.name for c in components]
     extra: dict[str, list[ParameterSet]] = {n: [] for n in names}
     for pset in system_sets:
-        for p in pset.parameters:
-            comp, dot, var = p.name.partition(".")
-            if not dot or comp not in extra:
+        split = [split_name(p.name, names, pset.origin) for p in pset.parameters]
+        for p, (comp, _) in zip(pset.parameters, split):
+            if not comp:
                 raise UserError(f"{pset.origin}: system-level parameter '{p.name}' does "
                                 f"not name a component (component.variable); components: "
                                 f"{', '.join(names)}")
         for comp in names:
-            picked = tuple(Parameter(p.name.partition(".")[2], p.kind, p.value)
-                           for p in pset.parameters if p.name.partition(".")[0] == comp)
+            picked = tuple(Parameter(var, p.kind, p.value)
+                           for p, (owner, var) in zip(pset.parameters, split) if owner == comp)
             if picked:
                 extra[comp].append(ParameterSet(pset.name, picked, pset.origin, pset.source))
     return [Component(c.name, c.source, c.source_text, c.connectors,
