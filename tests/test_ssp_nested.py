@@ -357,3 +357,29 @@ def test_a_swap_names_a_component_of_a_nested_system(folder, tmp_path):
         [sys.executable, "-m", "ssp.cli", "run", str(path), "--step", "0.1", "--no-build",
          "--swap", f"sub.nope={other}", "--out", str(out)], capture_output=True, text=True)
     assert run.returncode == 2 and len(run.stderr.strip().splitlines()) == 1, run.stderr
+
+
+UNITS = ('<ssd:Units><ssc:Unit name="m"><ssc:BaseUnit m="1"/></ssc:Unit><ssc:Unit name="km">'
+         '<ssc:BaseUnit m="1" factor="1000"/></ssc:Unit></ssd:Units><ssd:DefaultExperiment')
+
+
+def in_km(text: str, suppress: bool = False) -> str:
+    """gain_in in km, feeding ft's discrete input declared in m."""
+    declared = (f'<ssd:Component name="ft" source="resources/Feedthrough.fmu">'
+                f'<ssd:Connectors>{connector(DIN, "input", "m")}</ssd:Connectors>')
+    text = (text.replace(connector("gain_in", "input"), connector("gain_in", "input", "km"))
+            .replace('<ssd:Component name="ft" source="resources/Feedthrough.fmu">', declared)
+            .replace("<ssd:DefaultExperiment", UNITS))
+    if suppress:
+        text = text.replace(connection(".p", f"ft.{DIN}"), connection(".p", f"ft.{DIN}")
+                            .replace("/>", ' suppressUnitConversion="true"/>'))
+    return text
+
+
+@pytest.mark.parametrize("suppress, expected", [(False, 2500.0), (True, 2.5)])
+def test_a_system_input_value_converts_to_the_unit_of_what_it_feeds(folder, suppress,
+                                                                    expected):
+    system = ssp.load_system(write(folder, nested_ssd(lambda t: in_km(t, suppress))))
+    result = ssp.simulate(system, ssp.Settings(step=0.1, stop=0.2))
+    assert result.column(f"sub.ft.{DOUT}")[-1] == expected
+    assert result.column(f"sub.ft.{OUT}")[-1] == 9.5  # no unit on that path's ends

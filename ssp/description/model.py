@@ -127,6 +127,7 @@ class Feed:
     variable: str
     transformation: LinearTransformation | MappingTransformation | None = None
     path: str = ""  # the connections it was resolved from, for messages
+    suppress_unit_conversion: bool = False
 
 
 @dataclass(frozen=True)

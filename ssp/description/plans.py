@@ -14,6 +14,7 @@ from ..errors import UserError
 from .interface import FmuInterface, Variable, lookup
 from .model import LinearTransformation, System
 from .systems import split_name
+from .units import conversion, resolve
 from .values import coerce, convert
 
 SETTABLE = {"parameter", "input"}
@@ -139,9 +140,34 @@ def resolve_parameters(system: System, interfaces: dict[str, FmuInterface],
         settable(var, where)
         if value is None:
             continue  # the connector has no value: the variable keeps its own
+        value = _unit_converted(system, interfaces, feed, var, value, where)
         plan[feed.component].append((var, coerce(fed_value(value, feed, where), var,
                                                  where)))
     return plan
+
+
+def _unit_converted(system: System, interfaces: dict[str, FmuInterface], feed, var,
+                    value, where: str):
+    """A Real connector's value in the unit of the variable it feeds (as a connection
+    converts: the target's unit is its .ssd connector's, else the FMU's)."""
+    source = next(v for v in system.values if v.name == feed.source)
+    if (feed.suppress_unit_conversion or not source.unit or isinstance(value, bool)
+            or not isinstance(value, (int, float))):
+        return value
+    have = resolve(source.unit, system.units, f"{where}: connector '{feed.source}'")
+    declared = next((c for c in system.component(feed.component).connectors
+                     if c.name == feed.variable), None)
+    if declared is not None and declared.unit:
+        want = resolve(declared.unit, system.units, f"{where}: connector "
+                       f"'{feed.component}.{feed.variable}'")
+    else:
+        want = interfaces[feed.component].units.get(var.unit) if var.unit else None
+    if want is None and var.unit and var.unit != have.name:
+        raise UserError(f"{where}: unit '{var.unit}' has no definition (neither in "
+                        f"ssd:Units nor in the FMU's UnitDefinitions); cannot convert "
+                        f"'{have.name}' to '{var.unit}'")
+    factors = conversion(have, want, where)
+    return value if factors is None else factors[0] * value + factors[1]
 
 
 def fed_value(value, feed, where: str):

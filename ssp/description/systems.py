@@ -326,7 +326,7 @@ def flatten(root: Level, origin: str, units: dict[str, Unit]) -> Flat:
         else:
             used.add(source[1])
             feeds.append(Feed(source[1], e.dst[1], e.dst[2], transformation,
-                              _path_text(path)))
+                              _path_text(path), suppress))
     values = []
     for name, connector in tree.connectors.items():
         if ("conn", name) in inbound:
