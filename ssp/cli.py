@@ -79,7 +79,7 @@ def _param(text):
     from .description import Override
 
     item = Override.parse(text, where="--param")
-    return dataclasses.replace(item, where=f"--param {item.component}.{item.name}={item.text}")
+    return dataclasses.replace(item, where=f"--param {item.qualified}={item.text}")
 
 
 def _swap(text):

@@ -81,6 +81,12 @@ def connector_values(system: System, overrides: list[Override]) -> dict[str, obj
                 raise UserError(f"{item.origin}: '{item.name}' is not a connector of the "
                                 f"root system that takes a value (connectors: {names}); "
                                 f"name a component variable as component.name")
+            if item.component in system.subsystems:
+                names = ", ".join(v.name for v in system.values
+                                  if v.name.startswith(item.component + ".")) or "none"
+                raise UserError(f"{item.origin}: nested system '{item.component}' has no "
+                                f"connector '{item.name}' that takes a value (connectors "
+                                f"that do: {names})")
             continue  # reported by resolve_parameters as an unknown component
         connector = kinds[full]
         kind = {"Enumeration": "Integer", None: "Real"}.get(connector.type, connector.type)
