@@ -383,3 +383,16 @@ def test_a_system_input_value_converts_to_the_unit_of_what_it_feeds(folder, supp
     result = ssp.simulate(system, ssp.Settings(step=0.1, stop=0.2))
     assert result.column(f"sub.ft.{DOUT}")[-1] == expected
     assert result.column(f"sub.ft.{OUT}")[-1] == 9.5  # no unit on that path's ends
+
+
+@pytest.mark.parametrize("text, message", [
+    ("sub.nope=1", "parameter override sub.nope=1: nested system 'sub' has no connector "
+                   "'nope' that takes a value (connectors that do: sub.inner.k)"),
+    ("sub.inner.k=x", "parameter override sub.inner.k=x (system connector 'sub.inner.k'): "
+                      "'x' is not a number"),
+])
+def test_a_param_on_a_nested_connector_is_checked(folder, text, message):
+    system = ssp.load_system(write(folder, nested_ssd()))
+    with pytest.raises(UserError) as info:
+        ssp.simulate(system, ssp.Settings(step=0.1, params=[ssp.Override.parse(text)]))
+    assert str(info.value) == message
