@@ -41,8 +41,7 @@ from .values import convert
 SOURCE_KINDS = {"output", "calculatedParameter", "constant", "local"}  # of an element
 SINK_KINDS = {"input", "parameter", "structuralParameter"}  # of an element
 VALUE_KINDS = {"input", "parameter", "inout", "structuralParameter"}  # of a system
-TYPES = {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean", "String": "String",
-         "Enumeration": "Integer"}
+TYPES = {"Enumeration": "Integer"}  # the type a connector's value is read as, if not its own
 
 
 @dataclass
@@ -240,7 +239,7 @@ def _compose(path: list[_Edge], tree: _Tree, units: dict[str, Unit]):
         for name in inner:  # a unit on the way must convert to the others
             unit = tree.connectors[name].unit
             for other in inner:
-                resolve_pair(unit, tree.connectors[other].unit, units,
+                _convertible(unit, tree.connectors[other].unit, units,
                              f"{path[0].where}: connector '{name}'")
         return None, suppress
     if len(path) == 1:
@@ -262,17 +261,14 @@ def _compose(path: list[_Edge], tree: _Tree, units: dict[str, Unit]):
     return LinearTransformation(factor, offset), suppress
 
 
-def resolve_pair(a: str | None, b: str | None, units: dict[str, Unit], where: str):
+def _convertible(a: str | None, b: str | None, units: dict[str, Unit], where: str):
+    """Refuse two declared units that do not convert to each other."""
     if a and b:
         conversion(resolve(a, units, where), resolve(b, units, where), where)
 
 
 def _path_text(path: list[_Edge]) -> str:
     return " ; ".join(str(e.connection) for e in path)
-
-
-def _end_name(node: tuple) -> str:
-    return f"{node[1]}.{node[2]}" if node[0] == "var" else node[1]
 
 
 def flatten(root: Level, origin: str, units: dict[str, Unit]) -> Flat:
@@ -342,7 +338,7 @@ def flatten(root: Level, origin: str, units: dict[str, Unit]) -> Flat:
         value, where = None, ""
         if name in bound:
             p, where = bound[name]
-            kind = TYPES.get(connector.type or p.kind, p.kind)
+            kind = TYPES.get(connector.type or p.kind, connector.type or p.kind)
             value = convert(p.value, kind, f"{where}: parameter '{p.name}' (system "
                             f"connector '{name}')", p.kind)
         values.append(SystemValue(name, connector.kind, connector.type, value, where,
