@@ -208,10 +208,9 @@ def test_a_mapping_transformation_that_maps_a_value_twice_is_refused(tmp_path, k
 
 @pytest.mark.parametrize("old, new, message", [
     (FIRST, FIRST.replace('startElement="integrator" ', ''),
-     "connection .y -> gain.u: connections to the system's own connectors are not supported"),
+     "connection .y -> gain.u: system 'loop' has no connector 'y'"),
     (FIRST, FIRST.replace('endElement="gain" ', ''),
-     "connection integrator.y -> .u: connections to the system's own connectors are not "
-     "supported"),
+     "connection integrator.y -> .u: system 'loop' has no connector 'u'"),
     (SECOND, SECOND.replace('endElement="integrator"', 'endElement="nowhere"'),
      "connection gain.y -> nowhere.u: unknown component 'nowhere' (components: integrator, "
      "gain)"),
@@ -425,8 +424,9 @@ def test_enumerations_are_read_by_name_with_their_items(tmp_path):
 
 @pytest.mark.parametrize("old, new, message", [
     ('<ssd:System name="loop">', '<ssd:System name="loop"><ssd:Connectors><ssd:Connector '
-     'name="x" kind="input"><ssc:Real/></ssd:Connector></ssd:Connectors>',
-     "system 'loop': system-level connectors (ssd:System/ssd:Connectors) are not supported"),
+     'name="x" kind="input"><ssc:Real/></ssd:Connector><ssd:Connector name="x" '
+     'kind="input"><ssc:Real/></ssd:Connector></ssd:Connectors>',
+     "system 'loop': connector 'x' is declared twice"),
     ('</ssd:Connections>', '</ssd:Connections><ssd:SignalDictionaries><ssd:SignalDictionary '
      'name="d"/></ssd:SignalDictionaries>',
      "system 'loop': signal dictionaries (ssd:SignalDictionaries) are not supported"),

@@ -51,6 +51,7 @@ from .model import (Component, Connection, Connector, DefaultExperiment,
                     LinearTransformation, MappingTransformation, Parameter, ParameterSet,
                     System, Unit)
 from .types import RANGES
+from .systems import Level, flatten, is_flat, split_name
 from .units import BASE_NAMES, checked_unit
 from .values import convert, number
 
@@ -678,7 +679,8 @@ def _osp_step(element: Element, origin: str) -> float | None:
 
 
 def read_ssd(path: Path | str, fallbacks: tuple[Path, ...] = ()) -> System:
-    """Read and validate one .ssd file (and the .ssv files it binds)."""
+    """Read and validate one .ssd file (and the .ssv files it binds); system connectors
+    and nested systems are resolved into the flat system (:mod:`.systems`)."""
     path = Path(path)
     origin = shown(path)
     data = _read_bytes(path, "system description")
@@ -691,17 +693,46 @@ def read_ssd(path: Path | str, fallbacks: tuple[Path, ...] = ()) -> System:
         _refuse_ssp2_parts(root, origin)
     base = path.resolve().parent
     system = root.find("ssd:System", NS)
-    _refuse_system_parts(system, origin)
     _annotations(root, origin)
+    level = _level(system, base, tuple(fallbacks), origin, "")
+    units = _units(root, origin)
+    common = dict(name=system.get("name", root.get("name", "")),
+                  experiment=_experiment(root, origin), origin=origin, units=units,
+                  enumerations=_enumerations(root, origin))
+    if is_flat(level):  # no system connectors, no nested systems
+        components = _with_system_bindings(level.elements, level.bindings)
+        names = [c.name for c in components]
+        return System(components=tuple(components),
+                      connections=tuple(_connections(system, names, origin)), **common)
+    flat = flatten(level, origin, units)
+    for text in flat.notes:
+        _note(text)
+    return System(components=tuple(flat.components), connections=tuple(flat.connections),
+                  values=tuple(flat.values), feeds=tuple(flat.feeds),
+                  aliases=tuple(flat.aliases), subsystems=tuple(flat.subsystems), **common)
+
+
+def _level(system: Element, base: Path, fallbacks: tuple[Path, ...], origin: str,
+           path: str) -> Level:
+    """One ssd:System: the root (``path`` "") or the nested system ``path``, with the
+    systems in it."""
+    where = f"{origin}: system '{path or system.get('name', '')}'"
+    prefix = f"{path}." if path else ""
+    _refuse_system_parts(system, origin, path or None)
     _annotations(system, origin)
-    components = _components(system, base, tuple(fallbacks), origin)
-    components = _with_system_bindings(components, _bindings(system, base, origin))
-    names = [c.name for c in components]
-    return System(name=system.get("name", root.get("name", "")),
-                  components=tuple(components),
-                  connections=tuple(_connections(system, names, origin)),
-                  experiment=_experiment(root, origin), origin=origin,
-                  units=_units(root, origin), enumerations=_enumerations(root, origin))
+    connectors = tuple(_connector(c, where)
+                       for c in system.findall("ssd:Connectors/ssd:Connector", NS))
+    elements = []
+    for item in _components(system, base, fallbacks, origin, prefix):
+        if isinstance(item, Component):
+            elements.append(item)
+        else:
+            elements.append(_level(item, base, fallbacks, origin,
+                                   prefix + item.get("name")))
+    flat = not path and not connectors and all(isinstance(e, Component) for e in elements)
+    return Level(system.get("name", ""), where, connectors, elements,
+                 [] if flat else _system_connections(system, where),
+                 _bindings(system, base, origin))
 
 
 def _refuse_ssp2_parts(root: Element, origin: str) -> None:
@@ -735,12 +766,23 @@ def _skip_information(root: Element, origin: str) -> None:
                   f"skipped (information the run does not use)")
 
 
-def _refuse_system_parts(system: Element, origin: str) -> None:
+def _system_connections(system: Element, where: str) -> list[Connection]:
+    """The connections of a system with connectors or nested systems, as written (the
+    names are checked when the tree is resolved)."""
+    connections = []
+    for c in system.findall("ssd:Connections/ssd:Connection", NS):
+        connection = Connection(c.get("startElement", ""), c.get("startConnector"),
+                                c.get("endElement", ""), c.get("endConnector"),
+                                _transformation(c, where),
+                                _xs_boolean(c.get("suppressUnitConversion", "false")))
+        _annotations(c, f"{where}: connection {connection}")
+        connections.append(connection)
+    return connections
+
+
+def _refuse_system_parts(system: Element, origin: str, path: str | None = None) -> None:
     """Refuse, by name, the parts of an ssd:System the master does not implement."""
-    name = system.get("name", "")
-    if system.find("ssd:Connectors", NS) is not None:
-        raise UserError(f"{origin}: system '{name}': system-level connectors "
-                        f"(ssd:System/ssd:Connectors) are not supported")
+    name = path if path is not None else system.get("name", "")
     if system.find("ssd:SignalDictionaries", NS) is not None:
         raise UserError(f"{origin}: system '{name}': signal dictionaries "
                         f"(ssd:SignalDictionaries) are not supported")
@@ -799,16 +841,17 @@ def _connector(c: Element, where: str) -> Connector:
 
 
 def _components(system: Element, base: Path, fallbacks: tuple[Path, ...],
-                origin: str) -> list[Component]:
-    """The FMU components of ``system``, in .ssd order; anything else is refused."""
+                origin: str, prefix: str = "") -> list:
+    """The FMU components of ``system`` and its nested ssd:System elements (as they
+    are), in .ssd order; anything else is refused."""
     components = []
     elements = system.find("ssd:Elements", NS)
     for element in elements if elements is not None else ():
         tag = element.tag.rpartition("}")[2]
         name = element.get("name")
         if tag == "System":
-            raise UserError(f"{origin}: element '{name}' is a nested system; nested "
-                            f"systems are not supported")
+            components.append(element)
+            continue
         if tag != "Component":
             raise UserError(f"{origin}: element '{name}' is a {tag}; only FMU components "
                             f"are supported")
@@ -818,7 +861,7 @@ def _components(system: Element, base: Path, fallbacks: tuple[Path, ...],
                             f"({FMU_TYPE}) are supported")
         if element.get("implementation", "CoSimulation") not in ("CoSimulation", "any"):
             raise UserError(f"{origin}: component '{name}': only co-simulation is supported")
-        where = f"{origin}: component '{name}'"
+        where = f"{origin}: component '{prefix}{name}'"
         source = element.get("source")
         connectors = tuple(_connector(c, where)
                            for c in element.findall("ssd:Connectors/ssd:Connector", NS))
@@ -827,32 +870,38 @@ def _components(system: Element, base: Path, fallbacks: tuple[Path, ...],
             name=name, source=resolve_source(source, base, fallbacks, where),
             source_text=source, connectors=connectors,
             bindings=tuple(_bindings(element, base, origin))))
-    names = [c.name for c in components]
+    names = [c.get("name") if isinstance(c, Element) else c.name for c in components]
     duplicates = sorted({n for n in names if names.count(n) > 1})
     if duplicates:
-        raise UserError(f"{origin}: component name '{duplicates[0]}' is used twice")
+        inside = f" in system '{prefix[:-1]}'" if prefix else ""
+        raise UserError(f"{origin}: element name '{duplicates[0]}' is used twice{inside}"
+                        if len(names) != len([c for c in components
+                                              if isinstance(c, Component)])
+                        else f"{origin}: component name '{duplicates[0]}' is used "
+                             f"twice{inside}")
     return components
 
 
 def _with_system_bindings(components: list[Component], system_sets: list[ParameterSet]
                           ) -> list[Component]:
-    """System-level bindings use hierarchical names (component.variable) and win over
-    component-level ones (SSP 1.0, ParameterBinding): each component gets the part of
-    every set that names it, after its own bindings."""
+    """System-level bindings use hierarchical names (component.variable, split after
+    the longest component name) and win over component-level ones (SSP 1.0,
+    ParameterBinding): each component gets the part of every set that names it, after
+    its own bindings."""
     if not system_sets:
         return components
     names = [c.name for c in components]
     extra: dict[str, list[ParameterSet]] = {n: [] for n in names}
     for pset in system_sets:
-        for p in pset.parameters:
-            comp, dot, var = p.name.partition(".")
-            if not dot or comp not in extra:
+        split = [split_name(p.name, names, pset.origin) for p in pset.parameters]
+        for p, (comp, _) in zip(pset.parameters, split):
+            if not comp:
                 raise UserError(f"{pset.origin}: system-level parameter '{p.name}' does "
                                 f"not name a component (component.variable); components: "
                                 f"{', '.join(names)}")
         for comp in names:
-            picked = tuple(replace(p, name=p.name.partition(".")[2])
-                           for p in pset.parameters if p.name.partition(".")[0] == comp)
+            picked = tuple(replace(p, name=var)
+                           for p, (owner, var) in zip(pset.parameters, split) if owner == comp)
             if picked:
                 extra[comp].append(ParameterSet(pset.name, picked, pset.origin, pset.source))
     return [Component(c.name, c.source, c.source_text, c.connectors,
@@ -867,10 +916,11 @@ def _connections(system: Element, names: list[str], origin: str) -> list[Connect
                                 _transformation(c, origin),
                                 _xs_boolean(c.get("suppressUnitConversion", "false")))
         _annotations(c, f"{origin}: connection {connection}")
-        for element in (connection.start_element, connection.end_element):
-            if element == "":
-                raise UserError(f"{origin}: connection {connection}: connections to the "
-                                f"system's own connectors are not supported")
+        for element, name in ((connection.start_element, connection.start_connector),
+                              (connection.end_element, connection.end_connector)):
+            if element == "":  # this system declares no connectors
+                raise UserError(f"{origin}: connection {connection}: system "
+                                f"'{system.get('name', '')}' has no connector '{name}'")
             if element not in names:
                 raise UserError(f"{origin}: connection {connection}: unknown component "
                                 f"'{element}' (components: {', '.join(names)})")
