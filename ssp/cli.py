@@ -27,7 +27,9 @@ PROG = "riser-cosim"
 # the option of each ssp.Settings field, for the engine's messages about a field
 FLAGS = {"start": "--start", "stop": "--stop", "step": "--step", "algorithm": "--algorithm",
          "record": "--record", "interval": "--interval", "isolate": "--isolate",
-         "timeout": "--timeout", "scenario": "--scenario"}
+         "timeout": "--timeout", "scenario": "--scenario", "solver": "--solver",
+         "relative_tolerance": "--tolerance", "max_step": "--max-step",
+         "solver_step": "--solver-step"}
 TRACEBACK_VARIABLE = "RISER_COSIM_TRACEBACK"  # set to 1: the catch-all prints a traceback
 
 
@@ -144,6 +146,22 @@ def _run_arguments(p):
                         "crashes or hangs cannot take the run down (for third-party FMUs)")
     p.add_argument("--timeout", type=_float("--timeout"), metavar="SECONDS",
                    help="with --isolate: the longest any one FMI call may take")
+    g = p.add_argument_group(
+        "model exchange FMUs", "integrating a model exchange FMU between communication "
+        "points (an FMU offering only model exchange, or a component with "
+        'implementation="ModelExchange" in the .ssd)')
+    g.add_argument("--solver", choices=("cvode", "euler"), default="cvode",
+                   help="cvode: variable step, error-controlled, state events located to "
+                        "the tolerance (default); euler: forward Euler, fixed step")
+    g.add_argument("--tolerance", type=_float("--tolerance"), default=1e-5,
+                   metavar="RTOL",
+                   help="cvode's relative tolerance (default 1e-5; absolute: RTOL times "
+                        "each state's nominal value)")
+    g.add_argument("--max-step", type=_float("--max-step"), metavar="SECONDS",
+                   help="cvode's longest internal step (default: no limit)")
+    g.add_argument("--solver-step", type=_float("--solver-step"), metavar="SECONDS",
+                   help="euler's internal step (default: the communication step; a "
+                        "communication step is cut into equal steps no longer than this)")
 
 
 def _fmu_dir_argument(p):
@@ -408,7 +426,9 @@ def _settings(args, extra_params=()):
     return Settings(start=args.start, stop=args.stop, step=args.step,
                     algorithm=args.algorithm, params=[*args.param, *extra_params],
                     progress=args.progress, scenario=_scenario(args),
-                    isolate=args.isolate, timeout=args.timeout,
+                    isolate=args.isolate, timeout=args.timeout, solver=args.solver,
+                    relative_tolerance=args.tolerance, max_step=args.max_step,
+                    solver_step=args.solver_step,
                     record=tuple(p.strip() for text in getattr(args, "record", ())
                                  for p in text.split(",") if p.strip()),
                     interval=getattr(args, "interval", None))

@@ -50,9 +50,6 @@ CASES = {
     "non-FMU component": ('<ssd:Component name="gain"',
                           '<ssd:Component type="application/x-ssp-package" name="gain"',
                           "only FMUs (application/x-fmu-sharedlibrary) are supported"),
-    "model exchange": ('<ssd:Component name="gain"',
-                       '<ssd:Component implementation="ModelExchange" name="gain"',
-                       "component 'gain': only co-simulation is supported"),
     "binary connector": ('<ssd:Connector name="u" kind="input"><ssc:Real/></ssd:Connector>',
                          '<ssd:Connector name="u" kind="input"><ssc:Binary/></ssd:Connector>',
                          "connector 'u' is of type Binary; Binary connectors are not "

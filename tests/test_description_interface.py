@@ -5,6 +5,7 @@ the transformation functions, the type families and the parameter plans, each er
 with its exact one-line message."""
 import pickle
 import zipfile
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -310,11 +311,29 @@ def test_an_fmi_version_beyond_3_is_refused_by_name(fmus, monkeypatch):
                                f"is required")
 
 
-def test_a_model_exchange_fmu_is_refused(fmus):
+def test_an_fmu_offering_only_model_exchange_runs_as_model_exchange(fmus):
+    fmu = read_interface(component("a", fmus, "me"))
+    assert (fmu.implementation, fmu.model_exchange, fmu.identifier) == (
+        "ModelExchange", True, "probe2")
+    assert read_interface(component("a", fmus)).implementation == "CoSimulation"
+
+
+def test_co_simulation_asked_of_a_model_exchange_fmu_is_refused(fmus):
+    asked = replace(component("a", fmus, "me"), implementation="CoSimulation")
     with pytest.raises(UserError) as info:
-        read_interface(component("a", fmus, "me"))
+        read_interface(asked)
     assert str(info.value) == (f"component 'a': {fmus['me']} does not support FMI 2.0 "
-                               f"co-simulation (model exchange FMUs are not supported)")
+                               f"co-simulation (the component's implementation is "
+                               f"'CoSimulation')")
+
+
+def test_model_exchange_asked_of_a_co_simulation_fmu_is_refused(fmus):
+    asked = replace(component("a", fmus), implementation="ModelExchange")
+    with pytest.raises(UserError) as info:
+        read_interface(asked)
+    assert str(info.value) == (f"component 'a': {fmus['p2']} does not support FMI 2.0 "
+                               f"model exchange (the component's implementation is "
+                               f"'ModelExchange')")
 
 
 # -- endpoints: a variable or an element of an array ---------------------------------------

@@ -98,12 +98,16 @@ def test_a_system_without_elements_has_no_components(tmp_path):
     assert (system.name, system.components, system.connections) == ("loop", (), ())
 
 
-@pytest.mark.parametrize("implementation", ["any", "CoSimulation"])
-def test_a_component_for_co_simulation_or_any_is_read(tmp_path, implementation):
+@pytest.mark.parametrize("implementation, read", [
+    ("any", None), ("CoSimulation", "CoSimulation"), ("ModelExchange", "ModelExchange")])
+def test_a_component_for_co_simulation_model_exchange_or_any_is_read(tmp_path,
+                                                                      implementation, read):
     text = loop_ssd_text().replace('<ssd:Component name="gain"',
                                    f'<ssd:Component implementation="{implementation}" '
                                    'type="application/x-fmu-sharedlibrary" name="gain"')
-    assert ssd.read_ssd(_write(tmp_path, text)).component_names() == ["integrator", "gain"]
+    system = ssd.read_ssd(_write(tmp_path, text))
+    assert system.component_names() == ["integrator", "gain"]
+    assert [c.implementation for c in system.components] == [None, read]
 
 
 @pytest.mark.parametrize("old, new, message", [
@@ -193,9 +197,6 @@ COMPONENT_REFUSALS = {
                           '<ssd:Component type="application/x-ssp-package" name="gain"',
                           "component 'gain' has type 'application/x-ssp-package'; only FMUs "
                           "(application/x-fmu-sharedlibrary) are supported"),
-    "model exchange": ('<ssd:Component name="gain"',
-                       '<ssd:Component implementation="ModelExchange" name="gain"',
-                       "component 'gain': only co-simulation is supported"),
     "binary connector": ('<ssd:Connector name="u" kind="input"><ssc:Real/></ssd:Connector>',
                          '<ssd:Connector name="u" kind="input"><ssc:Binary/></ssd:Connector>',
                          "component 'integrator': connector 'u' is of type Binary; Binary "

@@ -3,7 +3,8 @@
 Each FMU is unzipped into its own ``riser_cosim_*`` temporary folder (in
 ``Settings.workdir``, else the system's temporary folder), removed when the instances
 are closed, whatever happened. With ``Settings.isolate`` an FMI 2.0 FMU runs in a
-worker process of its own (:mod:`ssp.cosim.isolation`).
+worker process of its own (:mod:`ssp.cosim.isolation`). A model exchange FMU runs with
+the master's integrator (:mod:`ssp.cosim.modelexchange`).
 
 Every FMI call outside the step loop goes through :meth:`Instances.call`: a failure
 becomes a :class:`ssp.errors.SimulationError` (an :class:`InitializationError` before
@@ -25,7 +26,8 @@ from ..errors import InitializationError, SettingsError, SimulationError, UserEr
 from . import exchange
 from .fmilog import FmiLog
 from .isolation import IsolatedSlave
-from .settings import Settings
+from .modelexchange import ModelExchange
+from .settings import Settings, check_solver
 from .slaves import make_slave
 
 ABANDONED: list = []  # loggers of instances left alive after a fatal error
@@ -45,6 +47,7 @@ class Instances:
         self.interfaces = interfaces
         self.settings = settings
         self.log: FmiLog | None = None
+        check_solver(settings)
 
     def instantiate(self, t0: float) -> None:
         """Unzip, load and instantiate every FMU."""
@@ -63,7 +66,9 @@ class Instances:
                 raise UserError(f"{where}: corrupt FMU archive: {_text(error)}") from None
             cwd = os.getcwd()
             try:
-                slave = make_slave(fmu, unit.unzipdir, name, raw_class)
+                slave = (ModelExchange(fmu, unit.unzipdir, name, self.settings)
+                         if fmu.model_exchange else
+                         make_slave(fmu, unit.unzipdir, name, raw_class))
             except Exception as error:  # no binary for this platform, a broken library
                 os.chdir(cwd)  # fmpy changes into the binary's folder and stays there
                 raise UserError(f"{where}: cannot load the FMU's binary: "
@@ -95,6 +100,10 @@ class Instances:
         (:mod:`ssp.cosim.isolation`); None runs it in this process."""
         if not self.settings.isolate:
             return None
+        if fmu.model_exchange:
+            raise SettingsError("isolate", "component '{component}' ({file}) is a model "
+                                "exchange FMU; {isolate} runs co-simulation FMUs only",
+                                component=name, file=fmu.path.name)
         if fmu.fmi_version != "2.0":
             raise SettingsError("isolate", "component '{component}' ({file}) is FMI "
                                 "{version}; {isolate} runs FMI 2.0 FMUs only",

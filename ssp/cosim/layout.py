@@ -1,9 +1,10 @@
 """The signal vector of a run and the units that read and write it.
 
 One vector ``y`` holds every output of every FMU; each unit writes its outputs into
-its columns and reads its connected inputs from it by index. A system of FMI 2.0 Real
-connections only (the riser) runs on :class:`ssp.cosim.units.RealUnit`; any other on
-the typed exchange of :mod:`ssp.cosim.exchange`.
+its columns and reads its connected inputs from it by index. A system of FMI 2.0
+co-simulation FMUs with Real connections only (the riser) runs on
+:class:`ssp.cosim.units.RealUnit`; any other (a model exchange FMU among them) on the
+typed exchange of :mod:`ssp.cosim.exchange`.
 
 The recorded columns (:class:`ssp.cosim.observers.Signals`), per component in .ssd
 order: its connected inputs, then its outputs, each ``component.variable``;
@@ -53,7 +54,8 @@ class Layout:
 def lay_out(system: System, interfaces: dict, links: list, patterns) -> Layout:
     """The layout of ``system``'s signals; the Real path reads only the outputs that
     ``patterns`` (``Settings.record``) keep at the recorded points."""
-    if not exchange.fits_fast_path(interfaces, links):
+    model_exchange = any(fmu.model_exchange for fmu in interfaces.values())
+    if model_exchange or not exchange.fits_fast_path(interfaces, links):
         columns, y, connected_inputs, units = exchange.lay_out(system, interfaces, links)
         layout = Layout(columns, list(range(len(columns))), y, connected_inputs, units)
     else:

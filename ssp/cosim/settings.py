@@ -36,6 +36,12 @@ class Settings:
     workdir: str | None = None  # where FMUs are unzipped (None: the system's temp folder)
     record: tuple[str, ...] = ()  # fnmatch patterns of the columns to record (empty: all)
     interval: float | None = None  # record every this many seconds (a multiple of the step)
+    # model exchange FMUs (ssp.cosim.modelexchange): the integrator between communication
+    # points, "cvode" (variable step, error-controlled) or "euler" (forward Euler)
+    solver: str = "cvode"
+    relative_tolerance: float = 1e-5  # cvode's; absolute: this times each state's nominal
+    max_step: float | None = None  # cvode's longest internal step, s (None: no limit)
+    solver_step: float | None = None  # euler's internal step, s (None: the communication step)
 
 
 def check_isolation(settings: Settings) -> None:
@@ -48,6 +54,27 @@ def check_isolation(settings: Settings) -> None:
     if not (math.isfinite(settings.timeout) and settings.timeout > 0):
         raise SettingsError("timeout", "{timeout} {value!r} must be a positive number of "
                             "seconds", value=settings.timeout)
+
+
+SOLVERS = ("cvode", "euler")
+
+
+def check_solver(settings: Settings) -> None:
+    """The integrator of model exchange FMUs: a known solver, a relative tolerance in
+    (0, 1), steps that are positive finite numbers of seconds."""
+    if settings.solver not in SOLVERS:
+        raise SettingsError("solver", "unknown {solver} {value!r} (choose {names})",
+                            value=settings.solver, names=", ".join(SOLVERS))
+    tolerance = settings.relative_tolerance
+    if not (isinstance(tolerance, (int, float)) and 0 < tolerance < 1):
+        raise SettingsError("relative_tolerance", "{relative_tolerance} {value!r} must be "
+                            "a number between 0 and 1", value=tolerance)
+    for label in ("max_step", "solver_step"):
+        value = getattr(settings, label)
+        if value is not None and not (isinstance(value, (int, float))
+                                      and math.isfinite(value) and value > 0):
+            raise SettingsError(label, "{%s} {value!r} must be a positive number of "
+                                "seconds" % label, value=value)
 
 
 def experiment_times(system: System, settings: Settings) -> tuple[float, float, float, int]:

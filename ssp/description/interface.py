@@ -1,10 +1,12 @@
 """What the FMUs of a system offer, from their model descriptions, and the checks on it.
 
 The master knows an FMU only through its modelDescription.xml, read with fmpy's
-``read_model_description`` (FMI 1.0, 2.0 and 3.0 co-simulation). This module checks a
-:class:`ssp.description.model.System` against those descriptions: every connection
-joins an output to an input of a compatible type (:mod:`ssp.description.types`), with
-its units convertible (:mod:`ssp.description.units`) and its transformation valid
+``read_model_description`` (FMI 1.0, 2.0 and 3.0, co-simulation or model exchange:
+co-simulation where the FMU offers both, unless the component asks for model
+exchange). This module checks a :class:`ssp.description.model.System` against those
+descriptions: every connection joins an output to an input of a compatible type
+(:mod:`ssp.description.types`), with its units convertible
+(:mod:`ssp.description.units`) and its transformation valid
 (:mod:`ssp.description.transforms`). :func:`connection_links` resolves each
 connection into the value references and the function the master applies. What to
 set, and the checks on each value, are in :mod:`ssp.description.plans`.
@@ -31,6 +33,7 @@ from .units import conversion, resolve, unit_from_fmpy
 from .values import start_value
 
 VERSIONS = ("1.0", "2.0", "3.0")
+CO_SIMULATION, MODEL_EXCHANGE = "CoSimulation", "ModelExchange"
 
 
 @dataclass(frozen=True)
@@ -83,6 +86,13 @@ class FmuInterface:
     description: object  # fmpy's ModelDescription
     fmi_version: str = "2.0"
     units: dict[str, Unit] = field(default_factory=dict)
+    # how the master runs it: CO_SIMULATION, or MODEL_EXCHANGE (``identifier`` is that
+    # interface's model identifier)
+    implementation: str = "CoSimulation"
+
+    @property
+    def model_exchange(self) -> bool:
+        return self.implementation == MODEL_EXCHANGE
 
     def outputs(self) -> list[Variable]:
         return [v for v in self.variables.values() if v.causality == "output"]
@@ -129,15 +139,35 @@ def read_interface(component: Component) -> FmuInterface:
     if version not in VERSIONS:
         raise UserError(f"{label}: {path} is FMI {md.fmiVersion}; FMI 1.0, 2.0 or 3.0 "
                         f"is required")
-    if md.coSimulation is None:
-        raise UserError(f"{label}: {path} does not support FMI {version} co-simulation "
-                        f"(model exchange FMUs are not supported)")
+    implementation = _implementation(md, component, version, f"{label}: {path}")
     check_model_description(md, version, f"{label}: {path}")
     variables = {v.name: _variable(v, version) for v in md.modelVariables}
     units = {u.name: unit_from_fmpy(u, f"{label}: {path}")
              for u in (md.unitDefinitions or ())}
-    return FmuInterface(path, md.coSimulation.modelIdentifier, md.guid, variables, md,
-                        version, units)
+    offer = md.coSimulation if implementation == CO_SIMULATION else md.modelExchange
+    return FmuInterface(path, offer.modelIdentifier, md.guid, variables, md, version, units,
+                        implementation)
+
+
+def _implementation(md, component: Component, version: str, where: str) -> str:
+    """How the master runs the FMU: the component's ``implementation`` if the FMU offers
+    it, else co-simulation where offered, else model exchange (integrated by the master,
+    :mod:`ssp.cosim.modelexchange`)."""
+    offers = {CO_SIMULATION: md.coSimulation is not None,
+              MODEL_EXCHANGE: md.modelExchange is not None}
+    wanted = component.implementation
+    if wanted is not None:
+        if not offers.get(wanted):
+            words = "co-simulation" if wanted == CO_SIMULATION else "model exchange"
+            raise UserError(f"{where} does not support FMI {version} {words} (the "
+                            f"component's implementation is {wanted!r})")
+        return wanted
+    if offers[CO_SIMULATION]:
+        return CO_SIMULATION
+    if offers[MODEL_EXCHANGE]:
+        return MODEL_EXCHANGE
+    raise UserError(f"{where} supports neither FMI {version} co-simulation nor model "
+                    f"exchange")
 
 
 # the rules of fmpy's validate_model_description that the master enforces, by the words

@@ -76,13 +76,16 @@ class MappingTransformation:
 @dataclass(frozen=True)
 class Component:
     """One FMU instance: ``source`` is the resolved FMU path, ``bindings`` its parameter sets
-    in the order they apply (later ones win)."""
+    in the order they apply (later ones win); ``implementation`` is the ssd:Component
+    attribute ("CoSimulation", "ModelExchange"; None when absent or "any": the FMU's
+    co-simulation if it has one, else its model exchange)."""
 
     name: str
     source: Path
     source_text: str
     connectors: tuple[Connector, ...] = ()
     bindings: tuple[ParameterSet, ...] = ()
+    implementation: str | None = None
 
 
 @dataclass(frozen=True)

@@ -581,8 +581,7 @@ def _components(system: Element, base: Path, fallbacks: tuple[Path, ...],
         if kind != FMU_TYPE:
             raise UserError(f"{origin}: component '{name}' has type {kind!r}; only FMUs "
                             f"({FMU_TYPE}) are supported")
-        if element.get("implementation", "CoSimulation") not in ("CoSimulation", "any"):
-            raise UserError(f"{origin}: component '{name}': only co-simulation is supported")
+        implementation = _implementation(element, f"{origin}: component '{name}'")
         where = f"{origin}: component '{name}'"
         source = element.get("source")
         connectors = tuple(_connector(c, where)
@@ -591,12 +590,26 @@ def _components(system: Element, base: Path, fallbacks: tuple[Path, ...],
         components.append(Component(
             name=name, source=resolve_source(source, base, fallbacks, where),
             source_text=source, connectors=connectors,
-            bindings=tuple(_bindings(element, base, origin))))
+            bindings=tuple(_bindings(element, base, origin)),
+            implementation=implementation))
     names = [c.name for c in components]
     duplicates = sorted({n for n in names if names.count(n) > 1})
     if duplicates:
         raise UserError(f"{origin}: component name '{duplicates[0]}' is used twice")
     return components
+
+
+IMPLEMENTATIONS = ("any", "CoSimulation", "ModelExchange")
+
+
+def _implementation(element: Element, where: str) -> str | None:
+    """The implementation attribute of an ssd:Component: "CoSimulation" or
+    "ModelExchange", None for "any" or no attribute (the FMU's offer decides)."""
+    value = element.get("implementation", "any")
+    if value not in IMPLEMENTATIONS:
+        raise UserError(f"{where}: implementation {value!r} is not supported (choose "
+                        f"{', '.join(IMPLEMENTATIONS)})")
+    return None if value == "any" else value
 
 
 def _with_system_bindings(components: list[Component], system_sets: list[ParameterSet]
