@@ -339,3 +339,14 @@ def test_a_model_exchange_fmu_fed_by_co_simulation_fmus_agrees_with_a_reference_
         name = f"ss.y[{i + 1}]"
         assert_close(recorder.column(name), expected[:, 3 + i], rtol=RTOL,
                                    atol=RTOL, err_msg=name)
+
+
+def test_an_integrator_failure_ends_the_run_with_the_integrators_message(tmp_path):
+    """CVODE takes at most 500 internal steps per communication step (fmpy's
+    setting): a largest step of 1e-6 s cannot cross a step of 0.1 s."""
+    system = me_system(tmp_path, "2.0", "Dahlquist", 1.0, 0.1)
+    with Simulation(system, Settings(max_step=1e-6)) as sim:
+        with pytest.raises(SimulationError, match=r"component 'm' \(Dahlquist.fmu\) failed "
+                                                  r"in the step from t = 0 s: cvode: CVode "
+                                                  r"error .*mxstep steps taken"):
+            sim.run()

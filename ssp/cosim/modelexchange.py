@@ -71,6 +71,7 @@ class ModelExchange(Slave):
         self.raw = cls(guid=fmu.guid, unzipDirectory=unzipdir,
                        modelIdentifier=fmu.identifier, instanceName=name)
         self.integrator = None
+        self.log = None  # the run's ssp.cosim.fmilog.FmiLog, once instantiated
         self.next_event: float | None = None  # the FMU's next time event
         self.continuous = False  # in continuous-time mode (FMI 2.0/3.0), integrating
         self.pending = False  # an input changed: an event at the start of the next step
@@ -105,9 +106,22 @@ class ModelExchange(Slave):
 
     # -- the step -----------------------------------------------------------------
 
+    def instantiate(self, log) -> None:
+        self.log = log
+        super().instantiate(log)
+
     def do_step(self, t: float, h: float) -> bool:
         """Integrate from ``t`` to ``t + h`` through every event; True when the FMU asks
-        to end the simulation."""
+        to end the simulation. A failure of the integrator joins the FMU's log messages,
+        so the master's error gives it."""
+        try:
+            return self._integrate(t, h)
+        except RuntimeError as error:
+            if self.log is not None:
+                self.log.add(self.name, 3, f"{self.settings.solver}: {error}")
+            raise
+
+    def _integrate(self, t: float, h: float) -> bool:
         end = t + h
         if self.pending and self._event(t):
             return True
@@ -117,6 +131,9 @@ class ModelExchange(Slave):
             time_event = False
             if self.next_event is not None and (self.next_event < end
                                                 or _close(self.next_event, end)):
+                if self.next_event < time or _close(self.next_event, time):
+                    raise RuntimeError(f"the FMU's next time event t = {self.next_event!r} "
+                                       f"s is not after the current time {time!r} s")
                 target = self.next_event if not _close(self.next_event, end) else end
                 time_event = True
             state_event, _, time = self.integrator.step(time, target)
@@ -206,7 +223,7 @@ class ModelExchange(Slave):
         calls = dict(nx=self.nx, nz=self.nz, get_x=raw.getContinuousStates,
                      set_x=raw.setContinuousStates, get_dx=get_dx,
                      get_z=raw.getEventIndicators)
-        if (settings.solver or "cvode") == "euler":
+        if settings.solver == "euler":
             return ForwardEuler(set_time=raw.setTime, step=settings.solver_step, **calls)
         from fmpy.sundials import CVodeSolver  # loads the SUNDIALS libraries
 
