@@ -350,3 +350,45 @@ def test_an_integrator_failure_ends_the_run_with_the_integrators_message(tmp_pat
                                                   r"in the step from t = 0 s: cvode: CVode "
                                                   r"error .*mxstep steps taken"):
             sim.run()
+
+
+# -- the command line -----------------------------------------------------------------------
+
+def test_the_command_line_runs_a_model_exchange_fmu_with_its_solver_flags(tmp_path, capsys):
+    from ssp.cli import main
+
+    system = me_system(tmp_path, "2.0", "Dahlquist", 1.0, 0.1)
+    out = tmp_path / "euler.csv"
+    assert main(["run", system.origin, "--solver", "euler", "--solver-step", "0.05",
+                 "--out", str(out)]) == 0
+    table = np.loadtxt(out, delimiter=",", skiprows=1)
+    assert_close(table[:, 1], 0.95 ** (2 * np.arange(11)), rtol=1e-12)
+    out = tmp_path / "cvode.csv"
+    assert main(["run", system.origin, "--tolerance", "1e-8", "--max-step", "0.02",
+                 "--out", str(out)]) == 0
+    table = np.loadtxt(out, delimiter=",", skiprows=1)
+    assert_close(table[:, 1], np.exp(-table[:, 0]), rtol=1e-6)
+
+
+@pytest.mark.parametrize("flags, message", [
+    (["--tolerance", "2"], "--tolerance 2.0 must be a number between 0 and 1"),
+    (["--max-step", "0"], "--max-step 0.0 must be a positive number of seconds"),
+    (["--solver-step", "-1"], "--solver-step -1.0 must be a positive number of seconds"),
+    (["--solver", "rk4"], "argument --solver: invalid choice: 'rk4'"),
+])
+def test_the_command_line_names_a_bad_solver_flag(tmp_path, capsys, flags, message):
+    from ssp.cli import main
+
+    system = me_system(tmp_path, "2.0", "Dahlquist", 1.0, 0.1)
+    assert main(["run", system.origin, *flags, "--out", str(tmp_path / "x.csv")]) != 0
+    assert message in capsys.readouterr().err
+
+
+def test_the_command_lines_help_documents_the_solver_flags(capsys):
+    from ssp.cli import main
+
+    assert main(["run", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    for flag in ("--solver {cvode,euler}", "--tolerance RTOL", "--max-step SECONDS",
+                 "--solver-step SECONDS", 'implementation="ModelExchange"'):
+        assert flag in text, flag
