@@ -79,6 +79,10 @@ class ModelExchange(Slave):
 
     # -- life cycle ---------------------------------------------------------------
 
+    def instantiate(self, log) -> None:
+        self.log = log
+        super().instantiate(log)
+
     def exit_initialization(self) -> None:
         raw = self.raw
         if self.version == "1.0":
@@ -105,10 +109,6 @@ class ModelExchange(Slave):
         self.integrator = None
 
     # -- the step -----------------------------------------------------------------
-
-    def instantiate(self, log) -> None:
-        self.log = log
-        super().instantiate(log)
 
     def do_step(self, t: float, h: float) -> bool:
         """Integrate from ``t`` to ``t + h`` through every event; True when the FMU asks
