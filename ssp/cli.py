@@ -248,7 +248,8 @@ def _sweep_parser(sub):
 
 def _validate_parser(sub):
     p = sub.add_parser("validate", help="check a system against the schema and the FMUs",
-                       description="Check the description against the SSP 1.0 schemas and "
+                       description="Check the description against the SSP schemas of its "
+                                   "version (1.0 or 2.0) and "
                                    "every connection and parameter against the FMUs.")
     _system_arguments(p, "check with this component FMU instead (repeatable)")
     _fmu_dir_argument(p)
@@ -363,8 +364,9 @@ class _Version(argparse.Action):
 
 
 def make_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog=PROG, description="Co-simulate the riser-vessel system (FMI 2.0, "
-                                            "SSP 1.0).")
+    parser = _Parser(prog=PROG, description="Co-simulate the riser-vessel system, or any "
+                                            "system of FMI 1.0, 2.0 and 3.0 FMUs "
+                                            "(SSP 1.0 and 2.0).")
     parser.add_argument("--version", action=_Version,
                         help="print the version of the package and exit")
     parser.add_argument("--traceback", action="store_true",
@@ -675,8 +677,10 @@ def cmd_validate(args) -> int:
         sim.initialize()
     n_values = sum(len(v) for v in sim.plan.values())
     shown = system_path if system_path.suffix.lower() == ".ssp" else system.origin
+    # connections from system connectors are resolved into feeds of component variables
+    n_connections = len(system.connections) + len(system.feeds)
     print(f"{shown}: valid: {len(system.components)} components, "
-          f"{len(system.connections)} connections, {n_values} parameter values; "
+          f"{n_connections} connections, {n_values} parameter values; "
           f"schema, FMU interfaces and initialisation check out")
     return 0
 

@@ -21,7 +21,8 @@ def test_the_settings_override_the_default_experiment():
 
 @pytest.mark.parametrize("sys_kwargs, settings, message", [
     ({"step": None}, Settings(),
-     "s.ssd: no step size (no OSP FixedStepAlgorithm annotation); give --step"),
+     "s.ssd: no step size (no OSP FixedStepAlgorithm or OMSimulator FixedStepMaster "
+     "annotation); give --step"),
     ({"stop": None}, Settings(), "s.ssd: no stop time in DefaultExperiment; give --stop"),
     ({}, Settings(start=float("nan")), "start time nan is not a finite number"),
     ({}, Settings(stop=float("inf")), "stop time inf is not a finite number"),

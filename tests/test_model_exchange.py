@@ -194,13 +194,24 @@ def test_stairs_time_events_land_between_communication_points(tmp_path, version,
                                   np.floor(t + 1e-9) + 1)
 
 
-def test_an_fmu_that_asks_to_end_the_simulation_ends_the_run(tmp_path):
-    system = me_system(tmp_path, "2.0", "Stair", 10.0, 0.1)
-    with Simulation(system, Settings()) as sim:
-        with pytest.raises(SimulationError, match=r"component 'm' \(Stair.fmu\) asked to "
-                                                  r"end the simulation in the step from "
-                                                  r"t = 8.9 s"):
-            sim.run()
+@pytest.mark.parametrize("version", ["2.0", "3.0"])
+def test_an_fmu_that_asks_to_end_the_simulation_ends_the_run(tmp_path, version):
+    """Stair asks to end at t = 9 s: the run stops there as a normal end, with the row of
+    t = 9 s (as with co-simulation); fmpy's model exchange run ends there too, its last
+    row at 8.9 s, and the rows before agree."""
+    path = fmu_path(version, "Stair")
+    system = me_system(tmp_path, version, "Stair", 10.0, 0.1)
+    with Simulation(system, Settings(relative_tolerance=RTOL)) as sim:
+        recorder = sim.run()
+    theirs = fmpy_result(path, 10.0, 0.1)
+    assert sim.ended_early is not None and sim.ended_early[0] == "m"
+    assert sim.ended_early[1] == pytest.approx(9.0, abs=1e-9)
+    assert recorder.time[-1] == pytest.approx(9.0, abs=1e-9)
+    assert theirs["time"][-1] == pytest.approx(8.9, abs=1e-9)
+    n = len(theirs)
+    assert recorder.time[:n] == pytest.approx(theirs["time"], abs=1e-9)
+    assert list(recorder.column("m.counter")[:n]) == list(theirs["counter"])
+    assert recorder.column("m.counter")[-1] == 10  # the step to 9 s counted, as with CS
 
 
 # -- which interface runs ---------------------------------------------------------------

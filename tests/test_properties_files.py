@@ -18,6 +18,8 @@ from hypothesis import event, given, settings
 
 from fuzzing import (SCENARIO, TIERS, hashes, leftovers, mutated_csv, mutated_json,
                      mutated_xml, run_cli)
+from fmpy import read_model_description
+from ssp.description.ssd import read_ssv
 from ssp.riser import builds
 
 pytestmark = pytest.mark.integration
@@ -34,7 +36,7 @@ SSM = """<?xml version="1.0" encoding="UTF-8"?>
     </ssc:IntegerMappingTransformation>
   </ssm:MappingEntry>
   <ssm:MappingEntry source="L" target="L"/>
-</ssm:ParameterMapping>
+{same}</ssm:ParameterMapping>
 """
 PLANT_BINDING = '<ssd:ParameterBinding source="paper.ssv"/>'
 MAPPED_BINDING = ('<ssd:ParameterBinding source="paper.ssv">'
@@ -54,13 +56,24 @@ def riser(built_fmus, tmp_path, monkeypatch):
     ssd = builds.write_folder(case, built_fmus.values())
     text = ssd.read_text()
     (case / "mapped.ssd").write_text(text.replace(PLANT_BINDING, MAPPED_BINDING, 1))
-    (case / "plant.ssm").write_text(SSM)
+    (case / "plant.ssm").write_text(_plant_mapping(case / "paper.ssv", built_fmus))
     (case / "scenario.json").write_text(SCENARIO)
     monkeypatch.chdir(tmp_path)
     for system in ("SystemStructure.ssd", "mapped.ssd"):  # the originals run
         run_cli(_run(case, system)).check(f"{system} as written", allowed=(0,))
     shutil.move(case / "r.csv", case / "result.csv")
     return case
+
+
+def _plant_mapping(ssv, built_fmus) -> str:
+    """SSM: EI, n_segments and L as written there, and every other plant parameter of
+    ``ssv`` onto itself (a parameter no entry maps is not applied, as SSP says)."""
+    plant = {v.name for v in read_model_description(str(built_fmus["riser_plant"]))
+             .modelVariables}
+    names = [p.name for p in read_ssv(ssv).parameters
+             if p.name in plant and p.name not in ("EI", "n_segments", "L")]
+    return SSM.format(same="".join(f'  <ssm:MappingEntry source="{n}" target="{n}"/>\n'
+                                   for n in names))
 
 
 def _run(case, system="SystemStructure.ssd"):

@@ -205,7 +205,7 @@ def test_ssp_2_0_value_types(tmp_path, kind, text, message):
      "connector 'u' is of type Clock; Clock connectors are not supported"),
     (('source="resources/gain.fmu"',
       'source="resources/gain.fmu" implementation="ScheduledExecution"'),
-     "component 'gain': only co-simulation is supported"),
+     "component 'gain': implementation 'ScheduledExecution' is not supported"),
 ])
 def test_what_ssp_2_0_adds_and_the_master_does_not_implement_is_refused(tmp_path, test_fmus,
                                                                        edit, message):

@@ -21,6 +21,7 @@ import zipfile
 
 from fmpy import extract
 
+from ..description.archives import shown
 from ..description.ssd import check_archive_size
 from ..errors import InitializationError, SettingsError, SimulationError, UserError, one_line
 from . import exchange
@@ -54,7 +55,7 @@ class Instances:
         self.log = FmiLog()
         for name, unit in self.units.items():
             fmu = unit.interface
-            where = f"component '{name}' ({fmu.path})"
+            where = f"component '{name}' ({shown(fmu.path)})"
             raw_class = self._isolated(fmu, name)  # refuses before anything is unzipped
             unit.unzipdir = self._work_folder()
             try:

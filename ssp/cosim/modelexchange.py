@@ -110,9 +110,10 @@ class ModelExchange(Slave):
 
     # -- the step -----------------------------------------------------------------
 
-    def do_step(self, t: float, h: float) -> bool:
-        """Integrate from ``t`` to ``t + h`` through every event; True when the FMU asks
-        to end the simulation. A failure of the integrator joins the FMU's log messages,
+    def do_step(self, t: float, h: float) -> float | None:
+        """Integrate from ``t`` to ``t + h`` through every event; None, or the time the
+        FMU reached when it asks to end the simulation (as a co-simulation slave's
+        ``do_step``). A failure of the integrator joins the FMU's log messages,
         so the master's error gives it."""
         try:
             return self._integrate(t, h)
@@ -121,10 +122,10 @@ class ModelExchange(Slave):
                 self.log.add(self.name, 3, f"{self.settings.solver}: {error}")
             raise
 
-    def _integrate(self, t: float, h: float) -> bool:
+    def _integrate(self, t: float, h: float) -> float | None:
         end = t + h
         if self.pending and self._event(t):
-            return True
+            return t
         time = t
         while not (time >= end or _close(time, end)):
             target = end
@@ -142,11 +143,11 @@ class ModelExchange(Slave):
             self.raw.setTime(time)
             step_event, terminate = self._completed_step()
             if terminate:
-                return True
+                return time
             time_event = time_event and time == target
             if (time_event or state_event or step_event) and self._event(time):
-                return True
-        return False
+                return time
+        return None
 
     def _completed_step(self) -> tuple[bool, bool]:
         """(step event, terminate) of fmiCompletedIntegratorStep, if the FMU asks for it."""

@@ -86,7 +86,8 @@ def experiment_times(system: System, settings: Settings) -> tuple[float, float, 
     h = settings.step if settings.step is not None else exp.step_size
     if h is None:
         raise SettingsError("step", "{origin}: no step size (no OSP FixedStepAlgorithm "
-                            "annotation); give {step}", origin=system.origin)
+                            "or OMSimulator FixedStepMaster annotation); give {step}",
+                            origin=system.origin)
     if stop is None:
         raise SettingsError("stop", "{origin}: no stop time in DefaultExperiment; give "
                             "{stop}", origin=system.origin)

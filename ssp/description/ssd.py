@@ -917,8 +917,7 @@ def _with_system_bindings(components: list[Component], system_sets: list[Paramet
                            for p, (owner, var) in zip(pset.parameters, split) if owner == comp)
             if picked:
                 extra[comp].append(ParameterSet(pset.name, picked, pset.origin, pset.source))
-    return [Component(c.name, c.source, c.source_text, c.connectors,
-                      c.bindings + tuple(extra[c.name])) for c in components]
+    return [replace(c, bindings=c.bindings + tuple(extra[c.name])) for c in components]
 
 
 def _connections(system: Element, names: list[str], origin: str) -> list[Connection]:

@@ -29,7 +29,7 @@ variable.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from ..errors import UserError
 from .model import (Component, Connection, Connector, Feed, LinearTransformation,
@@ -278,8 +278,7 @@ def flatten(root: Level, origin: str, units: dict[str, Unit]) -> Flat:
     extra: dict[str, list[ParameterSet]] = {}
     bound: dict[str, tuple[Parameter, str]] = {}
     _bind(root, "", tree, extra, bound)
-    components = [Component(q, c.source, c.source_text, c.connectors,
-                            c.bindings + tuple(extra.get(q, ())))
+    components = [replace(c, name=q, bindings=c.bindings + tuple(extra.get(q, ())))
                   for q, c in tree.components.items()]
     edges = _edges(root, "", tree, origin)
     inbound: dict[tuple, _Edge] = {}

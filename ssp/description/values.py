@@ -24,7 +24,8 @@ import math
 import re
 
 from ..errors import UserError
-from .types import BOOLEAN, ENUMERATION, FLOAT, INTEGER, RANGES, STRING, family, in_range
+from .types import (BINARY, BOOLEAN, ENUMERATION, FLOAT, INTEGER, RANGES, STRING, family,
+                    in_range)
 
 # the family of each typed value element of an .ssv (ssv:Real, ssv:Integer, ...)
 GIVEN = {"Real": FLOAT, "Integer": INTEGER, "Boolean": BOOLEAN, "String": STRING}
@@ -51,7 +52,7 @@ def convert(value: object, kind: str, where: str, given: str | None = None,
             items: dict[str, int] | None = None):
     """``value`` as a value of the FMI type ``kind`` (see the module's rules)."""
     fam = family(kind)
-    if fam is None:
+    if fam is None or fam == BINARY:  # Binary values are exchanged, never given as text
         raise UserError(f"{where}: variables of type {kind} cannot be set")
     if given is not None and GIVEN.get(given) not in TAKES[fam]:
         raise UserError(f"{where}: an ssv:{given} value ({_shown(value)}) cannot set a "
