@@ -25,6 +25,7 @@ import importlib.util
 import io
 import logging
 import os
+import py_compile
 import re
 import shutil
 import sys
@@ -294,18 +295,46 @@ def _left_behind(name: str) -> bool:
 
 
 def _strip_caches(fmu: Path) -> None:
-    """Drop what copying a package folder brings along: __pycache__ entries and compiled
-    kernels that older builds left beside their sources."""
+    """Drop what copying a package folder brings along (__pycache__ entries and compiled
+    kernels that older builds left beside their sources), and add the bytecode of every
+    packed module for the Python that builds it (:func:`_bytecode`)."""
     with zipfile.ZipFile(fmu) as zin:
-        names = zin.namelist()
-        if not any(_left_behind(n) for n in names):
-            return
         items = [(info, zin.read(info)) for info in zin.infolist()
                  if not _left_behind(info.filename)]
+    cached = _bytecode([(info.filename, data) for info, data in items])
     with atomic_file(fmu, binary=True, suffix=".fmu.tmp") as f, \
             zipfile.ZipFile(f, "w", zipfile.ZIP_DEFLATED) as zout:
         for info, data in items:
             zout.writestr(info, data)
+        for name, data in cached:
+            zout.writestr(name, data)
+
+
+def _bytecode(members: list[tuple[str, bytes]]) -> list[tuple[str, bytes]]:
+    """(archive name, bytes) of the bytecode cache of each module under resources/, as
+    this Python writes it (``__pycache__/NAME.cpython-311.pyc``), checked by the hash of
+    its source (PEP 552): an FMU is unzipped afresh for every run, with new file times,
+    so a time-stamped cache would never be used and every run would compile the slave
+    and its cores again; a hash-checked one is used while the source is the one it was
+    compiled from, and other Pythons ignore it (another name)."""
+    tag = sys.implementation.cache_tag
+    out = []
+    with tempfile.TemporaryDirectory(prefix="riser_pyc_") as tmp:
+        for name, data in members:
+            if not (name.startswith("resources/") and name.endswith(".py")):
+                continue
+            source = Path(tmp, "source.py")
+            source.write_bytes(data)
+            folder, _, file = name.rpartition("/")
+            try:
+                compiled = py_compile.compile(
+                    str(source), cfile=str(Path(tmp, "out.pyc")), dfile=name, doraise=True,
+                    invalidation_mode=py_compile.PycInvalidationMode.CHECKED_HASH)
+            except py_compile.PyCompileError:  # a module this Python cannot compile
+                continue                      # is compiled where it runs, if it can be
+            out.append((f"{folder}/__pycache__/{file[:-3]}.{tag}.pyc",
+                        Path(compiled).read_bytes()))
+    return out
 
 
 def build_all(dest: Path | None = None, names=None) -> dict[str, Path]:

@@ -1,6 +1,8 @@
 """Every FMU: built self-contained, valid, and swappable where it should be."""
 import math
 import os
+import subprocess
+import sys
 import time
 import zipfile
 
@@ -46,7 +48,12 @@ def test_is_self_contained(built_fmus, name):
     assert "resources/hostfix.py" not in members
     assert "binaries/linux64/" + recipe.identifier + ".so" in members
     assert "documentation/README.md" in members
-    assert not any("__pycache__" in m for m in members)
+    # the only caches: this Python's hash-checked bytecode of each packed module
+    sources = {m for m in members if m.startswith("resources/") and m.endswith(".py")}
+    cached = {m for m in members if "__pycache__" in m}
+    tag = sys.implementation.cache_tag
+    assert cached == {f"{folder}/__pycache__/{file[:-3]}.{tag}.pyc"
+                      for folder, _, file in (s.rpartition("/") for s in sources)}
     assert "numpy" in requirements
 
 
@@ -326,3 +333,36 @@ def test_fmu_dir_that_is_a_file_is_one_error_line(tmp_path, capsys, command):
     assert main([command, "--fmu-dir", str(tmp_path / "file")]) == 2
     err = capsys.readouterr().err
     assert err == f"riser-cosim: error: {tmp_path / 'file'}: not a folder (for the built FMUs)\n"
+
+
+_SPY = """
+import importlib.machinery, io, contextlib, sys
+compiled = []
+source_to_code = importlib.machinery.SourceFileLoader.source_to_code
+def spy(self, data, path, *args, **kwargs):
+    compiled.append(path)
+    return source_to_code(self, data, path, *args, **kwargs)
+importlib.machinery.SourceFileLoader.source_to_code = spy
+import ssp
+system = ssp.load_system(sys.argv[1])
+with ssp.Simulation(system, ssp.Settings(stop=0.12, workdir=sys.argv[2])) as sim:
+    sim.run()
+    loaded = [m.__file__ for m in list(sys.modules.values())
+              if (getattr(m, "__file__", None) or "").startswith(sys.argv[2])]
+print(len(loaded), len([p for p in compiled if p.startswith(sys.argv[2])]))
+"""
+
+
+@pytest.mark.processes
+def test_the_fmus_modules_load_from_their_packed_bytecode(built_fmus, tmp_path):
+    """An FMU is unzipped afresh for every run: its modules come from the hash-checked
+    bytecode packed with them, not compiled again (in a fresh process)."""
+    ssd = builds.write_folder(tmp_path / "system", built_fmus.values())
+    work = tmp_path / "work"
+    work.mkdir()
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    done = subprocess.run([sys.executable, "-c", _SPY, str(ssd), str(work)], env=env,
+                          capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert done.returncode == 0, done.stderr
+    loaded, compiled = map(int, done.stdout.split())
+    assert loaded > 10 and compiled == 0, done.stdout
