@@ -172,3 +172,37 @@ def damage_binary(fmu: Path, member: str = "binaries/linux64/gain.so") -> None:
     start = info.header_offset + 30 + len(info.filename) + len(info.extra) + 1000
     data[start:start + 64] = bytes(64)
     fmu.write_bytes(bytes(data))
+
+
+def one_error(capsys, argv, code: int | None = None) -> tuple[int, str]:
+    """Run the command line on ``argv`` in this process: it must print one
+    ``riser-cosim: error:`` line and no traceback (and exit with ``code``, when given);
+    (exit status, that line)."""
+    from ssp.cli import main
+
+    status = main(argv)
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert code is None or status == code, err
+    assert len(lines) == 1 and lines[0].startswith("riser-cosim: error: "), err
+    assert "Traceback" not in err and "unexpected" not in err, err
+    return status, lines[0]
+
+
+def recorded_bar(monkeypatch) -> list:
+    """The progress bar's calls, kept in the returned list: (steps, wanted) when made,
+    each update's count, then "closed"."""
+    calls = []
+
+    class Bar:
+        def update(self, n):
+            calls.append(n)
+
+        def close(self):
+            calls.append("closed")
+
+    from ssp.cosim import observers
+
+    monkeypatch.setattr(observers, "progress_bar",
+                        lambda n, wanted: calls.append((n, wanted)) or Bar())
+    return calls

@@ -18,7 +18,7 @@ from ssp.cosim.units import RealUnit
 from ssp.description.interface import connection_links, read_interfaces
 from ssp.description.ssd import load_system
 from ssp.errors import SettingsError, UserError
-from systems import write_loop_ssd
+from systems import recorded_bar, write_loop_ssd
 
 K, X0 = -0.5, 1.0  # the loop's gain and the integrator's start value
 COSIM = Path(ssp.__file__).parent / "cosim"
@@ -245,17 +245,7 @@ def test_the_engine_speaks_of_settings_fields_and_writes_nothing_itself(path):
 def test_the_progress_bar_moves_by_the_recorded_points(loop, monkeypatch):
     """With an interval the bar hears the recorded points only and moves by the steps
     between them: 20 steps in 4 moves of 5."""
-    from ssp.cosim import observers
-    calls = []
-
-    class Bar:
-        def update(self, n):
-            calls.append(n)
-
-        def close(self):
-            calls.append("closed")
-    monkeypatch.setattr(observers, "progress_bar",
-                        lambda n, wanted: calls.append((n, wanted)) or Bar())
+    calls = recorded_bar(monkeypatch)
     simulate(loop, Settings(interval=0.5, progress=True))
     assert calls == [(20, True), 5, 5, 5, 5, "closed"]
 

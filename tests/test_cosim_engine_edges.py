@@ -22,7 +22,7 @@ from ssp.description.interface import read_interfaces
 from ssp.description.ssd import extract_ssp, load_system
 from ssp.errors import SimulationError, UserError
 from ssp.cli import exit_status
-from systems import write_loop_ssd, write_ssd
+from systems import recorded_bar, write_loop_ssd, write_ssd
 
 K, X0 = -0.5, 1.0
 
@@ -256,26 +256,11 @@ def test_the_progress_bar_is_wanted_on_a_terminal_for_long_runs(monkeypatch):
     bar.close()
 
 
-def _recorded_bar(monkeypatch) -> list:
-    """The progress bar's calls, kept in the returned list: (steps, wanted) when made,
-    each update's count, then "closed"."""
-    calls = []
-
-    class Bar:
-        def update(self, n):
-            calls.append(n)
-
-        def close(self):
-            calls.append("closed")
-
-    monkeypatch.setattr(observers, "progress_bar",
-                        lambda n, wanted: calls.append((n, wanted)) or Bar())
-    return calls
 
 
 def test_the_progress_bar_counts_the_steps_in_hundredths(loop, monkeypatch):
     """301 steps: the bar moves by 3 every third step, to 300 of 301, and is closed."""
-    calls = _recorded_bar(monkeypatch)
+    calls = recorded_bar(monkeypatch)
     simulate(loop, Settings(stop=30.1, step=0.1, progress=True))
     assert calls == [(301, True)] + [3] * 100 + ["closed"]
 
@@ -332,6 +317,6 @@ def test_a_nan_output_mid_run_stops_it_at_the_step_that_made_it(loop, test_fmus,
 
 
 def test_the_progress_bar_of_a_short_run_moves_every_step(loop, monkeypatch):
-    calls = _recorded_bar(monkeypatch)
+    calls = recorded_bar(monkeypatch)
     simulate(loop, Settings(stop=1.5, step=0.1, progress=True))
     assert calls == [(15, True)] + [1] * 15 + ["closed"]

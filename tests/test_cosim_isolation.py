@@ -22,7 +22,7 @@ from ssp.cli import main
 from ssp.cosim import Settings, Simulation, isolation, read_csv
 from ssp.description import Override, load_system
 from ssp.errors import SimulationError, UserError
-from systems import build_test_fmus, write_loop_ssd
+from systems import build_test_fmus, one_error, write_loop_ssd
 
 pytestmark = pytest.mark.integration
 
@@ -120,15 +120,6 @@ def error_messages(system, flaky: str, isolation) -> list[str]:
         messages.append(str(info.value))
     return messages
 
-
-def one_error(capsys, argv, code):
-    status = main(argv)
-    err = capsys.readouterr().err
-    lines = err.strip().splitlines()
-    assert status == code, err
-    assert len(lines) == 1 and lines[0].startswith("riser-cosim: error: "), err
-    assert "Traceback" not in err
-    return lines[0]
 
 
 @pytest.mark.processes
@@ -289,7 +280,7 @@ def test_the_worker_answers_a_call_it_does_not_know_with_its_error(test_fmus, in
                                        (3, "killed by SIGSEGV")])
 def test_an_fmu_that_kills_its_process(capsys, loop, test_fmus, private_tmp, mode, how):
     out = loop.parent / "r.csv"
-    line = one_error(capsys, ["run", str(loop), "--isolate", "--out", str(out),
+    _, line = one_error(capsys, ["run", str(loop), "--isolate", "--out", str(out),
                               "--swap", f"integrator={test_fmus['crashy']}",
                               "--param", f"integrator.mode={mode}"], code=1)
     assert "component 'integrator' (crashy.fmu)" in line
@@ -304,7 +295,7 @@ def test_an_fmu_that_kills_its_process(capsys, loop, test_fmus, private_tmp, mod
 @pytest.mark.processes
 def test_a_hung_fmu_is_stopped_by_the_timeout(capsys, loop, test_fmus, private_tmp):
     out = loop.parent / "r.csv"
-    line = one_error(capsys, ["run", str(loop), "--isolate", "--timeout", "1.5",
+    _, line = one_error(capsys, ["run", str(loop), "--isolate", "--timeout", "1.5",
                               "--out", str(out), "--swap", f"integrator={test_fmus['crashy']}",
                               "--param", "integrator.mode=4"], code=1)
     assert "component 'integrator' (crashy.fmu)" in line
@@ -315,7 +306,7 @@ def test_a_hung_fmu_is_stopped_by_the_timeout(capsys, loop, test_fmus, private_t
 
 @pytest.mark.processes
 def test_a_hang_in_initialisation_names_the_call(capsys, loop, test_fmus, private_tmp):
-    line = one_error(capsys, ["run", str(loop), "--isolate", "--timeout", "1",
+    _, line = one_error(capsys, ["run", str(loop), "--isolate", "--timeout", "1",
                               "--out", str(loop.parent / "r.csv"),
                               "--swap", f"integrator={test_fmus['crashy']}",
                               "--param", "integrator.hang_in_init=1"], code=2)
@@ -344,9 +335,9 @@ def test_isolated_fmu_errors_read_as_in_process(loop, test_fmus):
 
 
 def test_timeout_needs_isolate(capsys, loop):
-    line = one_error(capsys, ["run", str(loop), "--timeout", "2"], code=2)
+    _, line = one_error(capsys, ["run", str(loop), "--timeout", "2"], code=2)
     assert "--timeout needs --isolate" in line
-    line = one_error(capsys, ["run", str(loop), "--isolate", "--timeout", "0"], code=2)
+    _, line = one_error(capsys, ["run", str(loop), "--isolate", "--timeout", "0"], code=2)
     assert "--timeout 0.0 must be a positive number" in line
 
 

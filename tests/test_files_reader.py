@@ -11,7 +11,7 @@ from ssp.cli import main
 from ssp.cosim.observers import read_csv
 from ssp.errors import UserError
 from ssp.inputs import check_regular, check_uri, read_bytes, read_text
-from systems import loop_ssd_text, write_loop_ssd
+from systems import loop_ssd_text, one_error, write_loop_ssd
 
 
 @pytest.fixture
@@ -19,14 +19,6 @@ def loop(tmp_path, test_fmus, monkeypatch):
     monkeypatch.chdir(tmp_path)
     return write_loop_ssd(tmp_path / "sys", test_fmus)
 
-
-def one_error(capsys, argv) -> tuple[int, str]:
-    status = main(argv)
-    err = capsys.readouterr().err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("riser-cosim: error: "), err
-    assert "Traceback" not in err and "unexpected" not in err, err
-    return status, lines[0]
 
 
 # -- what a file must be -----------------------------------------------------------------

@@ -14,7 +14,7 @@ from ssp.cosim import files, observers
 from ssp.cosim.files import WriteError, atomic_file, check_outputs, check_writable, write_text
 from ssp.cosim.observers import CsvStream, read_csv
 from ssp.errors import UserError
-from systems import write_loop_ssd
+from systems import one_error, write_loop_ssd
 
 
 @pytest.fixture
@@ -22,13 +22,6 @@ def loop(tmp_path, test_fmus, monkeypatch):
     monkeypatch.chdir(tmp_path)
     return write_loop_ssd(tmp_path / "sys", test_fmus)
 
-
-def one_error(capsys, argv) -> tuple[int, str]:
-    status = main(argv)
-    err = capsys.readouterr().err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("riser-cosim: error: "), err
-    return status, lines[0]
 
 
 # -- symlinks and temporaries ------------------------------------------------------------

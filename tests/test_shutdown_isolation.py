@@ -12,9 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from ssp.cli import main
 from ssp.cosim import read_csv
-from systems import write_loop_ssd
+from systems import one_error, write_loop_ssd
 
 pytestmark = [pytest.mark.integration, pytest.mark.processes]
 ROOT = Path(__file__).resolve().parents[1]
@@ -50,14 +49,6 @@ def loop(tmp_path, test_fmus, monkeypatch):
     monkeypatch.chdir(tmp_path)
     return write_loop_ssd(tmp_path / "sys", test_fmus)
 
-
-def one_error(capsys, argv, code):
-    status = main(argv)
-    err = capsys.readouterr().err
-    lines = err.strip().splitlines()
-    assert status == code, err
-    assert len(lines) == 1 and lines[0].startswith("riser-cosim: error: "), err
-    return lines[0]
 
 
 def start(args, tmp_path, **env):
@@ -118,7 +109,7 @@ def hanging_gain(tmp_path, test_fmus):
 def test_a_hang_in_a_step_names_the_call_that_hung(capsys, loop, test_fmus, private_tmp,
                                                    mode, call, rows):
     out = loop.parent / "r.csv"
-    line = one_error(capsys, ["run", str(loop), "--isolate", "--timeout", "1.5",
+    _, line = one_error(capsys, ["run", str(loop), "--isolate", "--timeout", "1.5",
                               "--out", str(out), "--swap", f"integrator={test_fmus['crashy']}",
                               "--param", f"integrator.mode={mode}"], code=1)
     assert "component 'integrator' (crashy.fmu)" in line

@@ -769,15 +769,18 @@ def _skip_information(root: Element, origin: str) -> None:
 def _system_connections(system: Element, where: str) -> list[Connection]:
     """The connections of a system with connectors or nested systems, as written (the
     names are checked when the tree is resolved)."""
-    connections = []
-    for c in system.findall("ssd:Connections/ssd:Connection", NS):
-        connection = Connection(c.get("startElement", ""), c.get("startConnector"),
-                                c.get("endElement", ""), c.get("endConnector"),
-                                _transformation(c, where),
-                                _xs_boolean(c.get("suppressUnitConversion", "false")))
-        _annotations(c, f"{where}: connection {connection}")
-        connections.append(connection)
-    return connections
+    return [_connection(c, where)
+            for c in system.findall("ssd:Connections/ssd:Connection", NS)]
+
+
+def _connection(c: Element, where: str) -> Connection:
+    """One ssd:Connection as written (``where`` starts its messages)."""
+    connection = Connection(c.get("startElement", ""), c.get("startConnector"),
+                            c.get("endElement", ""), c.get("endConnector"),
+                            _transformation(c, where),
+                            _xs_boolean(c.get("suppressUnitConversion", "false")))
+    _annotations(c, f"{where}: connection {connection}")
+    return connection
 
 
 def _refuse_system_parts(system: Element, origin: str, path: str | None = None) -> None:
@@ -923,11 +926,7 @@ def _with_system_bindings(components: list[Component], system_sets: list[Paramet
 def _connections(system: Element, names: list[str], origin: str) -> list[Connection]:
     connections = []
     for c in system.findall("ssd:Connections/ssd:Connection", NS):
-        connection = Connection(c.get("startElement", ""), c.get("startConnector"),
-                                c.get("endElement", ""), c.get("endConnector"),
-                                _transformation(c, origin),
-                                _xs_boolean(c.get("suppressUnitConversion", "false")))
-        _annotations(c, f"{origin}: connection {connection}")
+        connection = _connection(c, origin)
         for element, name in ((connection.start_element, connection.start_connector),
                               (connection.end_element, connection.end_connector)):
             if element == "":  # this system declares no connectors
