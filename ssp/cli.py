@@ -878,7 +878,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if argv[:1] == ["host-env"]:
             return _run(cmd_host_env, argv[1:])
-        args = parse_arguments(argv)
+        with _signals_while_loading():  # a signal while the arguments are read: one line
+            args = parse_arguments(argv)
         return _run(COMMANDS[args.command], args, getattr(args, "fmu_dir", None))
     except SystemExit as done:  # --help
         return int(done.code or 0) if not isinstance(done.code, str) else 2
