@@ -682,6 +682,9 @@ def cmd_validate(args) -> int:
     print(f"{shown}: valid: {len(system.components)} components, "
           f"{n_connections} connections, {n_values} parameter values; "
           f"schema, FMU interfaces and initialisation check out")
+    if system.experiment.step_size is None:
+        print(f"{PROG}: note: {shown} gives no communication step size: run it with "
+              f"--step", file=sys.stderr)
     return 0
 
 

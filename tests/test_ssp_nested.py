@@ -315,6 +315,12 @@ REFUSALS = {
         "FILE (inline parameter set 'sub'): system-level parameter 'inner.q' of system "
         "'sub' names no component variable and no system connector (names relative to the "
         "system: component.variable, subsystem.connector, connector)"),
+    "a connection into an element of a nested system": (
+        lambda t: t.replace(connection(".k_top", ".k_echo"),
+                            connection(".k_top", ".k_echo")
+                            + connection(".gain_in", "sub.ft.Float64_discrete_input")),
+        "FILE: system 'top': connection .gain_in -> sub.ft.Float64_discrete_input: unknown "
+        "component 'sub.ft' (components: ft2, sub)"),
     "an element name used twice": (
         lambda t: t.replace('<ssd:Component name="ft2"', '<ssd:Component name="sub"'),
         "FILE: element name 'sub' is used twice"),
@@ -396,3 +402,17 @@ def test_a_param_on_a_nested_connector_is_checked(folder, text, message):
     with pytest.raises(UserError) as info:
         ssp.simulate(system, ssp.Settings(step=0.1, params=[ssp.Override.parse(text)]))
     assert str(info.value) == message
+
+
+def test_a_param_on_a_variable_a_connector_feeds_is_named_as_not_applied(folder, caplog):
+    """The connected value wins over --param (as OMSimulator's does); the user hears it."""
+    system = ssp.load_system(write(folder, nested_ssd()))
+    override = ssp.Override.parse("sub.ft.Float64_continuous_input=5")
+    with caplog.at_level("WARNING", logger="ssp"):
+        ssp.simulate(system, ssp.Settings(step=0.1, stop=0.2, params=[override]))
+    warned = [r.getMessage() for r in caplog.records if r.name.startswith("ssp")]
+    assert len(warned) == 1, warned
+    assert warned[0].startswith("parameter override sub.ft.Float64_continuous_input=5: not "
+                                "applied: the connection "), warned
+    assert warned[0].endswith("feeds sub.ft.Float64_continuous_input (a connected value "
+                              "wins)"), warned

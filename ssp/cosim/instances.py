@@ -39,6 +39,17 @@ def _text(error: BaseException) -> str:
     return one_line(error) or type(error).__name__
 
 
+def _binary_problem(error: BaseException, unzipdir: str) -> str:
+    """Why an unzipped FMU's binary did not load, naming its entries, never the
+    temporary folder; when the binary is missing, the binaries/ folders it has."""
+    text = _text(error).replace(str(unzipdir) + os.sep, "")
+    if "Cannot find shared library" not in text:
+        return text
+    binaries = os.path.join(unzipdir, "binaries")
+    found = sorted(os.listdir(binaries)) if os.path.isdir(binaries) else []
+    return f"{text} (its binaries: {', '.join(found) if found else 'none'})"
+
+
 class Instances:
     """The units' FMUs: ``units`` ({component: unit}, .ssd order), ``interfaces``
     ({component: FmuInterface}); ``log`` (an :class:`FmiLog`) once instantiated."""
@@ -73,7 +84,7 @@ class Instances:
             except Exception as error:  # no binary for this platform, a broken library
                 os.chdir(cwd)  # fmpy changes into the binary's folder and stays there
                 raise UserError(f"{where}: cannot load the FMU's binary: "
-                                f"{_text(error)}") from None
+                                f"{_binary_problem(error, unit.unzipdir)}") from None
             try:
                 self.call(name, "instantiate", t0, slave.instantiate, self.log,
                           error=InitializationError)

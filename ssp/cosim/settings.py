@@ -16,6 +16,8 @@ from .timeline import rounded_steps, steps_before
 if TYPE_CHECKING:
     from .algorithms import Algorithm
 
+# internal steps of the fixed-step integrator in one communication step, at most
+MAX_SOLVER_STEPS = 1_000_000
 MAX_STEPS = 10_000_000  # communication steps of one run (the time points are built first)
 
 
@@ -106,6 +108,12 @@ def experiment_times(system: System, settings: Settings) -> tuple[float, float, 
                             "would take more than {limit} communication steps (the limit)",
                             t0=t0, end=stop, h=h, limit=MAX_STEPS)
     n = int(math.floor(ratio + 1e-9))
+    if settings.solver == "euler" and settings.solver_step is not None and not (
+            h / settings.solver_step <= MAX_SOLVER_STEPS):
+        raise SettingsError("solver_step", "{solver_step} {value!r} s would take more "
+                            "than {limit} Euler steps in each communication step of {h!r} "
+                            "s (the limit)", value=settings.solver_step,
+                            limit=MAX_SOLVER_STEPS, h=h)
     if n < 1:
         raise SettingsError("step", "step {h!r} is longer than the run from {t0!r} to "
                             "{end!r}", h=h, t0=t0, end=stop)

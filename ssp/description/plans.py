@@ -8,6 +8,7 @@ rules of :mod:`ssp.description.values`.
 """
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, replace
 
 from ..errors import UserError
@@ -18,6 +19,7 @@ from .units import conversion, resolve, value_in_unit
 from .values import coerce, convert
 
 SETTABLE = {"parameter", "input"}
+LOG = logging.getLogger(__name__)
 ORIGIN = "parameter override"  # an Override's origin in messages when none is given
 __all__ = ["Override", "coerce", "connector_values", "resolve_parameters", "settable",
            "unclaimed_parameters", "without_parameters"]
@@ -136,6 +138,8 @@ def resolve_parameters(system: System, interfaces: dict[str, FmuInterface],
             raise UserError(f"{origin}: parameter '{name}' is not a variable of "
                             f"{' or '.join(repr(u) for u in users)}")
     values = connector_values(system, overrides)
+    fed = {(f.component, f.variable): f for f in system.feeds
+           if values.get(f.source) is not None}
     for item in overrides:
         item = item.split(system)
         if item.qualified in values:
@@ -143,6 +147,10 @@ def resolve_parameters(system: System, interfaces: dict[str, FmuInterface],
         _, var = lookup(interfaces, item.component, item.name, item.origin)
         settable(var, item.origin)
         plan[item.component].append((var, coerce(item.text, var, item.origin)))
+        feed = fed.get((item.component, item.name))
+        if feed is not None:
+            LOG.warning("%s: not applied: the connection %s feeds %s.%s (a connected "
+                        "value wins)", item.origin, feed.path, item.component, item.name)
     for feed in system.feeds:  # the connected value wins over bindings and overrides
         value = values.get(feed.source)
         where = f"{system.origin}: connection {feed.path}"

@@ -628,8 +628,9 @@ def _oms_master(master: Element, where: str) -> float | None:
                         f"oms:FixedStepMaster, whose stepSize the master uses)")
     others = sorted(set(master.attrib) - {"description", "stepSize"})
     if others:
-        _note(f"{where}: oms:FixedStepMaster {', '.join(others)} skipped (tolerances of "
-              f"model-exchange solvers, which the master does not run)")
+        _note(f"{where}: oms:FixedStepMaster {', '.join(others)} skipped (the tolerance "
+              f"of model exchange FMUs' integrator is a setting of the run: "
+              f"relative_tolerance)")
     if master.get("stepSize") is None:
         return None
     return number(master.get("stepSize"), f"{where}: oms:FixedStepMaster stepSize")

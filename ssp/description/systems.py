@@ -177,6 +177,10 @@ def _node(level: Level, prefix: str, element: str, connector: str, tree: _Tree,
             raise UserError(f"{where}: system '{level.name}' has no connector "
                             f"'{connector}'")
         return ("conn", name)
+    names = [e.name for e in level.elements]
+    if element not in names:  # an element of this system, not one inside a nested one
+        raise UserError(f"{where}: unknown component '{element}' (components: "
+                        f"{', '.join(names)})")
     full = prefix + element
     if full in tree.components:
         return ("var", full, connector)
@@ -186,7 +190,6 @@ def _node(level: Level, prefix: str, element: str, connector: str, tree: _Tree,
             raise UserError(f"{where}: nested system '{element}' has no connector "
                             f"'{connector}'")
         return ("conn", name)
-    names = [e.name for e in level.elements]
     raise UserError(f"{where}: unknown component '{element}' (components: "
                     f"{', '.join(names)})")
 
