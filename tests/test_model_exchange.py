@@ -403,3 +403,36 @@ def test_the_command_lines_help_documents_the_solver_flags(capsys):
     for flag in ("--solver {cvode,euler}", "--tolerance RTOL", "--max-step SECONDS",
                  "--solver-step SECONDS", 'implementation="ModelExchange"'):
         assert flag in text, flag
+
+
+def test_an_euler_step_that_would_never_end_is_refused_before_the_run(tmp_path):
+    """More than a million internal Euler steps in one communication step is refused
+    before anything is instantiated, naming the setting."""
+    system = me_system(tmp_path, "2.0", "BouncingBall", 1.0, 0.01)
+    with pytest.raises(SettingsError, match=r"solver_step 1e-300 s would take more than "
+                                            r"1000000 Euler steps in each communication "
+                                            r"step of 0.01 s"):
+        Simulation(system, Settings(solver="euler", solver_step=1e-300))
+    with Simulation(system, Settings(solver="euler", solver_step=1e-8, stop=0.01)):
+        pass  # a million steps exactly: allowed
+
+
+def test_an_fmu_without_a_binary_for_this_platform_names_what_it_has(tmp_path):
+    """The message names the FMU's own entries, never the folder it was unzipped into."""
+    import zipfile
+    source = fmu_path("2.0", "Dahlquist")
+    stripped = tmp_path / "Dahlquist.fmu"
+    with zipfile.ZipFile(source) as zin, zipfile.ZipFile(stripped, "w") as zout:
+        for info in zin.infolist():
+            if not info.filename.startswith("binaries/linux64/"):
+                zout.writestr(info, zin.read(info))
+    system = system_of(tmp_path / "s", {"m": stripped})
+    (tmp_path / "work").mkdir()
+    with pytest.raises(UserError) as info:
+        with Simulation(system, Settings(workdir=str(tmp_path / "work"))) as sim:
+            sim.run()
+    message = str(info.value)
+    assert "cannot load the FMU's binary: Cannot find shared library " \
+           "binaries/linux64/Dahlquist.so" in message, message
+    assert str(tmp_path / "work") not in message
+    assert message.endswith("(its binaries: none)"), message
