@@ -149,7 +149,8 @@ def test_the_held_force_is_swapped_one_component_at_a_time():
     step changes one component, to values equal to another component or to 1."""
     numpy_model, compiled = pair(12)
     forces = [(1.0, 1.0, 3e5), (1.0, 2e5, 3e5), (1.0, 2e5, 2e5), (1.0, 2e5, 5e5),
-              (1.0, 1.0, 5e5), (4e5, 1.0, 5e5), (4e5, 1.0, 1.0), (4e5, 3e5, 1.0)]
+              (1.0, 1.0, 5e5), (4e5, 1.0, 5e5), (4e5, 1.0, 1.0), (4e5, 3e5, 1.0),
+              (4e5, 3e5, 4e5), (4e5, 3e5, 6e5), (3e5, 3e5, 6e5)]
     for force in forces:
         for model in (numpy_model, compiled):
             model.step(list(force), 0.06)
