@@ -2,8 +2,18 @@
 
 Each FMU is unzipped into its own ``riser_cosim_*`` temporary folder (in
 ``Settings.workdir``, else the system's temporary folder), removed when the instances
-are closed, whatever happened. With ``Settings.isolate`` an FMI 2.0 FMU runs in a
-worker process of its own (:mod:`ssp.cosim.isolation`). A model exchange FMU runs with
+are closed, whatever happened. With ``Settings.reuse_unzipped`` (a batch's runs, in the
+batch's work folder) an FMU is unzipped once per process and content (sha256 of the
+.fmu file) into ``riser_cosim_fmu-<hash>-<pid>-<n>`` and that folder serves the later
+runs of the process: no unzipping, the same library path, so the library loaded by the
+first run is the one the next runs use (a loaded FMU library stays mapped: without
+reuse each run would map another copy). A folder serves one instance at a time (two
+components of one FMU in a run get two folders, as without reuse); it is kept after the
+run (left alone after a fatal error of its FMU) and goes with the work folder. Every
+FMU is reused so, whatever its model description says, as FMU masters that load an FMU
+once per process do; an FMU that writes into its unzipped folder sees what earlier
+runs wrote. With ``Settings.isolate`` nothing is reused, and an FMI 2.0 FMU runs in a worker
+process of its own (:mod:`ssp.cosim.isolation`). A model exchange FMU runs with
 the master's integrator (:mod:`ssp.cosim.modelexchange`).
 
 Every FMI call outside the step loop goes through :meth:`Instances.call`: a failure
@@ -14,6 +24,8 @@ message.
 from __future__ import annotations
 
 import functools
+import hashlib
+import itertools
 import os
 import shutil
 import tempfile
@@ -33,6 +45,11 @@ from .slaves import make_slave
 
 ABANDONED: list = []  # loggers of instances left alive after a fatal error
 
+# with Settings.reuse_unzipped: the FMUs unzipped in this process, by content
+_DIGESTS: dict[tuple[str, int, int], str] = {}  # (path, mtime_ns, size): sha256
+_UNZIPPED: dict[tuple[str, int, str], list[str]] = {}  # (workdir, pid, sha256): idle folders
+_SERIAL = itertools.count()
+
 
 def _text(error: BaseException) -> str:
     """The error's message on one line, or its type's name when it has none."""
@@ -48,6 +65,7 @@ class Instances:
         self.interfaces = interfaces
         self.settings = settings
         self.log: FmiLog | None = None
+        self._lent: dict[str, tuple] = {}  # {component: key in _UNZIPPED} of reused folders
         check_solver(settings)
 
     def instantiate(self, t0: float) -> None:
@@ -57,14 +75,13 @@ class Instances:
             fmu = unit.interface
             where = f"component '{name}' ({shown(fmu.path)})"
             raw_class = self._isolated(fmu, name)  # refuses before anything is unzipped
-            unit.unzipdir = self._work_folder()
-            try:
-                with zipfile.ZipFile(fmu.path) as archive:  # its size, before extracting
-                    check_archive_size(archive, where)
-                extract(str(fmu.path), unzipdir=unit.unzipdir)
-            except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError, ValueError,
-                    NotImplementedError, RuntimeError) as error:
-                raise UserError(f"{where}: corrupt FMU archive: {_text(error)}") from None
+            lent = self._reused(fmu, where)
+            if lent is not None:
+                self._lent[name] = lent[0]
+                unit.unzipdir = lent[1]
+            else:
+                unit.unzipdir = self._work_folder()
+                _unzip(fmu, unit.unzipdir, where)
             cwd = os.getcwd()
             try:
                 slave = (ModelExchange(fmu, unit.unzipdir, name, self.settings)
@@ -95,6 +112,38 @@ class Instances:
                 "{reason}", folder=parent or tempfile.gettempdir(),
                 reason=error.strerror or _text(error)) from None
 
+    def _reused(self, fmu, where: str) -> tuple[tuple, str] | None:
+        """With ``Settings.reuse_unzipped`` (and a workdir, without isolate): (its key,
+        an idle folder of this process holding ``fmu`` unzipped), unzipped now when there
+        is none; None: a fresh folder of its own (also when the file cannot be read:
+        the unzipping names the error)."""
+        settings = self.settings
+        if not (settings.reuse_unzipped and settings.workdir) or settings.isolate:
+            return None
+        try:
+            sha = _digest(fmu.path)
+        except OSError:
+            return None
+        key = (settings.workdir, os.getpid(), sha)
+        idle = _UNZIPPED.setdefault(key, [])
+        while idle:
+            folder = idle.pop()
+            if os.path.isdir(folder):
+                return key, folder
+        temporary = self._work_folder()
+        try:
+            _unzip(fmu, temporary, where)
+            folder = os.path.join(settings.workdir, f"riser_cosim_fmu-{sha[:16]}-"
+                                  f"{os.getpid()}-{next(_SERIAL)}")
+            try:
+                os.rename(temporary, folder)  # whole or not at all
+            except OSError:
+                folder = temporary  # a name taken: the unzipped folder as it is
+        except BaseException:
+            shutil.rmtree(temporary, ignore_errors=True)
+            raise
+        return key, folder
+
     def _isolated(self, fmu, name: str):
         """With ``Settings.isolate``: the class of an FMI 2.0 FMU's slave, a proxy of
         fmpy's FMU2Slave whose FMU runs in a worker process of its own
@@ -116,12 +165,15 @@ class Instances:
         only fmi2FreeInstance, after a fatal error no call at all (the instances are
         left to the process exit). The unzipped FMUs are removed in every case (a
         loaded shared library stays mapped; a fatally failed instance is never called
-        again)."""
+        again); a reused folder (``Settings.reuse_unzipped``) is kept for the next run
+        of this process, but not the folder of an FMU that failed fatally (a fatal
+        error leaves every instance of its library unusable): that one is left to the
+        work folder, and the next run unzips the FMU anew."""
         fatal = any(u.status >= 4 for u in self.units.values())
         if fatal and self.log is not None:
             ABANDONED.append(self.log)  # the instances may still call the logger
         stop = None  # a signal during a call: no further calls, the folders still go
-        for unit in self.units.values():
+        for name, unit in self.units.items():
             slave = unit.adapter
             if slave is not None and not fatal and stop is None:
                 # free the instance but keep the library loaded (pythonfmu binaries
@@ -140,7 +192,11 @@ class Instances:
             unit.adapter = None
             unit.slave = None
             if unit.unzipdir:
-                shutil.rmtree(unit.unzipdir, ignore_errors=True)
+                lent = self._lent.pop(name, None)
+                if lent is None:
+                    shutil.rmtree(unit.unzipdir, ignore_errors=True)
+                elif unit.status < 4 and stop is None:
+                    _UNZIPPED.setdefault(lent, []).append(unit.unzipdir)
                 unit.unzipdir = None
         if stop is not None:
             raise stop
@@ -186,6 +242,29 @@ class Instances:
         self.call(component, f"{what} '{name}' = {value!r}", t,
                   self.units[component].adapter.set, var.kind, [var.vr], [value],
                   last_good=t)
+
+
+def _unzip(fmu, folder: str, where: str) -> None:
+    """Unzip ``fmu`` into ``folder`` (its size checked first); an error naming the
+    component (``where``) when the archive is corrupt."""
+    try:
+        with zipfile.ZipFile(fmu.path) as archive:  # its size, before extracting
+            check_archive_size(archive, where)
+        extract(str(fmu.path), unzipdir=folder)
+    except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError, ValueError,
+            NotImplementedError, RuntimeError) as error:
+        raise UserError(f"{where}: corrupt FMU archive: {_text(error)}") from None
+
+
+def _digest(path) -> str:
+    """The sha256 of the file at ``path``, read once per path, mtime and size."""
+    stat = os.stat(path)
+    key = (os.fspath(path), stat.st_mtime_ns, stat.st_size)
+    digest = _DIGESTS.get(key)
+    if digest is None:
+        with open(path, "rb") as file:
+            digest = _DIGESTS[key] = hashlib.file_digest(file, "sha256").hexdigest()
+    return digest
 
 
 def release(slave) -> None:

@@ -34,6 +34,9 @@ class Settings:
     isolate: bool = False  # each FMU in a worker process of its own (ssp.cosim.isolation)
     timeout: float | None = None  # seconds any one FMI call may take (with isolate)
     workdir: str | None = None  # where FMUs are unzipped (None: the system's temp folder)
+    # with workdir (a batch's work folder): unzip each FMU once per process and reuse
+    # the folder in the process's later runs (ssp.cosim.instances); it goes with workdir
+    reuse_unzipped: bool = False
     record: tuple[str, ...] = ()  # fnmatch patterns of the columns to record (empty: all)
     interval: float | None = None  # record every this many seconds (a multiple of the step)
     # model exchange FMUs (ssp.cosim.modelexchange): the integrator between communication

@@ -27,9 +27,11 @@ The results stream: :class:`ResultsFile` appends each case's row to sweep.csv as
 ends (whole rows), so a sweep that is stopped keeps every finished case, and at most a
 few cases per worker are in flight (:meth:`ssp.riser.batch.Batch.imap`): the sweep holds
 no row in memory (16 bytes a case, to put the rows in case order when the sweep ends).
-What a process that runs cases keeps is the engine's: each case unzips its FMUs afresh
-and a loaded FMU library stays mapped (:mod:`ssp.cosim.instances`), so that process
-grows with the cases it ran.
+What a process that runs cases keeps is the engine's: a loaded FMU library stays mapped,
+so the cases of a batch with a work folder (here or on a LocalCluster) unzip each FMU
+once per process and reuse it (``Settings.reuse_unzipped``, :mod:`ssp.cosim.instances`);
+on a cluster at an address each case unzips its FMUs afresh, and a worker grows with
+the cases it ran.
 """
 from __future__ import annotations
 
@@ -297,7 +299,8 @@ def run_case(system, settings, case: Case, workdir: str | None = None,
     if pack is not None:
         system = unpack(system, pack)
     run_settings = replace(settings, params=[*settings.params, *case.overrides()],
-                           progress=False, workdir=workdir or settings.workdir)
+                           progress=False, workdir=workdir or settings.workdir,
+                           reuse_unzipped=workdir is not None or settings.reuse_unzipped)
     with Simulation(system, run_settings) as sim:
         recorder = sim.run()
     metrics = metrics_of(recorder)
