@@ -11,13 +11,16 @@ same metrics.
 
 ``--memory``: the peak resident memory of ``riser-cosim sweep`` on a tiny system (the
 tests' integrator/gain loop, one step of 0.06 s per case) for 1,000 and for 10,000
-random cases (``--workers 0``), each in a process of its own; prints the ratio (the
-goal: within 1.10). With ``--runner-only`` the cases run no FMU: a task gives a row of
-metrics at once, so the figures are those of the sweep's own machinery (the batch
-runner's window, the results file, sweep.md), apart from what the engine keeps per case.
+random cases (``--workers 0``), each in a process of its own; prints each count's ratio
+to the first (the goal: within 1.10) and the growth per case between counts. With
+``--riser`` the cases are those of the paper system (the riser's own FMUs,
+actuator.effectiveness_d drawn in [0.3, 1), ``--stop`` 0.12 s unless given). With
+``--runner-only`` the cases run no FMU: a task gives a row of metrics at once, so the
+figures are those of the sweep's own machinery (the batch runner's window, the results
+file, sweep.md), apart from what the engine keeps per case.
 
     python -m benchmarks.sweep [--stop 1.2] [--workers 2] [--repeats 2]
-    python -m benchmarks.sweep --memory [--cases 1000,10000] [--runner-only]
+    python -m benchmarks.sweep --memory [--cases 1000,10000] [--riser | --runner-only]
 """
 from __future__ import annotations
 
@@ -102,12 +105,18 @@ def tiny_system(folder: Path) -> Path:
     return write_loop_ssd(folder / "system", fmus)
 
 
-def peak_rss(ssd: Path, cases: int, out: Path, runner_only: bool) -> tuple[float, float]:
-    """(peak resident memory in MB, seconds) of one sweep command of ``cases`` cases (or,
+def peak_rss(ssd: Path | None, cases: int, out: Path, runner_only: bool,
+             stop: float = 0.12) -> tuple[float, float]:
+    """(peak resident memory in MB, seconds) of one sweep command of ``cases`` cases, of
+    the tiny system at ``ssd`` or (None) of the paper system for ``stop`` seconds (or,
     ``runner_only``, of :func:`runner_sweep` in a process of its own)."""
     argv = [sys.executable, "-m", "ssp.cli", "sweep", str(ssd), "--samples", str(cases),
             "--range", "gain.k=-1:-0.1", "--stop", "0.06", "--step", "0.06",
             "--workers", "0", "--no-plots", "--out", str(out)]
+    if ssd is None:
+        argv = [sys.executable, "-m", "ssp.cli", "sweep", "--samples", str(cases),
+                "--range", "actuator.effectiveness_d=0.3:1", "--stop", f"{stop!r}",
+                "--workers", "0", "--no-plots", "--no-progress", "--out", str(out)]
     if runner_only:
         argv = [sys.executable, "-m", "benchmarks.sweep", "--run-without-fmus", str(cases),
                 "--cases", str(out)]
@@ -141,12 +150,27 @@ def runner_sweep(cases: int, out: Path) -> None:
 
 def memory(args) -> None:
     counts = [int(text) for text in args.cases.split(",")]
+    stop = args.stop if args.stop_given else 0.12
     with tempfile.TemporaryDirectory(prefix="sweep_memory_") as folder:
-        ssd = tiny_system(Path(folder))
-        figures = {n: peak_rss(ssd, n, Path(folder) / f"out{n}", args.runner_only)
+        ssd = None if args.riser else tiny_system(Path(folder))
+        if args.riser:
+            builds.ensure_built(load_system(builds.DEFAULT_SSD,
+                                            fallbacks=(builds.fmus_folder(),)),
+                                builds.stderr_say)
+        figures = {n: peak_rss(ssd, n, Path(folder) / f"out{n}", args.runner_only, stop)
                    for n in counts}
+    what = (f"the paper system, {stop:g} s per case" if args.riser else
+            "no FMU" if args.runner_only else "the integrator/gain loop, one 0.06 s step")
+    print(f"peak RSS of a sweep here (--workers 0), {what}, each count in a process of "
+          f"its own:")
+    base_n, (base, _) = counts[0], figures[counts[0]]
+    previous = None
     for n, (mb, seconds) in figures.items():
-        print(f"{n:7d} cases: peak RSS {mb:7.1f} MB, {seconds:7.1f} s")
+        growth = ("" if previous is None else
+                  f", {(mb - previous[1]) / (n - previous[0]):.4f} MB/case since {previous[0]}")
+        print(f"{n:7d} cases: peak RSS {mb:7.1f} MB, {seconds:7.1f} s, "
+              f"{mb / base:.3f} x the {base_n}-case sweep{growth}")
+        previous = (n, mb)
     low, high = counts[0], counts[-1]
     print(f"peak RSS of {high} cases over {low}: {figures[high][0] / figures[low][0]:.3f} "
           f"(goal <= 1.10)")
@@ -154,7 +178,8 @@ def memory(args) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--stop", type=float, default=1.2, help="simulated time per case, s")
+    parser.add_argument("--stop", type=float, default=None,
+                        help="simulated time per case, s (1.2; --memory --riser: 0.12)")
     parser.add_argument("--workers", type=int, default=2, help="workers of the faster cluster")
     parser.add_argument("--repeats", type=int, default=2, help="warm sweeps per cluster")
     parser.add_argument("--memory", action="store_true",
@@ -163,8 +188,13 @@ def main() -> None:
                         help="--memory: the case counts, comma-separated")
     parser.add_argument("--runner-only", action="store_true",
                         help="--memory: cases that run no FMU (the sweep's own memory)")
+    parser.add_argument("--riser", action="store_true",
+                        help="--memory: cases of the paper system (the riser's FMUs)")
     parser.add_argument("--run-without-fmus", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args()
+    args.stop_given = args.stop is not None
+    if args.stop is None:
+        args.stop = 1.2
     if args.run_without_fmus:
         runner_sweep(args.run_without_fmus, Path(args.cases))
     elif args.memory:
