@@ -106,3 +106,16 @@ def test_two_components_of_one_fmu_get_a_folder_each(tmp_path, test_fmus, unzipp
             sim.run()
     assert len(unzipped) == 2
     assert sorted(p.name[:16] for p in work.iterdir()) == ["riser_cosim_fmu-"] * 2
+
+
+@pytest.mark.processes
+def test_isolated_runs_unzip_afresh(loop, tmp_path, unzipped):
+    """With isolate the FMUs run in worker processes of their own: nothing is reused."""
+    work = tmp_path / "work"
+    work.mkdir()
+    settings = Settings(workdir=str(work), reuse_unzipped=True, isolate=True)
+    for _ in range(2):
+        with Simulation(loop, settings) as sim:
+            sim.run()
+        assert list(work.iterdir()) == []
+    assert len(unzipped) == 4 and len(set(unzipped)) == 4
