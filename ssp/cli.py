@@ -920,12 +920,17 @@ def _run(command, args, fmu_dir=None) -> int:
         from .riser import builds
 
     try:
-        with catch_signals(), _engine_log(), warnings.catch_warnings(), \
+        with catch_signals() as interrupts, _engine_log(), warnings.catch_warnings(), \
                 builds.fmus_in(fmu_dir):
             # numpy inside a failing FMU warns before the FMU reports its error: the
             # error line says it all
             warnings.simplefilter("ignore", RuntimeWarning)
-            return command(args)
+            try:
+                return command(args)
+            except Exception:
+                if interrupts.seen:  # a signal inside an FMU's Python, reported by it
+                    raise Interrupted(interrupts.seen) from None  # as a failed call
+                raise
     finally:
         # pythonfmu 0.7.0 FMUs loaded by this process (ours arm it themselves) would
         # otherwise abort at exit: put their clean-up in order while they are loaded

@@ -88,3 +88,28 @@ def test_sigterm_mid_sweep_leaves_no_unzipped_fmu(riser, tmp_path):
     assert "interrupted by SIGTERM" in lines[-1], lines
     assert not list(private.rglob("riser_cosim_*"))
     assert left_in(private) == []
+
+
+def test_sigterm_inside_an_fmus_python_ends_a_sweep_run_here(test_fmus, tmp_path):
+    """With --workers 0 the cases run in this process: a SIGTERM while an FMU's own
+    Python runs (it sleeps in exitInitializationMode) is reported by the FMU as a failed
+    call; the sweep still ends as interrupted, not with an error row and the next case."""
+    from systems import write_loop_ssd
+
+    loop = write_loop_ssd(tmp_path / "sys", test_fmus)
+    process = start(["sweep", str(loop), "--workers", "0", "--swap",
+                     f"integrator={test_fmus['crashy']}", "--grid",
+                     "integrator.hang_in_init=1,2", "--out", str(tmp_path / "out")],
+                    tmp_path / "private")
+    time.sleep(4.0)  # the first case is in exitInitializationMode by then
+    process.send_signal(signal.SIGTERM)
+    try:
+        _, err = process.communicate(timeout=30)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate()
+    lines = err.strip().splitlines()
+    assert process.returncode == 143, err
+    assert lines[-1].startswith("riser-cosim: error: interrupted by SIGTERM"), err
+    assert "Traceback" not in err

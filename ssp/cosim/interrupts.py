@@ -42,6 +42,17 @@ class Interrupts:
         self._previous = {}
 
 
+def pending() -> int:
+    """The signal that the :class:`Interrupts` now catching signals has seen (0: none,
+    or no Interrupts is active): a failure reported after it, by an FMU whose Python the
+    signal interrupted, is the signal's doing."""
+    for number in Interrupts.SIGNALS:
+        owner = getattr(signal.getsignal(number), "__self__", None)
+        if isinstance(owner, Interrupts) and owner.seen:
+            return owner.seen
+    return 0
+
+
 def catch_signals() -> Interrupts:
     """A context in which SIGINT, SIGTERM and SIGHUP raise :class:`Interrupted`, so
     every ``finally`` runs (temporary folders go, partial results are kept)."""

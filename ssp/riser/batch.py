@@ -42,7 +42,8 @@ import time
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, replace
 
-from ..errors import UserError, one_line
+from ..cosim.interrupts import pending
+from ..errors import Interrupted, UserError, one_line
 
 _END = object()
 LOG = logging.getLogger(__name__)
@@ -95,6 +96,9 @@ def attempt(func, task, workdir: str | None, *shared) -> Done:
     try:
         value = func(task, workdir, *shared)
     except Exception as error:  # a row, never a lost batch
+        signum = pending()
+        if signum:  # a signal inside an FMU's Python, which reported it as a failure
+            raise Interrupted(signum) from None
         return Done(task, error=error_text(error), seconds=time.perf_counter() - started,
                     worker=worker_address())
     return Done(task, value, seconds=time.perf_counter() - started, worker=worker_address())
