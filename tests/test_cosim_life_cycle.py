@@ -5,7 +5,6 @@ binary that does not load, an instantiate or an initialisation call that fails, 
 non-finite output at t0); the work folder the FMUs are unzipped into and removed from;
 what close calls after a good run, an error and a fatal error; and the layout of the
 recorded signals when only some are recorded."""
-import re
 import shutil
 import signal
 import zipfile
@@ -137,11 +136,10 @@ def test_a_binary_that_does_not_load_is_named_and_leaves_nothing(tmp_path, loop,
     with pytest.raises(UserError) as info:
         with Simulation(loop, Settings(workdir=str(work))) as sim:
             sim.instantiate()
-    library = re.escape(str(work)) + r"/riser_cosim_\w+/binaries/linux64/gain\.so"
-    assert re.fullmatch(
-        re.escape(f"component 'gain' ({fmu}): cannot load the FMU's binary: Failed to load "
-                  "shared library ") + f"{library}. {library}: file too short",
-        str(info.value)), str(info.value)
+    library = "binaries/linux64/gain.so"  # its entry, never the folder it was unzipped to
+    assert str(info.value) == (f"component 'gain' ({fmu}): cannot load the FMU's binary: "
+                               f"Failed to load shared library {library}. {library}: file "
+                               f"too short"), str(info.value)
     assert exit_status(info.value) == 2 and type(info.value) is UserError
     assert list(work.iterdir()) == []
     assert life == [("integrator", "terminate"), ("integrator", "free")]
