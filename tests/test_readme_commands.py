@@ -210,19 +210,36 @@ def test_readme_has_commands():
     assert len([c for c in COMMANDS if skip_reason(c[2], c[3]) is None]) >= 40
 
 
-@pytest.mark.parametrize("file, number, command, comment", COMMANDS,
-                         ids=[f"{f}:{n}" for f, n, _, _ in COMMANDS])
-def test_readme_command_runs(file, number, command, comment, workdir, monkeypatch, capsys):
-    reason = skip_reason(command, comment)
-    if reason:
-        pytest.skip(reason)
+def _pages() -> dict[str, list[tuple[int, str, str]]]:
+    """COMMANDS by page, in page order: a page's commands may build on the ones before
+    (a controller built, then run), so each page runs in one test, in one process (the
+    suite's processes, ``-n auto``, each take whole tests)."""
+    pages: dict[str, list[tuple[int, str, str]]] = {}
+    for file, number, command, comment in COMMANDS:
+        pages.setdefault(file, []).append((number, command, comment))
+    return pages
+
+
+PAGES = _pages()
+
+
+@pytest.mark.parametrize("file", list(PAGES))
+def test_readme_command_runs(file, workdir, monkeypatch, capsys):
+    """Every runnable command of the page, in order, from a folder like a fresh clone."""
     monkeypatch.chdir(workdir)
     monkeypatch.setattr(builds, "fmus_folder", lambda: workdir / "fmus")
-    before = {p.name for p in workdir.iterdir()}
-    argv = shortened(shlex.split(command)[1:])
-    status = main(argv)
-    captured = capsys.readouterr()
-    assert status == 0, f"{file} line {number}: {command}\n{captured.err}"
-    assert "Traceback" not in captured.err
-    new = {p.name for p in workdir.iterdir()} - before - {"results"}
-    assert not new, f"{file} line {number} wrote {sorted(new)} outside results/"
+    ran = 0
+    for number, command, comment in PAGES[file]:
+        if skip_reason(command, comment):
+            continue
+        before = {p.name for p in workdir.iterdir()}
+        argv = shortened(shlex.split(command)[1:])
+        status = main(argv)
+        captured = capsys.readouterr()
+        assert status == 0, f"{file} line {number}: {command}\n{captured.err}"
+        assert "Traceback" not in captured.err
+        new = {p.name for p in workdir.iterdir()} - before - {"results"}
+        assert not new, f"{file} line {number} wrote {sorted(new)} outside results/"
+        ran += 1
+    if not ran:
+        pytest.skip(f"{file}: no command of this page is run by this test")
