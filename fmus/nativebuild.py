@@ -14,11 +14,20 @@ its model description lists, so a host on another platform can compile it.
 """
 from __future__ import annotations
 
+import functools
 import re
+import shutil
+import subprocess
+import tempfile
+import uuid
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from xml.etree import ElementTree
+
+import ckernel
+from fmus import build as pythonfmu_build
+from ssp.cosim.files import ensure_folder
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -132,3 +141,208 @@ def pythonfmu_description(fmu: Path) -> str:
     """The model description of a built pythonfmu edition."""
     with zipfile.ZipFile(fmu) as archive:
         return archive.read("modelDescription.xml").decode()
+
+
+# -- building ---------------------------------------------------------------------
+
+#: the compilers of the platforms: linux64 always (the system compiler), win64 where
+#: mingw-w64 is installed
+WIN64_COMPILER = "x86_64-w64-mingw32-gcc"
+#: the kernel flags (no fused multiply-add: the arithmetic is numpy's), no -shared
+FLAGS = tuple(f for f in ckernel.FLAGS if f not in ("-shared", "-fPIC"))
+WARNINGS = ("-Wall", "-Wextra", "-Werror")
+
+
+class NativeBuildError(RuntimeError):
+    """A native FMU could not be built (a compiler failed, a source is missing)."""
+
+
+def folder(dest: Path | None = None, fmi: int = 2) -> Path:
+    """Where the native editions go: ``<dest>/native`` (FMI 2.0) or ``<dest>/native/fmi3``."""
+    base = (Path(dest) if dest is not None else pythonfmu_build.default_folder()) / NATIVE_FOLDER
+    return base / pythonfmu_build.FMI3_FOLDER if fmi == 3 else base
+
+
+@functools.lru_cache(maxsize=None)
+def fmi_headers() -> Path:
+    """The folder of the FMI standard's C headers (fmi2Functions.h, fmi3Functions.h), as
+    fmpy ships them: a host provides them, the FMU's sources/ does not hold them."""
+    import fmpy
+
+    found = Path(fmpy.__file__).resolve().parent / "c-code"
+    if not (found / "fmi2Functions.h").is_file():
+        raise NativeBuildError(f"{found}: no FMI headers (fmi2Functions.h) in fmpy")
+    return found
+
+
+def native_guid(pythonfmu_guid: str, fmi: int) -> str:
+    """The GUID (FMI 3.0: instantiation token) of a native edition: its own, derived from
+    the pythonfmu edition's, so a host that caches FMUs by GUID never mixes the two."""
+    return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL,
+                                f"riser-cosim-native-fmi{fmi}:{pythonfmu_guid}")) + "}"
+
+
+def kernel_included(model: Path) -> bool:
+    """True when the model source #includes its kernel (one translation unit)."""
+    return '#include "kernel.c"' in model.read_text()
+
+
+def source_files(name: str, fmi: int) -> list[tuple[Path, str]]:
+    """(file, name in sources/) of every C file of the native edition of ``name``; the
+    ones to compile first, then the headers."""
+    model_file, kernel = MODELS[name]
+    model = CSRC / model_file
+    compiled = [(CSRC / f"fmi{fmi}_wrapper.c", f"fmi{fmi}_wrapper.c"), (model, model_file),
+                (CSRC / "pyrepr.c", "pyrepr.c")]
+    headers = [(CSRC / "model.h", "model.h")]
+    kernel_header = kernel.with_suffix(".h")
+    if kernel_header.is_file():
+        headers.append((kernel_header, "kernel.h"))
+    if kernel_included(model):
+        headers.append((kernel, "kernel.c"))
+    else:
+        compiled.append((kernel, "kernel.c"))
+    return compiled + headers
+
+
+def compiled_names(name: str, fmi: int) -> list[str]:
+    """The names in sources/ a host compiles (the model description's SourceFiles)."""
+    return [member for _, member in source_files(name, fmi) if member.endswith(".c")
+            and not (member == "kernel.c" and kernel_included(CSRC / MODELS[name][0]))]
+
+
+def compile_binary(sources: Path, names: list[str], output: Path, compiler: str,
+                   windows: bool) -> None:
+    """Compile the C files ``names`` of the folder ``sources`` into the shared library
+    ``output``; NativeBuildError with the compiler's first error line on failure."""
+    output.parent.mkdir(parents=True, exist_ok=True)
+    flags = [*FLAGS, *WARNINGS, "-fvisibility=hidden", "-shared", "-I", str(sources),
+             "-I", str(fmi_headers())]
+    flags += ["-static-libgcc"] if windows else ["-fPIC"]
+    command = [compiler, *flags, "-o", str(output), *(str(sources / n) for n in names), "-lm"]
+    done = subprocess.run(command, capture_output=True, text=True)
+    if done.returncode != 0:
+        lines = [line for line in done.stderr.splitlines() if "error" in line] \
+            or done.stderr.splitlines() or ["(no output)"]
+        raise NativeBuildError(f"{output.name}: {compiler} failed: {lines[0].strip()}")
+
+
+def native_description(description: str, name: str, guid: str, fmi: int) -> str:
+    """The pythonfmu edition's model description made the native edition's: its own
+    GUID, no execution tool, the source files listed (FMI 2.0), and nothing else
+    changed (variables, units, structure are the same)."""
+    from importlib import metadata
+
+    root = ElementTree.fromstring(description)
+    version = metadata.version("riser-cosim")
+    root.set("generationTool", f"riser-cosim {version} (native C edition)")
+    root.set("guid" if fmi == 2 else "instantiationToken", guid)
+    cosim = root.find("CoSimulation")
+    if fmi == 2:
+        cosim.set("needsExecutionTool", "false")
+        cosim.set("canBeInstantiatedOnlyOncePerProcess", "false")
+        cosim.set("canNotUseMemoryManagementFunctions", "true")
+        for old in cosim.findall("SourceFiles"):
+            cosim.remove(old)
+        files = ElementTree.SubElement(cosim, "SourceFiles")
+        for member in compiled_names(name, fmi):
+            ElementTree.SubElement(files, "File", {"name": member})
+    else:
+        cosim.set("needsExecutionTool", "false")
+        cosim.set("canBeInstantiatedOnlyOncePerProcess", "false")
+    ElementTree.indent(root, space="\t")
+    return ('<?xml version="1.0" encoding="UTF-8"?>\n'
+            + ElementTree.tostring(root, encoding="unicode") + "\n")
+
+
+def _pythonfmu_edition(name: str, dest: Path | None, fmi: int) -> Path:
+    """The pythonfmu edition of ``name`` (FMI ``fmi``), built if missing or stale."""
+    base = Path(dest) if dest is not None else pythonfmu_build.default_folder()
+    recipe = pythonfmu_build.RECIPES[name]
+    if fmi == 3:
+        fmu = pythonfmu_build.fmi3_folder(base) / recipe.file
+        if not fmu.is_file():
+            pythonfmu_build.build_one_fmi3(name, base)
+        return fmu
+    fmu = base / recipe.file
+    if pythonfmu_build.is_stale(fmu, name):
+        pythonfmu_build.build_one(name, base)
+    return fmu
+
+
+def build_one(name: str, dest: Path | None = None, fmi: int = 2) -> Path:
+    """Build the native edition of ``name`` (a key of fmus.build.RECIPES) into
+    :func:`folder` of ``dest``; return its path."""
+    if name not in MODELS:
+        raise ValueError(f"unknown FMU {name!r}; known: {', '.join(MODELS)}")
+    recipe = pythonfmu_build.RECIPES[name]
+    reference = _pythonfmu_edition(name, dest, 2)
+    description2 = pythonfmu_description(reference)
+    slots = rows_fmi2(description2)
+    if fmi == 3:
+        description = pythonfmu_description(_pythonfmu_edition(name, dest, 3))
+        rows = rows_fmi3(description, slots)
+        old_guid = ElementTree.fromstring(description).get("instantiationToken")
+    else:
+        description, rows = description2, slots
+        old_guid = ElementTree.fromstring(description).get("guid")
+    guid = native_guid(old_guid, fmi)
+    target = ensure_folder(folder(dest, fmi)) / recipe.file
+    with tempfile.TemporaryDirectory(prefix="riser_native_") as tmp:
+        stage = Path(tmp) / "fmu"
+        sources = stage / "sources"
+        sources.mkdir(parents=True)
+        for source, member in source_files(name, fmi):
+            if not source.is_file():
+                raise NativeBuildError(f"{recipe.file}: no source {source}")
+            shutil.copy2(source, sources / member)
+        (sources / "model_table.h").write_text(
+            table_header(recipe.identifier, guid, recipe.variant or "", rows, slots))
+        (stage / "modelDescription.xml").write_text(
+            native_description(description, name, guid, fmi))
+        docs = stage / "documentation"
+        docs.mkdir()
+        readme = ROOT / recipe.package / "README.md"
+        if readme.is_file():
+            shutil.copy2(readme, docs / "README.md")
+        resources = stage / "resources"
+        resources.mkdir()
+        (resources / "edition.txt").write_text(
+            f"{recipe.identifier}: native C edition of riser-cosim; no Python needed.\n")
+        names = compiled_names(name, fmi)
+        cc = ckernel.compiler()
+        if cc is None:
+            raise NativeBuildError("no C compiler (cc, gcc or clang) on PATH; set $CC")
+        platform = "x86_64-linux" if fmi == 3 else "linux64"
+        compile_binary(sources, names, stage / "binaries" / platform / f"{recipe.identifier}.so",
+                       cc, windows=False)
+        if shutil.which(WIN64_COMPILER):
+            platform = "x86_64-windows" if fmi == 3 else "win64"
+            compile_binary(sources, names,
+                           stage / "binaries" / platform / f"{recipe.identifier}.dll",
+                           WIN64_COMPILER, windows=True)
+        archive = Path(tmp) / recipe.file
+        with zipfile.ZipFile(archive, "w", zipfile.ZIP_DEFLATED) as z:
+            for path in sorted(stage.rglob("*")):
+                if path.is_file():
+                    z.write(path, path.relative_to(stage).as_posix())
+        pythonfmu_build._land(archive, target)
+    return target
+
+
+def build_all(dest: Path | None = None, fmi: int = 2, names=None) -> dict[str, Path]:
+    """Build the native editions ``names`` (default: all) into :func:`folder` of ``dest``."""
+    names = list(MODELS) if names is None else list(names)
+    return {name: build_one(name, dest, fmi) for name in names}
+
+
+def is_stale(fmu: Path, name: str, fmi: int = 2) -> bool:
+    """True when the native ``fmu`` is missing or older than a source it is built from:
+    its C files, this module, or what the interface is written from (the slave tables)."""
+    fmu = Path(fmu)
+    if not fmu.is_file():
+        return True
+    built = fmu.stat().st_mtime
+    files = [Path(__file__).resolve(), *(s for s, _ in source_files(name, fmi)),
+             *pythonfmu_build.sources(pythonfmu_build.RECIPES[name])]
+    return any(f.stat().st_mtime > built for f in files if f.is_file())

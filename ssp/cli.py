@@ -187,6 +187,10 @@ def _build_parser(sub):
     p.add_argument("--fmi", type=int, choices=(2, 3), default=2,
                    help="FMI version: 2 (default) writes DIR/*.fmu, 3 writes the FMI 3.0 "
                         "editions (pythonfmu3) and their riser.ssp into DIR/fmi3/")
+    p.add_argument("--native", action="store_true",
+                   help="build the native editions (C only, no Python needed to run them) "
+                        "and their riser.ssp into DIR/native/ (with --fmi 3: "
+                        "DIR/native/fmi3/)")
 
 
 def _run_parser(sub):
@@ -519,8 +523,11 @@ def _command_line() -> str:
 def cmd_build(args) -> int:
     from .riser import builds
 
-    build = builds.build_fmi3 if args.fmi == 3 else builds.build
-    built = build(Path(args.dir) if args.dir else None, _say)
+    dest = Path(args.dir) if args.dir else None
+    if args.native:
+        built = builds.build_native(dest, args.fmi, _say)
+    else:
+        built = (builds.build_fmi3 if args.fmi == 3 else builds.build)(dest, _say)
     print(f"built {len(built)} FMUs and {builds.ARCHIVE_NAME} in "
           f"{Path(next(iter(built.values()))).parent}")
     return 0

@@ -153,6 +153,30 @@ def build_fmi3(dest: Path | None = None, say=print) -> dict[str, Path]:
     return built
 
 
+def build_native(dest: Path | None = None, fmi: int = 2, say=print) -> dict[str, Path]:
+    """Build the native edition (C only, ``fmus.nativebuild``) of every FMU into
+    ``dest``/native (FMI 3.0: ``dest``/native/fmi3; default: under :func:`fmus_folder`)
+    and write the .ssp archive of the system with them there."""
+    from fmus import nativebuild
+
+    dest = Path(dest) if dest is not None else fmus_folder()
+    if dest.exists() and not dest.is_dir():
+        raise UserError(f"{dest}: not a folder")
+    folder = nativebuild.folder(dest, fmi)
+    built = {}
+    for name in nativebuild.MODELS:
+        file = builder.RECIPES[name].file
+        say(f"riser-cosim: building {folder.relative_to(dest).as_posix()}/{file} "
+            f"(native, FMI {fmi}.0)")
+        try:
+            built[name] = nativebuild.build_one(name, dest, fmi)
+        except Exception as error:
+            raise UserError(f"building the native {file} failed: {one_line(error)}") from None
+    archive = write_archive(folder / ARCHIVE_NAME, list(built.values()))
+    say(f"riser-cosim: wrote {archive}")
+    return built
+
+
 def write_archive(target: Path, fmus: list[Path]) -> Path:
     """The .ssp: SystemStructure.ssd (riser.ssd), the parameter sets, resources/*.fmu."""
     target = Path(target)
