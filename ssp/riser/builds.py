@@ -82,14 +82,30 @@ def stale_in_archive(system_path: Path, system: System) -> list[str]:
     return stale
 
 
+def native_edition(path: Path) -> int | None:
+    """The FMI version (2 or 3) when ``path`` names a native edition of ours in the
+    built-FMUs folder (``native/`` or ``native/fmi3/`` of :func:`fmus_folder`), else None."""
+    from fmus import nativebuild
+
+    parent = Path(path).parent.resolve()
+    for fmi in (2, 3):
+        if parent == nativebuild.folder(fmus_folder(), fmi).resolve():
+            return fmi
+    return None
+
+
 def ensure_fmu(path: Path, say=print) -> Path:
     """Build ``path`` if it is one of ours in the built-FMUs folder (or missing, with a
-    name of ours) and is missing or stale; return the path to use."""
+    name of ours) and is missing or stale; return the path to use. A path into the
+    native folder (``native/``, ``native/fmi3/``) is built as a native edition."""
     path = Path(path)
     folder = fmus_folder()
     name = recipe_for(path.name)
     if name is None:
         return path
+    fmi = native_edition(path)
+    if fmi is not None:
+        return _ensure_native(path, name, fmi, say)
     ours = path.parent.resolve() == folder.resolve()
     if not ours and path.is_file():
         return path  # an FMU somewhere else (an .ssp archive, a user's file)
@@ -102,6 +118,22 @@ def ensure_fmu(path: Path, say=print) -> Path:
         builder.build_one(name, folder)
     except Exception as error:
         raise UserError(f"building {target.name} failed: {one_line(error)}") from None
+    return target
+
+
+def _ensure_native(path: Path, name: str, fmi: int, say) -> Path:
+    from fmus import nativebuild
+
+    target = path.parent.resolve() / path.name
+    if not nativebuild.is_stale(target, name, fmi):
+        return target
+    reason = "missing" if not target.is_file() else "older than its sources"
+    say(f"riser-cosim: building the native {target.name} ({reason}) into {target.parent}")
+    try:
+        nativebuild.build_one(name, fmus_folder(), fmi)
+    except Exception as error:
+        raise UserError(f"building the native {target.name} failed: "
+                        f"{one_line(error)}") from None
     return target
 
 

@@ -57,7 +57,7 @@ def swap_path(swap: Swap, build: bool, say) -> Path:
     path = Path(swap.file)
     if path.suffix.lower() != ".fmu":
         raise UserError(f"--swap {swap.component}={swap.file}: not an .fmu file")
-    if not path.is_file():
+    if not path.is_file() and builds.native_edition(path) is None:
         fallback = builds.fmus_folder() / path.name
         if builds.recipe_for(path.name) is not None and (fallback.is_file() or build):
             path = fallback
