@@ -270,9 +270,13 @@ def _pythonfmu_edition(name: str, dest: Path | None, fmi: int) -> Path:
     return fmu
 
 
-def build_one(name: str, dest: Path | None = None, fmi: int = 2) -> Path:
-    """Build the native edition of ``name`` (a key of fmus.build.RECIPES) into
-    :func:`folder` of ``dest``; return its path."""
+def stage_sources(name: str, sources: Path, fmi: int = 2,
+                  dest: Path | None = None) -> tuple[list[str], str]:
+    """Copy every C file of the native edition of ``name`` into the folder ``sources``
+    and write its ``model_table.h`` there (the pythonfmu edition of ``dest`` is the
+    interface, built if missing); return (the names to compile, the model description
+    of the native edition). A program that calls the model directly compiles these
+    files as the FMU's binary is compiled."""
     if name not in MODELS:
         raise ValueError(f"unknown FMU {name!r}; known: {', '.join(MODELS)}")
     recipe = pythonfmu_build.RECIPES[name]
@@ -287,19 +291,29 @@ def build_one(name: str, dest: Path | None = None, fmi: int = 2) -> Path:
         description, rows = description2, slots
         old_guid = ElementTree.fromstring(description).get("guid")
     guid = native_guid(old_guid, fmi)
+    sources = Path(sources)
+    sources.mkdir(parents=True, exist_ok=True)
+    for source, member in source_files(name, fmi):
+        if not source.is_file():
+            raise NativeBuildError(f"{recipe.file}: no source {source}")
+        shutil.copy2(source, sources / member)
+    (sources / "model_table.h").write_text(
+        table_header(recipe.identifier, guid, recipe.variant or "", rows, slots))
+    return compiled_names(name, fmi), native_description(description, name, guid, fmi)
+
+
+def build_one(name: str, dest: Path | None = None, fmi: int = 2) -> Path:
+    """Build the native edition of ``name`` (a key of fmus.build.RECIPES) into
+    :func:`folder` of ``dest``; return its path."""
+    if name not in MODELS:
+        raise ValueError(f"unknown FMU {name!r}; known: {', '.join(MODELS)}")
+    recipe = pythonfmu_build.RECIPES[name]
     target = ensure_folder(folder(dest, fmi)) / recipe.file
     with tempfile.TemporaryDirectory(prefix="riser_native_") as tmp:
         stage = Path(tmp) / "fmu"
         sources = stage / "sources"
-        sources.mkdir(parents=True)
-        for source, member in source_files(name, fmi):
-            if not source.is_file():
-                raise NativeBuildError(f"{recipe.file}: no source {source}")
-            shutil.copy2(source, sources / member)
-        (sources / "model_table.h").write_text(
-            table_header(recipe.identifier, guid, recipe.variant or "", rows, slots))
-        (stage / "modelDescription.xml").write_text(
-            native_description(description, name, guid, fmi))
+        names, description = stage_sources(name, sources, fmi, dest)
+        (stage / "modelDescription.xml").write_text(description)
         docs = stage / "documentation"
         docs.mkdir()
         readme = ROOT / recipe.package / "README.md"
@@ -309,7 +323,6 @@ def build_one(name: str, dest: Path | None = None, fmi: int = 2) -> Path:
         resources.mkdir()
         (resources / "edition.txt").write_text(
             f"{recipe.identifier}: native C edition of riser-cosim; no Python needed.\n")
-        names = compiled_names(name, fmi)
         cc = ckernel.compiler()
         if cc is None:
             raise NativeBuildError("no C compiler (cc, gcc or clang) on PATH; set $CC")
