@@ -213,19 +213,30 @@ def disagreement(ours: dict[str, float], master: dict[str, float]) -> tuple[floa
 
 # -- 2. our master ------------------------------------------------------------------------
 
-def run_master(system, settings: Settings):
-    """(whole run, stepping) as (wall, cpu) and {component.output: final value}."""
-    start = clocks()
+#: the phases of a whole run of the master
+PHASES = ("construct", "initialise", "step", "close")
+
+
+def run_master(system, settings: Settings, phases: dict | None = None):
+    """(whole run, stepping) as (wall, cpu) and {component.output: final value}; the
+    (wall, cpu) of each of :data:`PHASES` appended to ``phases`` when given."""
+    marks = [clocks()]
     sim = Simulation(system, settings)
     with sim:
+        marks.append(clocks())
         sim.initialize()
-        stepping = clocks()
+        marks.append(clocks())
         recorder = sim.run()
-        step = since(stepping)
-    whole = since(start)
+        marks.append(clocks())
+    marks.append(clocks())
+    spans = [tuple(b[i] - a[i] for i in (0, 1)) for a, b in zip(marks, marks[1:])]
+    if phases is not None:
+        for name, span in zip(PHASES, spans):
+            phases.setdefault(name, []).append(span)
+    whole = tuple(marks[-1][i] - marks[0][i] for i in (0, 1))
     final = {f"{unit}.{var.name}": float(recorder.column(f"{unit}.{var.name}")[-1])
              for unit in COMPONENTS for var in sim.units[unit].outputs}
-    return whole, step, final
+    return whole, spans[2], final
 
 
 # -- 3. libcosim --------------------------------------------------------------------------
@@ -324,6 +335,7 @@ def main(argv=None) -> int:
     n_steps, span = probe.n_steps, float(probe.times[-1] - probe.times[0])
     libcosim = have_libcosim() and not args.no_libcosim
     results: dict[str, list[tuple[float, float]]] = {}
+    phases: dict[str, list[tuple[float, float]]] = {}
     worst = []
     with tempfile.TemporaryDirectory(prefix="bench_native_") as tmp:
         tmp = Path(tmp)
@@ -332,7 +344,7 @@ def main(argv=None) -> int:
         ssd = (builds.write_folder(tmp / "libcosim", [Path(c.source) for c in system.components])
                if libcosim else None)
         for _ in range(args.repeat):
-            whole, step, final = run_master(system, settings)
+            whole, step, final = run_master(system, settings, phases)
             results.setdefault("master, native", []).append(whole)
             results.setdefault("master, native (steps)", []).append(step)
             worst.append(disagreement(c_final, final))
@@ -376,6 +388,9 @@ def main(argv=None) -> int:
     print(row("plain C, whole run", c_times, base))
     for name, times in results.items():
         print(row(name, times, base, goals.get(name, "")))
+    print("master, native, the whole run by phase (wall s / cpu s): " + ", ".join(
+        f"{name} {median(values)[0]:.4f} / {median(values)[1]:.4f}"
+        for name, values in phases.items()))
     if not libcosim:
         print("libcosim: skipped" + (" (libcosimpy is not installed)" if not args.no_libcosim
                                      else ""))
