@@ -36,6 +36,15 @@ def built_fmus_fmi3(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
+def native_fmus(built_fmus):
+    """The native edition of every FMU (fmus.nativebuild), built once per test session
+    into native/ beside the pythonfmu editions of ``built_fmus``: name -> path."""
+    from fmus import nativebuild
+
+    return nativebuild.build_all(next(iter(built_fmus.values())).parent)
+
+
+@pytest.fixture(scope="session")
 def riser_folder(built_fmus, tmp_path_factory):
     """A factory: ``riser_folder(name)`` lays out the riser system with the built FMUs
     in a new folder, as in the .ssp, and returns its SystemStructure.ssd."""

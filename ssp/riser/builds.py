@@ -85,9 +85,11 @@ def stale_in_archive(system_path: Path, system: System) -> list[str]:
 def native_edition(path: Path) -> int | None:
     """The FMI version (2 or 3) when ``path`` names a native edition of ours in the
     built-FMUs folder (``native/`` or ``native/fmi3/`` of :func:`fmus_folder`), else None."""
+    parent = Path(path).parent.resolve()
+    if parent.name not in ("native", "fmi3"):
+        return None                     # not even the folder's name: no import needed
     from fmus import nativebuild
 
-    parent = Path(path).parent.resolve()
     for fmi in (2, 3):
         if parent == nativebuild.folder(fmus_folder(), fmi).resolve():
             return fmi
