@@ -212,6 +212,7 @@ INTERNAL_STEP = [
     dict(integrator=1, implicit_step=1e-9),
     dict(drag_relative_velocity=1.0, drag_coefficient=1e6, water_density=1e5),
     dict(integrator=1, model_uncertainty=1e15),
+    dict(T=1e12, EA=1e12, rho=1e-3, n_segments=10_000),    # a tie: the first, EA
 ]
 
 
