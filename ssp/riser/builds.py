@@ -82,14 +82,30 @@ def stale_in_archive(system_path: Path, system: System) -> list[str]:
     return stale
 
 
+def native_edition(path: Path) -> int | None:
+    """The FMI version (2 or 3) when ``path`` names a native edition of ours in the
+    built-FMUs folder (``native/`` or ``native/fmi3/`` of :func:`fmus_folder`), else None."""
+    from fmus import nativebuild
+
+    parent = Path(path).parent.resolve()
+    for fmi in (2, 3):
+        if parent == nativebuild.folder(fmus_folder(), fmi).resolve():
+            return fmi
+    return None
+
+
 def ensure_fmu(path: Path, say=print) -> Path:
     """Build ``path`` if it is one of ours in the built-FMUs folder (or missing, with a
-    name of ours) and is missing or stale; return the path to use."""
+    name of ours) and is missing or stale; return the path to use. A path into the
+    native folder (``native/``, ``native/fmi3/``) is built as a native edition."""
     path = Path(path)
     folder = fmus_folder()
     name = recipe_for(path.name)
     if name is None:
         return path
+    fmi = native_edition(path)
+    if fmi is not None:
+        return _ensure_native(path, name, fmi, say)
     ours = path.parent.resolve() == folder.resolve()
     if not ours and path.is_file():
         return path  # an FMU somewhere else (an .ssp archive, a user's file)
@@ -102,6 +118,22 @@ def ensure_fmu(path: Path, say=print) -> Path:
         builder.build_one(name, folder)
     except Exception as error:
         raise UserError(f"building {target.name} failed: {one_line(error)}") from None
+    return target
+
+
+def _ensure_native(path: Path, name: str, fmi: int, say) -> Path:
+    from fmus import nativebuild
+
+    target = path.parent.resolve() / path.name
+    if not nativebuild.is_stale(target, name, fmi):
+        return target
+    reason = "missing" if not target.is_file() else "older than its sources"
+    say(f"riser-cosim: building the native {target.name} ({reason}) into {target.parent}")
+    try:
+        nativebuild.build_one(name, fmus_folder(), fmi)
+    except Exception as error:
+        raise UserError(f"building the native {target.name} failed: "
+                        f"{one_line(error)}") from None
     return target
 
 
@@ -149,6 +181,30 @@ def build_fmi3(dest: Path | None = None, say=print) -> dict[str, Path]:
             raise UserError(f"building the FMI 3.0 {builder.RECIPES[name].file} failed: "
                             f"{one_line(error)}") from None
     archive = write_archive(builder.fmi3_folder(dest) / ARCHIVE_NAME, list(built.values()))
+    say(f"riser-cosim: wrote {archive}")
+    return built
+
+
+def build_native(dest: Path | None = None, fmi: int = 2, say=print) -> dict[str, Path]:
+    """Build the native edition (C only, ``fmus.nativebuild``) of every FMU into
+    ``dest``/native (FMI 3.0: ``dest``/native/fmi3; default: under :func:`fmus_folder`)
+    and write the .ssp archive of the system with them there."""
+    from fmus import nativebuild
+
+    dest = Path(dest) if dest is not None else fmus_folder()
+    if dest.exists() and not dest.is_dir():
+        raise UserError(f"{dest}: not a folder")
+    folder = nativebuild.folder(dest, fmi)
+    built = {}
+    for name in nativebuild.MODELS:
+        file = builder.RECIPES[name].file
+        say(f"riser-cosim: building {folder.relative_to(dest).as_posix()}/{file} "
+            f"(native, FMI {fmi}.0)")
+        try:
+            built[name] = nativebuild.build_one(name, dest, fmi)
+        except Exception as error:
+            raise UserError(f"building the native {file} failed: {one_line(error)}") from None
+    archive = write_archive(folder / ARCHIVE_NAME, list(built.values()))
     say(f"riser-cosim: wrote {archive}")
     return built
 
