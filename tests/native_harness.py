@@ -5,7 +5,7 @@ with Python, so a model is tested on its own: ``compile_model(name, folder)`` bu
 pythonfmu edition of the FMU ``name`` (a key of fmus/build.py's RECIPES) to read its model
 description, writes the generated ``model_table.h`` from it (fmus/nativebuild.py), and
 compiles the model, its core's kernel and pyrepr.c into a shared library with the
-kernels' flags (no fused multiply-add) and the native build's warnings. A ``Core`` holds
+native build's flags (no fused multiply-add) and warnings. A ``Core`` holds
 one ``native_core`` and the flat values array the wrapper would own.
 """
 from __future__ import annotations
@@ -21,7 +21,6 @@ import ckernel
 from fmus import nativebuild
 from fmus.build import RECIPES, build_one
 
-WARNINGS = ("-Wall", "-Wextra", "-Werror")
 _DOUBLES = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
 MESSAGE_SIZE = 640          # NATIVE_MESSAGE_SIZE of model.h
 
@@ -103,11 +102,6 @@ class Core:
         self.free()
 
 
-def kernel_included(model: Path) -> bool:
-    """True when the model source #includes its kernel (one translation unit)."""
-    return '#include "kernel.c"' in model.read_text()
-
-
 def compile_model(name: str, folder: Path) -> NativeLibrary:
     """Build the pythonfmu edition of ``name`` into ``folder``, write the model's table and
     compile the model into ``folder/<name>_model.so``."""
@@ -123,10 +117,12 @@ def compile_model(name: str, folder: Path) -> NativeLibrary:
     model_file, kernel = nativebuild.MODELS[name]
     model = nativebuild.CSRC / model_file
     sources = [model, nativebuild.CSRC / "pyrepr.c"]
-    if not kernel_included(model):
+    if not nativebuild.kernel_included(model):
         sources.append(kernel)
     library = folder / f"{name}_model{ckernel.SUFFIX}"
-    command = [*ckernel.compiler().split(), *ckernel.FLAGS, *WARNINGS, "-I", str(folder),
+    # the native build's flags and warnings, but the model's functions left visible
+    command = [*ckernel.compiler().split(), *nativebuild.FLAGS, *nativebuild.WARNINGS,
+               "-fPIC", "-shared", "-I", str(folder),
                "-I", str(nativebuild.CSRC), "-I", str(kernel.parent), "-o", str(library),
                *map(str, sources), "-lm"]
     done = subprocess.run(command, capture_output=True, text=True)

@@ -395,3 +395,64 @@ def test_the_model_needs_only_libm(native):
     libraries = [ctypes.CDLL(ctypes.util.find_library(name)) for name in ("c", "m")]
     missing = [s for s in needed if not any(hasattr(lib, s) for lib in libraries)]
     assert needed and not missing, missing
+
+
+# ---------------------------------------------------------------------- the FMU
+
+@pytest.fixture(scope="module")
+def plant_editions(tmp_path_factory):
+    """(pythonfmu edition, native edition) of riser_plant.fmu, built into one folder."""
+    from fmus import nativebuild
+    from fmus.build import build_one
+
+    folder = tmp_path_factory.mktemp("plant_editions")
+    return build_one("riser_plant", folder), nativebuild.build_one("riser_plant", folder)
+
+
+def fmu_run(fmu, unzip, steps, **parameters):
+    """Outputs of a run in fmpy, (len(steps) + 1, 49), and the error lines logged."""
+    from fmi_helpers import Slave
+
+    slave = Slave(fmu, unzip, name="plant")
+    try:
+        slave.initialize(0.0, **parameters)
+    except Exception:                                     # fmpy raises on fmi2Error
+        return None, slave.errors()
+    rows = [slave.get(*OUTPUT_NAMES)]
+    t = 0.0
+    for h in steps:
+        slave.set(**{f"force_{j}": x for j, x in zip("def", force(t))})
+        slave.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+        t += h
+        rows.append(slave.get(*OUTPUT_NAMES))
+    slave.close()
+    return np.array(rows), slave.errors()
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize("parameters", [{}, dict(integrator=1),
+                                        dict(drag_relative_velocity=1.0, n_segments=40)],
+                         ids=["paper", "imex", "relative drag"])
+def test_the_native_fmu_runs_as_the_pythonfmu_one(plant_editions, tmp_path, parameters):
+    """The paper run (3,333 steps of 0.03 s) in fmpy, each edition of riser_plant.fmu with
+    the same force input: every output at every step."""
+    reference, native_fmu = plant_editions
+    steps = [0.03] * 3333
+    py, errors_py = fmu_run(reference, tmp_path / "py", steps, **parameters)
+    nat, errors_nat = fmu_run(native_fmu, tmp_path / "native", steps, **parameters)
+    assert errors_py == errors_nat == []
+    assert_close(py, nat)
+    if parameters.get("integrator", 0) == 0:
+        np.testing.assert_array_equal(nat, py)
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize("parameters", [dict(L=-1.0), dict(n_segments=1),
+                                        dict(integrator=1, implicit_step=1e-9)])
+def test_the_native_fmu_logs_the_pythonfmu_error(plant_editions, tmp_path, parameters):
+    reference, native_fmu = plant_editions
+    _, errors_py = fmu_run(reference, tmp_path / "py", [], **parameters)
+    _, errors_nat = fmu_run(native_fmu, tmp_path / "native", [], **parameters)
+    # pythonfmu's binary adds a line of its own ("Fatal py exception ..."), the slave's first
+    assert errors_py[0].startswith("plant: exitInitializationMode at t = 0 s: parameter ")
+    assert errors_nat == errors_py[:1]

@@ -12,6 +12,9 @@
  *
  * Every buffer the kernel's context points at lives in the core; nothing is global.
  */
+/* M_PI (kernel.c's current period) in a strict C99 build for Windows (mingw-w64); glibc
+ * has it with _DEFAULT_SOURCE */
+#define _USE_MATH_DEFINES
 #include <float.h>
 #include <math.h>
 #include <stdio.h>
