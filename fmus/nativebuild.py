@@ -165,9 +165,6 @@ WIN64_COMPILER = "x86_64-w64-mingw32-gcc"
 #: the kernel flags (no fused multiply-add: the arithmetic is numpy's), no -shared
 FLAGS = tuple(f for f in ckernel.FLAGS if f not in ("-shared", "-fPIC"))
 WARNINGS = ("-Wall", "-Wextra", "-Werror")
-#: M_PI and the other constants of math.h, which -std=c99 hides on Windows (mingw-w64,
-#: MSVC) and glibc gives with _DEFAULT_SOURCE; the kernels use them
-MATH_DEFINES = "_USE_MATH_DEFINES"
 
 
 class NativeBuildError(RuntimeError):
@@ -233,8 +230,7 @@ def compile_binary(sources: Path, names: list[str], output: Path, compiler: str,
     """Compile the C files ``names`` of the folder ``sources`` into the shared library
     ``output``; NativeBuildError with the compiler's first error line on failure."""
     output.parent.mkdir(parents=True, exist_ok=True)
-    flags = [*FLAGS, f"-D{MATH_DEFINES}", *WARNINGS, "-fvisibility=hidden", "-shared",
-             "-I", str(sources),
+    flags = [*FLAGS, *WARNINGS, "-fvisibility=hidden", "-shared", "-I", str(sources),
              "-I", str(fmi_headers())]
     flags += ["-static-libgcc"] if windows else ["-fPIC"]
     command = [compiler, *flags, "-o", str(output), *(str(sources / n) for n in names), "-lm"]
@@ -296,9 +292,6 @@ def build_description(name: str, identifier: str) -> str:
     ElementTree.SubElement(files, "PreprocessorDefinition", {
         "name": "_DEFAULT_SOURCE",
         "description": "the declarations of the C library the kernels use (glibc)"})
-    ElementTree.SubElement(files, "PreprocessorDefinition", {
-        "name": MATH_DEFINES,
-        "description": "M_PI and the other constants of math.h (Windows)"})
     ElementTree.indent(root, space="\t")
     return ('<?xml version="1.0" encoding="UTF-8"?>\n'
             + ElementTree.tostring(root, encoding="unicode") + "\n")

@@ -27,11 +27,22 @@ from host_runs import STEP, TIMES, _inputs
 
 pytestmark = pytest.mark.integration
 
-HAVE_MODELS = all((nativebuild.CSRC / model).is_file()
-                  for model, _ in nativebuild.MODELS.values())
+def has_model(name: str) -> bool:
+    """True when the C model of ``name`` (fmus/csrc/<component>_model.c) is in the tree."""
+    return (nativebuild.CSRC / nativebuild.MODELS[name][0]).is_file()
+
+
+HAVE_MODELS = all(has_model(name) for name in nativebuild.MODELS)
 needs_models = pytest.mark.skipif(
     not HAVE_MODELS, reason="the C models (fmus/csrc/plant_model.c, actuator_model.c, "
-                            "controller_model.c) are not in this tree yet")
+                            "controller_model.c) are not all in this tree yet")
+
+
+def _with_model(names):
+    """``names`` as parameters, each skipped while its C model is missing."""
+    return [pytest.param(n, marks=pytest.mark.skipif(
+        not has_model(n), reason=f"fmus/csrc/{nativebuild.MODELS[n][0]} is not in this "
+                                 "tree yet")) for n in sorted(names)]
 
 #: a model on any component's table: output value n (in table order) = n + (sum of the
 #: inputs) * t / 3 + GAIN; GAIN < 0 fails initialisation and retuning, TRIGGER > 1e9 fails
@@ -125,6 +136,8 @@ def stub(tmp_path_factory):
     for name, roles in ROLES.items():
         defines = "".join(f"#define {role} V_{var}\n#define {role}_NAME \"{var}\"\n"
                           for role, var in zip(("GAIN", "TRIGGER", "WARN"), roles))
+        if name == "riser_plant":   # its kernel needs M_PI: one unit, as plant_model.c
+            defines = '#define _USE_MATH_DEFINES\n#include "kernel.c"\n' + defines
         (csrc / nativebuild.MODELS[name][0]).write_text(defines + STUB)
     dest = tmp_path_factory.mktemp("stub_fmus")
     with pytest.MonkeyPatch.context() as patch:
@@ -143,14 +156,22 @@ def plant(stub):
     return stub["riser_plant", 3]
 
 
+class _Native(dict):
+    """The native editions with the real models, built when first asked for:
+    ``native[name, fmi]`` -> path."""
+
+    def __init__(self, dest: Path):
+        super().__init__()
+        self.dest = dest
+
+    def __missing__(self, key):
+        self[key] = nativebuild.build_one(*key[:1], self.dest, key[1])
+        return self[key]
+
+
 @pytest.fixture(scope="module")
 def native(tmp_path_factory):
-    """Every native edition with the real models, FMI 2.0 and 3.0: {(name, fmi): path}."""
-    if not HAVE_MODELS:
-        pytest.skip("the C models are not in this tree yet")
-    dest = tmp_path_factory.mktemp("native_fmus")
-    return {(name, fmi): nativebuild.build_one(name, dest, fmi)
-            for fmi in (2, 3) for name in nativebuild.MODELS}
+    return _Native(tmp_path_factory.mktemp("native_fmus"))
 
 
 # -- driving ----------------------------------------------------------------------------
@@ -727,16 +748,14 @@ def _component_inputs(name: str) -> dict[str, np.ndarray]:
     return _inputs(name if name in ("riser_plant", "actuator") else "afftc")
 
 
-@needs_models
-@pytest.mark.parametrize("name", sorted(nativebuild.MODELS))
+@pytest.mark.parametrize("name", _with_model(nativebuild.MODELS))
 def test_every_native_fmi3_edition_validates(native, name):
     assert validate_fmu(str(native[name, 3])) == []
     (config,) = read_model_description(native[name, 3]).buildConfigurations
     assert config.sourceFileSets[0].sourceFiles == nativebuild.compiled_names(name, 3)
 
 
-@needs_models
-@pytest.mark.parametrize("name", sorted(nativebuild.MODELS))
+@pytest.mark.parametrize("name", _with_model(nativebuild.MODELS))
 def test_every_native_fmi3_edition_steps_like_its_fmi2_edition_bit_for_bit(native, name):
     md = read_model_description(native[name, 3])
     inputs = {n: x for n, x in _component_inputs(name).items()
@@ -746,17 +765,18 @@ def test_every_native_fmi3_edition_steps_like_its_fmi2_edition_bit_for_bit(nativ
     np.testing.assert_array_equal(fmi3, fmi2)
 
 
-@needs_models
-def test_fmutool_finds_nothing_to_complain_about_in_the_native_fmi3_editions(native):
+@pytest.mark.parametrize("name", _with_model(nativebuild.MODELS))
+def test_fmutool_finds_nothing_to_complain_about_in_the_native_fmi3_editions(native, name):
     fmutool = shutil.which("fmutool")
     if fmutool is None:
         pytest.skip("fmutool is not on PATH: pip install fmu-manipulation-toolbox")
-    for name in nativebuild.MODELS:
-        run = subprocess.run([fmutool, "-input", str(native[name, 3]), "-check"],
-                             capture_output=True, text=True, timeout=120)
-        out = run.stdout + run.stderr
-        assert run.returncode == 0 and "No semantic error against the FMI-3 standard." \
-            in out, f"{name}: {out}"
+    run = subprocess.run([fmutool, "-input", str(native[name, 3]), "-check"],
+                         capture_output=True, text=True, timeout=120)
+    out = run.stdout + run.stderr
+    assert run.returncode == 0, out
+    assert "No semantic error against the FMI-3 standard." in out, out
+    assert not [line for line in out.splitlines()
+                if line.split("|")[0].strip() in ("WARNING", "ERROR", "CRITICAL")], out
 
 
 @needs_models
