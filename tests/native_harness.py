@@ -141,7 +141,7 @@ class NativeModel:
                                                        message), message)
 
     def free(self) -> None:
-        if self.core:
+        if getattr(self, "core", None):
             self.lib.model_free(self.core)
             self.core = None
 

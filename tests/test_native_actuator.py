@@ -139,7 +139,9 @@ RETUNES = {
 
 @pytest.mark.parametrize("case", RETUNES)
 def test_a_mid_run_retune_agrees(case, commands):
-    run_both({"lag_time_constant_f": 0.2}, commands, retunes=RETUNES[case])
+    # saturation on d and a lag on f: the output a stuck fault holds is not the lag state
+    run_both({"lag_time_constant_f": 0.2, "force_limit_d": 2e5, "force_limit_f": 3e5},
+             commands, retunes=RETUNES[case])
 
 
 # -- parameter errors -------------------------------------------------------------
