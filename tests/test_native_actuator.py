@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from actuator import DIRECTIONS, PARAMETER_TABLE, Actuator, ActuatorParameters, ParameterError
-from native_harness import NativeError, NativeModel, paper_run
+from native_harness import Model as NativeModel
+from native_harness import NativeError, paper_run
 
 from test_actuator_parameters import BAD
 

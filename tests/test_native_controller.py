@@ -18,7 +18,8 @@ import pytest
 from controller import MEASUREMENT_NAMES, PARAMETER_TABLE, make_controller
 from controller.parameters import ParameterError
 from controller.variants import VARIANTS
-from native_harness import NativeError, NativeModel, paper_run
+from native_harness import Model as NativeModel
+from native_harness import NativeError, paper_run
 
 H = 0.06
 RTOL = 1e-12
