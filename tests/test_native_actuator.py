@@ -348,3 +348,54 @@ def test_free_after_a_failed_start_and_of_nothing():
     native.free()
     native.free()
     native.lib.model_free(None)
+
+
+# -- what the binary needs ------------------------------------------------------------
+
+MODELS = ["actuator", "afftc", "afftc_nonsmooth", "afftc_no_inverse", "pd", "none"]
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_the_model_needs_only_libc_and_libm(name):
+    import ctypes.util
+    import shutil
+    import subprocess
+
+    from native_harness import library
+
+    nm = shutil.which("nm")
+    if nm is None:
+        pytest.skip("no nm")
+    listing = subprocess.run([nm, "-D", "--undefined-only", str(library(name).path)],
+                             capture_output=True, text=True, check=True).stdout
+    needed = [line.split()[1].split("@")[0] for line in listing.splitlines()
+              if line.split()[0] == "U"]
+    libraries = [ctypes.CDLL(ctypes.util.find_library(n)) for n in ("c", "m")]
+    missing = [s for s in needed if not any(hasattr(lib, s) for lib in libraries)]
+    assert needed and not missing, missing
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_the_model_has_no_global_mutable_state(name, tmp_path):
+    """No symbol of the model's object file lives in writable data (.data, .bss; the
+    constant tables that hold pointers are in .data.rel.ro, read-only after loading)."""
+    import shutil
+    import subprocess
+
+    import ckernel
+    from fmus import nativebuild
+    from native_harness import library
+
+    objdump = shutil.which("objdump")
+    if objdump is None:
+        pytest.skip("no objdump")
+    model = nativebuild.CSRC / nativebuild.MODELS[name][0]
+    obj = tmp_path / "model.o"
+    subprocess.run([*ckernel.compiler().split(), *nativebuild.FLAGS, "-fPIC", "-c", "-I",
+                    str(library(name).path.parent), "-I", str(nativebuild.CSRC), str(model),
+                    "-o", str(obj)], check=True)
+    table = subprocess.run([objdump, "-t", str(obj)], capture_output=True, text=True,
+                           check=True).stdout.splitlines()
+    sections = {line.split()[-3] for line in table if len(line.split()) >= 5}
+    assert ".text" in sections
+    assert not sections & {".data", ".bss", "COMMON"}, sections
