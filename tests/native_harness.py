@@ -11,7 +11,9 @@ one ``native_core`` and the flat values array the wrapper would own.
 from __future__ import annotations
 
 import ctypes
+import functools
 import subprocess
+import tempfile
 from pathlib import Path
 from xml.etree import ElementTree
 
@@ -129,3 +131,83 @@ def compile_model(name: str, folder: Path) -> NativeLibrary:
     if done.returncode != 0:
         raise RuntimeError(f"{model_file}: the compiler failed:\n{done.stderr}")
     return NativeLibrary(name, library, rows)
+
+
+# -- raising calls, for tests that compare a model with a Python core ------------------
+
+_FOLDER = Path(tempfile.mkdtemp(prefix="riser_native_"))
+
+
+@functools.lru_cache(maxsize=None)
+def library(name: str) -> NativeLibrary:
+    """The compiled model of ``name``, once per process."""
+    return compile_model(name, _FOLDER / name)
+
+
+class NativeError(RuntimeError):
+    """A model call returned an error; ``message`` is its line."""
+
+    def __init__(self, call: str, message: str):
+        self.message = message
+        super().__init__(f"{call}: {message}")
+
+
+class Model:
+    """A ``Core`` of ``library(name)`` whose ``start``, ``retune`` and ``step`` raise
+    NativeError on an error and return the warning line ("" when there is none)."""
+
+    def __init__(self, name: str):
+        self.library = library(name)
+        self.rows = self.library.rows
+        self.lib = self.library.lib
+        self.core = self.library.core()
+        self.values = self.core.values
+
+    def __setitem__(self, name: str, value: float) -> None:
+        self.core[name] = value
+
+    def __getitem__(self, name: str) -> float:
+        return self.core[name]
+
+    def set(self, values: dict) -> None:
+        for name, value in values.items():
+            self.core[name] = value
+
+    def get(self, names) -> np.ndarray:
+        return self.core.get(list(names)).copy()
+
+    def names(self, causality: str) -> list[str]:
+        return self.library.names(causality)
+
+    @staticmethod
+    def _raise(call: str, status: int, message: str) -> str:
+        if status > 0:
+            raise NativeError(call, message)
+        return message if status < 0 else ""
+
+    def start(self, start_time: float = 0.0) -> str:
+        return self._raise("start", *self.core.start(start_time))
+
+    def retune(self) -> str:
+        return self._raise("retune", *self.core.retune())
+
+    def step(self, t: float, h: float) -> str:
+        return self._raise("step", *self.core.step(t, h))
+
+    def free(self) -> None:
+        self.core.free()
+
+
+@functools.lru_cache(maxsize=None)
+def paper_run(stop: float = 200.0) -> dict[str, np.ndarray]:
+    """The columns of ``riser-cosim run --stop STOP --out FILE`` (the paper's closed loop
+    with the pythonfmu FMUs), by column name; run once per process."""
+    from ssp.cli import main
+
+    out = _FOLDER / f"paper_{stop!r}.csv"
+    status = main(["run", "--stop", repr(stop), "--out", str(out)])
+    if status != 0:
+        raise RuntimeError(f"riser-cosim run failed with status {status}")
+    header = out.read_text().split("\n", 1)[0].split(",")
+    data = np.loadtxt(out, delimiter=",", skiprows=1)
+    return {name: data[:, k] for k, name in enumerate(header)}
