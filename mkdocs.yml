@@ -87,6 +87,7 @@ nav:
       - Python API walk-through: guide/python-api.md
       - Observers, manipulators, algorithms: guide/extending.md
       - The FMUs in other tools: guide/other-tools.md
+      - Native FMUs: guide/native-fmus.md
   - Reference:
       - reference/index.md
       - Command line: reference/cli.md
