@@ -16,8 +16,9 @@ progress bar (on a terminal, for long runs).
 Writing is atomic (a new temporary file in the target folder, then a rename:
 :mod:`ssp.cosim.files`) and deterministic (floats as ``repr``, the shortest text that
 reads back to the same double, formatted a block of rows at a time by
-:func:`format_rows`), so identical runs give byte-identical files. The header quotes a
-column name as the csv module does when it holds a comma, a quote or a line break, so
+:func:`format_rows`, in C when a compiler is at hand: :mod:`ssp.cosim.csvformat`), so
+identical runs give byte-identical files. The header quotes a column name as the csv
+module does when it holds a comma, a quote or a line break, so
 any component or variable name reads back.
 
 A :class:`CsvStream` (what a :class:`CsvWriter` writes with; ``run_to_csv`` uses one)
@@ -41,6 +42,7 @@ import numpy as np
 
 
 from ..inputs import read_text
+from . import csvformat
 from .files import WriteError, atomic_file, create_temporary, ensure_folder
 
 FLUSH_SECONDS = 1.0  # a streamed result file is at most this far behind the run
@@ -229,13 +231,19 @@ def row_line(t: float, row) -> str:
 def format_rows(block: np.ndarray) -> str:
     """The CSV lines of ``block`` (rows of time and values, floats): each number as
     ``repr(float)`` writes it, the shortest text that reads back to the same double,
-    the whole block in one call (:func:`format_rows_repr`)."""
-    return format_rows_repr(np.ascontiguousarray(block, dtype=np.float64))
+    the whole block in one call (:func:`format_rows_bytes`)."""
+    return format_rows_bytes(block).decode("ascii")
 
 
 def format_rows_bytes(block: np.ndarray) -> bytes:
-    """:func:`format_rows` as ASCII bytes (what a file gets)."""
-    return format_rows(block).encode("ascii")
+    """:func:`format_rows` as ASCII bytes (what a file gets): by the C formatter
+    (:mod:`ssp.cosim.csvformat`), else by :func:`format_rows_repr`, byte for byte the
+    same."""
+    block = np.ascontiguousarray(block, dtype=np.float64)
+    native, _ = csvformat.formatter()
+    if native is None:
+        return format_rows_repr(block).encode("ascii")
+    return native.rows(block)
 
 
 def format_rows_repr(block: np.ndarray) -> str:
