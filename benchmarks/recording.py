@@ -2,8 +2,9 @@
 against --interval and --record (only the connected outputs read between recorded
 points), in the same process, medians of repeats; then what writing the CSV of the
 default recording costs against the run (CPU seconds of its steps, same process), for
-the writer (repr of whole blocks) and the other ways of formatting its rows it was
-chosen from, each checked to give the former writer's text byte for byte.
+the writer (the C formatter of whole blocks, ssp/cosim/csvformat.c), its fallback (repr
+of whole blocks) and the other ways of formatting its rows, each checked to give the
+former writer's text byte for byte, in seconds and nanoseconds per value.
 
     python -m benchmarks.recording [--repeat 5] [--interval 1.2] [--record 'plant.tip_*']
                                    [--only recording|csv]
@@ -22,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ssp import Settings, load_system, simulate
+from ssp.cosim import csvformat
 from ssp.cosim.observers import CsvStream, format_rows_repr, header_line, row_line
 from ssp.riser import builds
 
@@ -74,7 +76,7 @@ def in_blocks(format_block):
     return rows
 
 
-rows_repr_blocks = in_blocks(format_rows_repr)  # repr of blocks as nested lists (the writer)
+rows_repr_blocks = in_blocks(format_rows_repr)  # repr of blocks as nested lists (fallback)
 
 
 def streamed(names, block: np.ndarray, folder: Path) -> None:
@@ -104,22 +106,36 @@ def csv_costs(system, args) -> None:
     expected = rows_former(names, block)
     ways = {"rows one by one, repr joined (former)": lambda: rows_former(names, block),
             "csv module over row lists": lambda: rows_csv_module(names, block),
-            "repr of blocks of rows (the writer)": lambda: rows_repr_blocks(names, block)}
+            "repr of blocks of rows (the fallback)": lambda: rows_repr_blocks(names, block)}
+    native, why = csvformat.formatter()
+    if native is not None:
+        rows_c_blocks = in_blocks(lambda rows: native.rows(rows).decode("ascii"))
+        ways["C formatter of blocks of rows (the writer)"] = lambda: rows_c_blocks(names, block)
+    else:
+        print(f"no C formatter: {why}")
     for name, way in ways.items():
         assert way() == expected, f"{name}: not the former text"
     former = best_cpu(ways["rows one by one, repr joined (former)"], args.repeat)
+    values = block.size
     print(f"\nwriting the CSV of the default recording: {block.shape[0]} rows x "
           f"{block.shape[1]} columns ({len(expected) / 1e6:.1f} MB); the run: "
           f"{run_cpu:.3f} cpu s (median of {args.repeat}); best of {args.repeat}")
-    print(f"{'formatting':<44} {'cpu s':>8} {'/ former':>9} {'/ run':>7}")
+    print(f"{'formatting':<44} {'cpu s':>8} {'ns/value':>9} {'/ former':>9} {'/ run':>7}")
+    cpus = {}
     for name, way in ways.items():
-        cpu = best_cpu(way, args.repeat)
-        print(f"{name:<44} {cpu:8.4f} {cpu / former:9.2f} {cpu / run_cpu:7.3f}")
+        cpus[name] = cpu = best_cpu(way, args.repeat)
+        print(f"{name:<44} {cpu:8.4f} {cpu / values * 1e9:9.1f} {cpu / former:9.2f} "
+              f"{cpu / run_cpu:7.3f}")
     with tempfile.TemporaryDirectory() as folder:
         cpu = best_cpu(lambda: streamed(names, block, Path(folder)), args.repeat)
         assert (Path(folder) / "r.csv").read_text() == expected
-    print(f"{'the stream of a run (rows fed one by one)':<44} {cpu:8.4f} {cpu / former:9.2f} "
-          f"{cpu / run_cpu:7.3f}")
+    print(f"{'the stream of a run (rows fed one by one)':<44} {cpu:8.4f} "
+          f"{cpu / values * 1e9:9.1f} {cpu / former:9.2f} {cpu / run_cpu:7.3f}")
+    if native is not None:
+        fallback = cpus["repr of blocks of rows (the fallback)"]
+        writer = cpus["C formatter of blocks of rows (the writer)"]
+        print(f"C formatter / repr of blocks: {writer / fallback:.3f} "
+              f"({writer / values * 1e9:.1f} / {fallback / values * 1e9:.1f} ns per value)")
 
 
 def main() -> None:
