@@ -190,12 +190,12 @@ def test_the_exact_comparisons_agree_with_the_table(native):
         assert native.repr(value, exact=True) == native.repr(value) == repr(value), value.hex()
 
 
-@pytest.mark.parametrize("define", ["CSVFORMAT_NO_INT128", "CSVFORMAT_BYTEWISE"])
-def test_the_portable_builds_write_the_same(native, tmp_path, define):
-    """64 x 64 -> 128 bit products by 32-bit halves (compilers without __int128), and the
-    digits stored byte by byte (machines not known to be little-endian)."""
-    source = tmp_path / f"csvformat_{define.lower()}.c"
-    source.write_text(f"#define {define}\n" + csvformat.SOURCE.read_text())
+def test_the_portable_build_writes_the_same(native, tmp_path):
+    """C99 only: 64 x 64 -> 128 bit products by 32-bit halves (compilers without
+    __int128), digits stored byte by byte (machines not known to be little-endian), the
+    digits counted without builtins."""
+    source = tmp_path / "csvformat_portable.c"
+    source.write_text("#define CSVFORMAT_PORTABLE\n" + csvformat.SOURCE.read_text())
     portable = csvformat.NativeFormatter(ctypes.CDLL(str(ckernel.build_library(source,
                                                                                tmp_path))))
     rng = np.random.default_rng(128)

@@ -27,15 +27,17 @@
  * G = floor(10^-k 2^r) in [2^125, 2^126), with a flag for those that are exact; with the
  * product P = cb G (cb = 4c, or the ends' 4c - 2, 4c - 1, 4c + 2) the true value lies in
  * [P, P + cb) / 2^e, so floor(x) and whether x is an integer follow from P unless the low
- * e bits of P are within cb of 2^e. That never happens for any double (the 126 bits are
- * enough), but were it to, an exact comparison with big integers decides: the output is
- * right by construction, not by an argument about the table's precision.
+ * e bits of P are within cb of 2^e (a chance near cb / 2^e < 2^-65 a value, and 126 bits
+ * are believed to rule it out for every double); should it happen, an exact comparison
+ * with big integers decides: the output is right by construction, not by an argument
+ * about the table's precision.
  *
  * The table is computed once by csv_tables_fill() into memory the caller owns (exactly,
  * with big integers): no global mutable state, and every function is thread-safe.
- * Portable C99; unsigned __int128 where the compiler has it, else 32-bit halves (also with
- * -DCSVFORMAT_NO_INT128); words of digits stored at once on a little-endian machine, else
- * byte by byte (also with -DCSVFORMAT_BYTEWISE). The tests compile both other ways.
+ * Portable C99. Where the compiler has them: unsigned __int128 (else products of 32-bit
+ * halves), words of digits stored at once on a little-endian machine (else byte by byte),
+ * __builtin_clzll for the count of digits. -DCSVFORMAT_PORTABLE compiles the C99-only
+ * way, as a test does.
  */
 #include <stddef.h>
 #include <stdint.h>
@@ -60,7 +62,7 @@ typedef struct {
 
 static void mul64(uint64_t a, uint64_t b, uint64_t *hi, uint64_t *lo)
 {
-#if defined(__SIZEOF_INT128__) && !defined(CSVFORMAT_NO_INT128)
+#if defined(__SIZEOF_INT128__) && !defined(CSVFORMAT_PORTABLE)
     __extension__ typedef unsigned __int128 u128;
     u128 p = (u128)a * b;
     *hi = (uint64_t)(p >> 64);
@@ -319,8 +321,8 @@ static inline uint64_t rop(const power *p, uint64_t cb, int q, int k, int e, int
 /* -- the shortest digits and repr's layout --------------------------------------------- */
 
 /* The shortest digits of c 2^q (c > 0) as digits 10^exponent10. */
-static uint64_t shortest(const tables *t, uint64_t c, int q, int irregular, int exact,
-                         int *exponent10)
+static inline uint64_t shortest(const tables *t, uint64_t c, int q, int irregular,
+                                int exact, int *exponent10)
 {
     int k = decimal_exponent(q, irregular);
     const power *p = &t->pow[k - K_MIN];
@@ -365,13 +367,20 @@ static const uint64_t powers_of_ten[18] = {
     UINT64_C(1000000000000000), UINT64_C(10000000000000000),
     UINT64_C(100000000000000000)};
 
-/* The number of decimal digits of d, 1 <= d < 10^17. */
+/* The number of decimal digits of d, 1 <= d < 10^17: from the bit length b, t =
+ * floor(b log10(2)) (1233 / 4096 for log10(2), exact for b <= 64) is the digits' count or
+ * one less. */
 static int digit_count(uint64_t d)
 {
-    int n = 1;
-    for (int i = 1; i < 17; i++)                /* without branches: d is rarely short */
-        n += d >= powers_of_ten[i];
+#if defined(__GNUC__) && !defined(CSVFORMAT_PORTABLE)
+    int t = ((64 - __builtin_clzll(d)) * 1233) >> 12;
+    return t + (d >= powers_of_ten[t]);
+#else
+    int n = 17;
+    while (d < powers_of_ten[n - 1])
+        n--;
     return n;
+#endif
 }
 
 /* v < 10^8 as eight ASCII digits in one word, the first digit in the lowest byte: the
@@ -392,7 +401,7 @@ static uint64_t eight_digits(uint32_t v)
 static void store8(char *p, uint64_t w)
 {
 #if defined(__BYTE_ORDER__) && defined(__ORDER_LITTLE_ENDIAN__) \
-    && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__ && !defined(CSVFORMAT_BYTEWISE)
+    && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__ && !defined(CSVFORMAT_PORTABLE)
     memcpy(p, &w, sizeof w);
 #else
     for (int i = 0; i < 8; i++)
@@ -416,7 +425,13 @@ static void shift_right_128(uint64_t *high, uint64_t *low, int bits)
  * instead of copies of the length of the digits); the text itself is at most VALUE_BYTES. */
 #define WRITE_SLACK 40
 
-static char *write_double(char *out, double x, const tables *t, int exact)
+#if defined(__GNUC__)
+#define ALWAYS_INLINE inline __attribute__((always_inline))
+#else
+#define ALWAYS_INLINE inline
+#endif
+
+static ALWAYS_INLINE char *write_double(char *out, double x, const tables *t, int exact)
 {
     uint64_t bits;
     memcpy(&bits, &x, sizeof bits);
