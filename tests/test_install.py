@@ -124,6 +124,8 @@ def test_runs_from_site_packages_writing_nothing_there(installed, tmp_path, read
     assert built == ["actuator.fmu", "afftc.fmu", "riser_plant.fmu"]
     if ckernel.compiler() is not None:
         assert len(list(cache.glob(f"kernels/*/kernel-*{ckernel.SUFFIX}"))) == 3
+        # the CSV formatter's source is installed too: the writer compiled it
+        assert len(list(cache.glob(f"kernels/*/csvformat-*{ckernel.SUFFIX}"))) == 1
 
 
 def test_fmu_dir_chooses_the_folder_of_the_built_fmus(installed, tmp_path):
