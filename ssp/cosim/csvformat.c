@@ -340,8 +340,12 @@ static inline uint64_t shortest(const tables *t, uint64_t c, int q, int irregula
     if (uin != win) {                           /* the one multiple of ten in the interval */
         digits = uin ? tens : tens + 1;
         k += 1;
-    } else {
-        uint64_t u = s << 2, w = u + 4;
+        while (digits % 10 == 0) {
+            digits /= 10;
+            k += 1;
+        }
+    } else {                                    /* no trailing zero: s or s + 1 would be */
+        uint64_t u = s << 2, w = u + 4;         /* the multiple of ten found above */
         uin = closed ? vbl <= u : vbl < u;
         win = closed ? w <= vbr : w < vbr;
         if (uin && win) {                       /* both: the closer, on a tie the even */
@@ -350,10 +354,6 @@ static inline uint64_t shortest(const tables *t, uint64_t c, int q, int irregula
         } else {
             digits = uin ? s : s + 1;
         }
-    }
-    while (digits % 10 == 0) {
-        digits /= 10;
-        k += 1;
     }
     *exponent10 = k;
     return digits;
