@@ -4,7 +4,8 @@ points), in the same process, medians of repeats; then what writing the CSV of t
 default recording costs against the run (CPU seconds of its steps, same process), for
 the writer (the C formatter of whole blocks, ssp/cosim/csvformat.c), its fallback (repr
 of whole blocks) and the other ways of formatting its rows, each checked to give the
-former writer's text byte for byte, in seconds and nanoseconds per value.
+former writer's text byte for byte, in seconds and nanoseconds per value; last, the C
+formatter against repr on what the stream keeps (the bytes of each block), same process.
 
     python -m benchmarks.recording [--repeat 5] [--interval 1.2] [--record 'plant.tip_*']
                                    [--only recording|csv]
@@ -131,11 +132,20 @@ def csv_costs(system, args) -> None:
         assert (Path(folder) / "r.csv").read_text() == expected
     print(f"{'the stream of a run (rows fed one by one)':<44} {cpu:8.4f} "
           f"{cpu / values * 1e9:9.1f} {cpu / former:9.2f} {cpu / run_cpu:7.3f}")
-    if native is not None:
-        fallback = cpus["repr of blocks of rows (the fallback)"]
-        writer = cpus["C formatter of blocks of rows (the writer)"]
-        print(f"C formatter / repr of blocks: {writer / fallback:.3f} "
-              f"({writer / values * 1e9:.1f} / {fallback / values * 1e9:.1f} ns per value)")
+    if native is None:
+        return
+    # what the stream keeps: the bytes of each block, never joined into one text (a text
+    # of megabytes costs its page faults, in every way above alike)
+    step = CsvStream.BLOCK_ROWS
+    chunks = {"repr": lambda: [format_rows_repr(block[i:i + step]).encode("ascii")
+                               for i in range(0, len(block), step)],
+              "C": lambda: [native.rows(block[i:i + step]) for i in range(0, len(block), step)]}
+    body = expected[len(header_line(names)):].encode("ascii")
+    assert all(b"".join(way()) == body for way in chunks.values())
+    fallback, writer = (best_cpu(chunks[name], args.repeat) for name in ("repr", "C"))
+    print(f"bytes of each block, as the stream keeps them: C formatter {writer:.4f} cpu s, "
+          f"repr {fallback:.4f}: {writer / values * 1e9:.1f} / {fallback / values * 1e9:.1f} "
+          f"ns per value, C / repr {writer / fallback:.3f}, C / run {writer / run_cpu:.3f}")
 
 
 def main() -> None:
