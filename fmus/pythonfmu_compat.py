@@ -69,18 +69,19 @@ AFFECTED_VERSIONS = frozenset({"0.7.0"})
 
 
 def pythonfmu_version() -> str | None:
-    """The pythonfmu version: from the installed distribution's metadata or, where
-    there is none (inside an FMU run by an environment without pythonfmu), from the
-    pythonfmu already imported (the copy packed in the FMU); None when unknown."""
+    """The pythonfmu version: of the pythonfmu already imported (in an FMU, the copy
+    packed in it), else from the installed distribution's metadata (importing
+    importlib.metadata and reading it costs about 20 ms); None when unknown."""
+    module = sys.modules.get("pythonfmu")
+    version = getattr(module, "__version__", None)
+    if isinstance(version, str):  # imported: its own word, without the metadata's cost
+        return version
     from importlib import metadata
 
     try:
         return metadata.version("pythonfmu")
     except metadata.PackageNotFoundError:
-        pass
-    module = sys.modules.get("pythonfmu")
-    version = getattr(module, "__version__", None)
-    return version if isinstance(version, str) else None
+        return None
 
 
 def needed_for(version: str | None) -> bool:

@@ -940,11 +940,13 @@ def _run(command, args, fmu_dir=None) -> int:
                 raise
     finally:
         # pythonfmu 0.7.0 FMUs loaded by this process (ours arm it themselves) would
-        # otherwise abort at exit: put their clean-up in order while they are loaded
-        # (imported here, once FMUs may be: it reads the package metadata)
-        from fmus.pythonfmu_compat import arm_exit_fix
+        # otherwise abort at exit: put their clean-up in order while they are loaded.
+        # A pythonfmu FMU imports pythonfmu into this interpreter: without it in
+        # sys.modules no such FMU was loaded and there is nothing to arm
+        if "pythonfmu" in sys.modules:
+            from fmus.pythonfmu_compat import arm_exit_fix
 
-        arm_exit_fix()
+            arm_exit_fix()
 
 
 if __name__ == "__main__":

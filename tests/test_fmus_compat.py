@@ -43,6 +43,17 @@ def test_version_falls_back_to_the_imported_module(monkeypatch):
     assert compat.pythonfmu_version() == "9.9"
 
 
+def test_the_imported_module_is_asked_before_the_metadata(monkeypatch):
+    def slow(name):
+        raise AssertionError("the package metadata was read")
+
+    monkeypatch.setattr(metadata, "version", slow)
+    module = type(sys)("pythonfmu")
+    module.__version__ = "0.7.0"
+    monkeypatch.setitem(sys.modules, "pythonfmu", module)
+    assert compat.pythonfmu_version() == "0.7.0"
+
+
 def test_not_needed_does_nothing(fresh, monkeypatch):
     monkeypatch.setattr(compat, "NEEDED", False)
 

@@ -38,7 +38,6 @@ from ..description.ssd import check_archive_size
 from ..errors import InitializationError, SettingsError, SimulationError, UserError, one_line
 from . import exchange
 from .fmilog import FmiLog
-from .isolation import IsolatedSlave
 from .modelexchange import ModelExchange
 from .settings import Settings, check_solver
 from .slaves import make_slave
@@ -169,6 +168,8 @@ class Instances:
             raise SettingsError("isolate", "component '{component}' ({file}) is FMI "
                                 "{version}; {isolate} runs FMI 2.0 FMUs only",
                                 component=name, file=fmu.path.name, version=fmu.fmi_version)
+        from .isolation import IsolatedSlave  # multiprocessing and sockets: only when asked
+
         return functools.partial(IsolatedSlave, log=self.log, timeout=self.settings.timeout)
 
     def close(self) -> None:

@@ -46,7 +46,6 @@ file, the event and what is wrong.
 """
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -197,6 +196,8 @@ def read_scenario(path: Path | str) -> Scenario:
         raise UserError(f"scenario {path}: file not found")
     text = read_text(path, "scenario", MAX_JSON_BYTES)
     _check_depth(text, f"scenario {path}")
+    import json  # only a command with a scenario reads one
+
     try:
         data = json.loads(text, parse_constant=_reject_constant, parse_float=_float,
                           parse_int=_int)
