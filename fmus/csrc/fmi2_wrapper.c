@@ -6,8 +6,10 @@
  * included) and its model's core; nothing is global, so instances are independent. Every
  * refused call returns fmi2Error and logs one line naming the instance, the call and the
  * cause; after an error the instance takes only fmi2Reset, fmi2Terminate, the getters
- * and fmi2FreeInstance. Messages of the model's errors are prefixed as the Python slaves
- * prefix theirs: "<instance>: <call> at t = <time> s: <message>".
+ * and fmi2FreeInstance (a call of a capability the FMU does not have, fmi2GetFMUstate
+ * say, fails alone: the instance stays usable). Messages of the model's errors are
+ * prefixed as the Python slaves prefix theirs: "<instance>: <call> at t = <time> s:
+ * <message>".
  */
 #include <math.h>
 #include <stdarg.h>
@@ -43,18 +45,36 @@ typedef struct {
 } instance;
 
 static const char *const PHASE_NAMES[] = {
-    "instantiated", "initialisation mode", "step mode", "terminated", "failed"};
+    "instantiated", "in initialisation mode", "in step mode", "terminated", "failed"};
 
+/* The logger's message is a printf format (FMI 2.0, 2.1.5): a '%' of the text (a
+ * resource URI's %20, an instance name) is doubled, or a host that formats it would read
+ * arguments that were never passed. */
 static void log_line(const instance *c, fmi2Status status, const char *category,
                      const char *format, ...)
 {
-    char text[NATIVE_MESSAGE_SIZE + 256];
+    char text[NATIVE_MESSAGE_SIZE + 256], escaped[2 * sizeof text];
     va_list args;
     va_start(args, format);
     vsnprintf(text, sizeof text, format, args);
     va_end(args);
+    size_t n = 0;
+    for (const char *p = text; *p != '\0'; p++) {
+        if (*p == '%')
+            escaped[n++] = '%';
+        escaped[n++] = *p;
+    }
+    escaped[n] = '\0';
     if (c->logger != NULL)
-        c->logger(c->environment, c->name, status, category, text);
+        c->logger(c->environment, c->name, status, category, escaped);
+}
+
+/* Put the instance in FAILED after an error; a terminated one stays terminated (it takes
+ * only fmi2Reset and fmi2FreeInstance either way). */
+static void fail_instance(instance *c)
+{
+    if (c->phase != TERMINATED)
+        c->phase = FAILED;
 }
 
 /* Log an error of ``call`` and fail the instance. */
@@ -66,6 +86,7 @@ static fmi2Status refuse(instance *c, const char *call, const char *format, ...)
     vsnprintf(text, sizeof text, format, args);
     va_end(args);
     log_line(c, fmi2Error, "logStatusError", "%s: %s: %s", c->name, call, text);
+    fail_instance(c);
     return fmi2Error;
 }
 
@@ -74,7 +95,7 @@ static fmi2Status model_error(instance *c, const char *call, double t, const cha
 {
     log_line(c, fmi2Error, "logStatusError", "%s: %s at t = %.6g s: %s", c->name, call, t,
              message);
-    c->phase = FAILED;
+    fail_instance(c);
     return fmi2Error;
 }
 
@@ -96,8 +117,6 @@ static int in_phase(instance *c, const char *call, unsigned allowed)
     if (allowed & (1u << c->phase))
         return 1;
     refuse(c, call, "not allowed when the instance is %s", PHASE_NAMES[c->phase]);
-    if (c->phase != FAILED && c->phase != TERMINATED)
-        c->phase = FAILED;
     return 0;
 }
 
@@ -541,7 +560,10 @@ static fmi2Status unsupported(fmi2Component component, const char *call)
     instance *c = as_instance(component);
     if (c == NULL)
         return fmi2Error;
-    return refuse(c, call, "not supported by this FMU (see its model description)");
+    /* an optional capability, not a fault: the instance stays usable */
+    log_line(c, fmi2Error, "logStatusError", "%s: %s: not supported by this FMU (see its "
+             "model description)", c->name, call);
+    return fmi2Error;
 }
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
@@ -681,7 +703,9 @@ fmi2Status fmi2GetRealStatus(fmi2Component component, const fmi2StatusKind s,
     instance *c = as_instance(component);
     if (c == NULL)
         return fmi2Error;
-    if (s != fmi2LastSuccessfulTime || value == NULL)
+    if (value == NULL)
+        return refuse(c, "fmi2GetRealStatus", "NULL value");
+    if (s != fmi2LastSuccessfulTime)
         return unsupported(component, "fmi2GetRealStatus");
     *value = c->time;
     return fmi2OK;

@@ -19,20 +19,37 @@ import numpy as np
 HOST_SOURCE = Path(__file__).resolve().with_name("fmi2_host.c")
 
 
+def targets_windows(cc: str) -> bool:
+    """True when the compiler ``cc`` builds for Windows (mingw-w64): its target triple
+    (``-dumpmachine``) names mingw or windows."""
+    done = subprocess.run([cc, "-dumpmachine"], capture_output=True, text=True)
+    return done.returncode == 0 and any(w in done.stdout for w in ("mingw", "windows"))
+
+
 def compile_host(dest: Path, cc: str | None = None) -> Path:
     """Compile ``fmi2_host.c`` into the folder ``dest``; return the executable.
 
     ``cc`` defaults to ``$CC`` or ``gcc``. Warnings are errors: the source is
-    kept clean under ``-Wall -Wextra``.
+    kept clean under ``-Wall -Wextra``. A compiler for Windows
+    (``x86_64-w64-mingw32-gcc``) gives ``fmi2_host.exe``, which loads an FMU's
+    ``binaries/win64`` DLL; it needs only the system's DLLs (libgcc linked in, the
+    C runtime's printf replaced by mingw's C99 one so that ``%.17g`` is exact).
     """
     cc = cc or os.environ.get("CC", "gcc")
     if shutil.which(cc) is None:
         raise FileNotFoundError(f"no C compiler {cc!r} on PATH")
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
-    exe = dest / "fmi2_host"
-    subprocess.run([cc, "-std=c11", "-O2", "-Wall", "-Wextra", "-Werror", "-o", str(exe),
-                    str(HOST_SOURCE), "-ldl"], check=True, capture_output=True, text=True)
+    if targets_windows(cc):
+        exe = dest / "fmi2_host.exe"
+        platform = ["-D__USE_MINGW_ANSI_STDIO=1", "-static-libgcc"]
+        libraries = []
+    else:
+        exe = dest / "fmi2_host"
+        platform, libraries = [], ["-ldl"]
+    subprocess.run([cc, "-std=c11", "-O2", "-Wall", "-Wextra", "-Werror", *platform,
+                    "-o", str(exe), str(HOST_SOURCE), *libraries], check=True,
+                   capture_output=True, text=True)
     return exe
 
 

@@ -1,7 +1,8 @@
 /*
  * fmi2_host: a small FMI 2.0 co-simulation host in C.
  *
- * It loads binaries/linux64/<modelIdentifier>.so from an unpacked FMU,
+ * It loads binaries/linux64/<modelIdentifier>.so (built for Windows with
+ * mingw-w64: binaries/win64/<modelIdentifier>.dll) from an unpacked FMU,
  * drives N instances of it through the FMI 2.0 C API with a fixed
  * communication step, and writes the Real outputs as CSV (%.17g).
  *
@@ -41,9 +42,22 @@
  * abort at process exit and how our FMUs avoid it.
  *
  * Exit status: 0 on success, 1 on any FMI error or bad input, 2 on usage.
+ *
+ * One source for both platforms: under _WIN32 the library is loaded with
+ * LoadLibrary/GetProcAddress and the resource URI is file:///C:/...; the
+ * rest is C11 and the C library (no getline, strdup or strtok_r, which
+ * the Windows C runtime lacks).
  */
 #define _GNU_SOURCE
+#ifdef _WIN32
+#include <windows.h>
+#define FMI2_PLATFORM "win64"
+#define FMI2_SUFFIX ".dll"
+#else
 #include <dlfcn.h>
+#define FMI2_PLATFORM "linux64"
+#define FMI2_SUFFIX ".so"
+#endif
 #include <errno.h>
 #include <limits.h>
 #include <stdarg.h>
@@ -135,10 +149,55 @@ static void *xcalloc(size_t n, size_t size)
 
 static char *xstrdup(const char *s)
 {
-    char *p = strdup(s);
-    if (!p) {
-        fail("out of memory");
-        exit(1);
+    size_t n = strlen(s) + 1;
+    char *p = xcalloc(n, 1);
+    memcpy(p, s, n);
+    return p;
+}
+
+/* One line of `f` into *line (grown as needed), without its end of line;
+   -1 at end of file.  (getline is POSIX only.) */
+static long read_line(char **line, size_t *cap, FILE *f)
+{
+    size_t n = 0;
+    int ch;
+    while ((ch = fgetc(f)) != EOF) {
+        if (n + 2 > *cap) {
+            size_t grown_cap = *cap ? 2 * *cap : 256;
+            char *grown = realloc(*line, grown_cap);
+            if (!grown) {
+                fail("out of memory");
+                exit(1);
+            }
+            *line = grown;
+            *cap = grown_cap;
+        }
+        if (ch == '\n') break;
+        (*line)[n++] = (char)ch;
+    }
+    if (ch == EOF && n == 0) return -1;
+    if (n > 0 && (*line)[n - 1] == '\r') n--;
+    (*line)[n] = '\0';
+    return (long)n;
+}
+
+/* The next field of a comma-separated line, strtok_r-like on ',' only:
+   *save points after the previous one; NULL when none is left. */
+static char *next_field(char *start, char **save)
+{
+    char *p = start ? start : *save;
+    if (!p) return NULL;
+    while (*p == ',') p++;
+    if (*p == '\0') {
+        *save = NULL;
+        return NULL;
+    }
+    char *comma = strchr(p, ',');
+    if (comma) {
+        *comma = '\0';
+        *save = comma + 1;
+    } else {
+        *save = NULL;
     }
     return p;
 }
@@ -415,23 +474,22 @@ static int load_input_table(const ModelInfo *mi, const char *path, InputTable *t
     }
     char *line = NULL;
     size_t cap = 0;
-    ssize_t len;
+    long len;
     int rc = -1;
-    if ((len = getline(&line, &cap, f)) <= 0) {
+    if ((len = read_line(&line, &cap, f)) <= 0) {
         fail("%s: empty input table", path);
         goto done;
     }
-    line[strcspn(line, "\r\n")] = '\0';
     /* header: time,VAR,... */
     char *save = NULL;
-    char *tok = strtok_r(line, ",", &save);
+    char *tok = next_field(line, &save);
     if (!tok || strcmp(tok, "time") != 0) {
         fail("%s: the first column must be 'time'", path);
         goto done;
     }
     size_t colcap = 8;
     tab->vrs = xcalloc(colcap, sizeof *tab->vrs);
-    while ((tok = strtok_r(NULL, ",", &save))) {
+    while ((tok = next_field(NULL, &save))) {
         const char *name;
         if (tab->ncols == colcap) {
             colcap *= 2;
@@ -445,8 +503,7 @@ static int load_input_table(const ModelInfo *mi, const char *path, InputTable *t
     size_t rowcap = 64;
     tab->times = xcalloc(rowcap, sizeof *tab->times);
     tab->values = xcalloc(rowcap * (tab->ncols ? tab->ncols : 1), sizeof *tab->values);
-    while ((len = getline(&line, &cap, f)) > 0) {
-        line[strcspn(line, "\r\n")] = '\0';
+    while ((len = read_line(&line, &cap, f)) >= 0) {
         if (line[0] == '\0') continue;
         if (tab->nrows == rowcap) {
             rowcap *= 2;
@@ -459,7 +516,7 @@ static int load_input_table(const ModelInfo *mi, const char *path, InputTable *t
         }
         size_t col = 0;
         save = NULL;
-        for (tok = strtok_r(line, ",", &save); tok; tok = strtok_r(NULL, ",", &save), col++) {
+        for (tok = next_field(line, &save); tok; tok = next_field(NULL, &save), col++) {
             double x;
             if (col > tab->ncols || parse_double(tok, &x)) {
                 fail("%s: bad row %zu", path, tab->nrows + 2);
@@ -490,9 +547,67 @@ done:
 
 /* ---- the FMU ---- */
 
+/* The platform's shared-library calls, named as on POSIX. */
+#ifdef _WIN32
+static void *lib_open(const char *path)
+{
+    return (void *)LoadLibraryA(path);
+}
+
+static void *lib_symbol(void *lib, const char *name)
+{
+    FARPROC p = GetProcAddress((HMODULE)lib, name);
+    void *sym;
+    memcpy(&sym, &p, sizeof sym); /* function to object pointer, as dlsym returns */
+    return sym;
+}
+
+static int lib_close(void *lib)
+{
+    return FreeLibrary((HMODULE)lib) ? 0 : -1;
+}
+
+static const char *lib_error(void)
+{
+    static char text[64];
+    snprintf(text, sizeof text, "Windows error %lu", (unsigned long)GetLastError());
+    return text;
+}
+
+static char *absolute_path(const char *path, char *out)
+{
+    return _fullpath(out, path, PATH_MAX);
+}
+#else
+static void *lib_open(const char *path)
+{
+    return dlopen(path, RTLD_NOW | RTLD_LOCAL);
+}
+
+static void *lib_symbol(void *lib, const char *name)
+{
+    return dlsym(lib, name);
+}
+
+static int lib_close(void *lib)
+{
+    return dlclose(lib);
+}
+
+static const char *lib_error(void)
+{
+    return dlerror();
+}
+
+static char *absolute_path(const char *path, char *out)
+{
+    return realpath(path, out);
+}
+#endif
+
 static void *load_symbol(void *lib, const char *name, const char *path)
 {
-    void *sym = dlsym(lib, name);
+    void *sym = lib_symbol(lib, name);
     if (!sym) fail("%s: missing %s", path, name);
     return sym;
 }
@@ -500,14 +615,14 @@ static void *load_symbol(void *lib, const char *name, const char *path)
 static int load_api(const char *fmu_dir, const char *model_identifier, Fmi2Api *api)
 {
     char path[PATH_MAX];
-    if (snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", fmu_dir, model_identifier) >=
-        (int)sizeof path) {
+    if (snprintf(path, sizeof path, "%s/binaries/" FMI2_PLATFORM "/%s" FMI2_SUFFIX, fmu_dir,
+                 model_identifier) >= (int)sizeof path) {
         fail("path too long: %s", fmu_dir);
         return -1;
     }
-    api->lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    api->lib = lib_open(path);
     if (!api->lib) {
-        fail("cannot load %s: %s", path, dlerror());
+        fail("cannot load %s: %s", path, lib_error());
         return -1;
     }
 #define LOAD(field, sym)                                              \
@@ -648,7 +763,7 @@ int main(int argc, char **argv)
     }
 
     char fmu_abs[PATH_MAX];
-    if (!realpath(fmu_dir, fmu_abs)) {
+    if (!absolute_path(fmu_dir, fmu_abs)) {
         fail("%s: %s", fmu_dir, strerror(errno));
         return 1;
     }
@@ -680,7 +795,7 @@ int main(int argc, char **argv)
         }
     }
 
-    FILE *csv = csv_path ? fopen(csv_path, "w") : stdout;
+    FILE *csv = csv_path ? fopen(csv_path, "wb") : stdout; /* "\n" on Windows too */
     if (!csv) {
         fail("cannot write %s: %s", csv_path, strerror(errno));
         return 1;
@@ -689,16 +804,17 @@ int main(int argc, char **argv)
     Fmi2Api api = {0};
     if (load_api(fmu_abs, mi.model_identifier, &api)) return 1;
 
-    /* pythonfmu decodes only %20 in the resource URI, so encode only spaces. */
+    /* pythonfmu decodes only %20 in the resource URI, so encode only spaces;
+       on Windows C:\\x becomes file:///C:/x (RFC 8089). */
     char resources[3 * PATH_MAX + 32];
     {
         char *w = resources;
-        w += sprintf(w, "file://");
+        w += sprintf(w, fmu_abs[0] == '/' ? "file://" : "file:///");
         for (const char *r = fmu_abs; *r; r++) {
             if (*r == ' ')
                 w += sprintf(w, "%%20");
             else
-                *w++ = *r;
+                *w++ = *r == '\\' ? '/' : *r;
         }
         sprintf(w, "/resources");
     }
@@ -784,13 +900,13 @@ cleanup:
     }
     if (finalize_python && api.lib && !g_fatal) {
         void (*finalize)(void);
-        *(void **)&finalize = dlsym(api.lib, "finalizePythonInterpreter");
+        *(void **)&finalize = lib_symbol(api.lib, "finalizePythonInterpreter");
         if (finalize) finalize();
     }
     /* A pythonfmu library is never really unloaded (it has GNU unique
        symbols, so glibc marks it NODELETE); dlclose is still correct FMI. */
-    if (!keep_loaded && api.lib && dlclose(api.lib) != 0) {
-        fail("dlclose: %s", dlerror());
+    if (!keep_loaded && api.lib && lib_close(api.lib) != 0) {
+        fail("dlclose: %s", lib_error());
         rc = 1;
     }
     return rc;
