@@ -232,11 +232,9 @@ def compile_binary(sources: Path, names: list[str], output: Path, compiler: str,
     output.parent.mkdir(parents=True, exist_ok=True)
     flags = [*FLAGS, *WARNINGS, "-fvisibility=hidden", "-shared", "-I", str(sources),
              "-I", str(fmi_headers())]
-    # Windows: mingw's math.h defines M_PI only on request under -std=c99 (glibc's does
-    # with _DEFAULT_SOURCE); mingw's C99 printf, not the C runtime's, so that %zu and the
-    # messages' numbers read as on Linux; libgcc linked in, so the DLL needs no mingw DLL
-    flags += ["-D_USE_MATH_DEFINES", "-D__USE_MINGW_ANSI_STDIO=1", "-static-libgcc"] \
-        if windows else ["-fPIC"]
+    # Windows: mingw's C99 printf, not the C runtime's, so that %zu and the messages'
+    # numbers read as on Linux; libgcc linked in, so the DLL needs no mingw DLL beside it
+    flags += ["-D__USE_MINGW_ANSI_STDIO=1", "-static-libgcc"] if windows else ["-fPIC"]
     command = [compiler, *flags, "-o", str(output), *(str(sources / n) for n in names), "-lm"]
     done = subprocess.run(command, capture_output=True, text=True)
     if done.returncode != 0:

@@ -1,16 +1,12 @@
 """Shared test setup: loud numerics, the built FMUs, the riser system and the test FMUs."""
 import faulthandler
 import os
-import shutil
 import sys
 import tempfile
-from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from fmus import nativebuild
 from fmus.build import build_all, build_all_fmi3
 from fmus.host import compile_host
 from fmus.pythonfmu_compat import arm_exit_fix
@@ -37,48 +33,6 @@ def built_fmus(tmp_path_factory):
 def built_fmus_fmi3(tmp_path_factory):
     """The FMI 3.0 edition of every FMU, built once per test session: name -> path."""
     return build_all_fmi3(tmp_path_factory.mktemp("fmus"))
-
-
-#: the FMUs whose native editions the host tests run
-NATIVE_NAMES = ("riser_plant", "actuator", "afftc")
-#: a model implementing fmus/csrc/model.h over any table, for components whose model
-#: is not written yet
-STUB_MODEL = Path(__file__).resolve().parent / "native" / "stub_model.c"
-
-
-@dataclass(frozen=True)
-class NativeEditions:
-    """The native editions of NATIVE_NAMES: name -> path, and the names built on the
-    stub model (their results mean nothing, only the machinery around them does)."""
-
-    fmus: dict
-    stubbed: frozenset
-
-    def real(self, name: str) -> Path:
-        """The FMU of ``name``; skip the test when it runs on the stub model."""
-        if name in self.stubbed:
-            pytest.skip(f"fmus/csrc/{nativebuild.MODELS[name][0]} does not exist yet: the "
-                        f"native {name} runs a stub model")
-        return self.fmus[name]
-
-
-@pytest.fixture(scope="session")
-def native_fmus(built_fmus, tmp_path_factory):
-    """The native editions of NATIVE_NAMES (fmus/nativebuild.py), built once per session
-    beside the pythonfmu ones (so they are not built twice); a component model missing
-    from fmus/csrc is replaced by STUB_MODEL in a scratch copy of it."""
-    missing = {name for name in NATIVE_NAMES
-               if not (nativebuild.CSRC / nativebuild.MODELS[name][0]).is_file()}
-    dest = Path(built_fmus["riser_plant"]).parent
-    with pytest.MonkeyPatch.context() as patch:
-        if missing:
-            csrc = tmp_path_factory.mktemp("csrc")
-            shutil.copytree(nativebuild.CSRC, csrc, dirs_exist_ok=True)
-            for name in missing:
-                shutil.copy2(STUB_MODEL, csrc / nativebuild.MODELS[name][0])
-            patch.setattr(nativebuild, "CSRC", csrc)
-        fmus = {name: nativebuild.build_one(name, dest) for name in NATIVE_NAMES}
-    return NativeEditions(fmus, frozenset(missing))
 
 
 @pytest.fixture(scope="session")

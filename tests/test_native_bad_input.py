@@ -24,7 +24,8 @@ pytestmark = pytest.mark.integration
 @pytest.fixture(scope="module")
 def folders(native_fmus, tmp_path_factory):
     base = tmp_path_factory.mktemp("native_bad")
-    return {name: unpack_fmu(fmu, base / name) for name, fmu in native_fmus.fmus.items()}
+    return {name: unpack_fmu(native_fmus[name], base / name)
+            for name in ("riser_plant", "actuator", "afftc")}
 
 
 @pytest.fixture(scope="module")
@@ -290,7 +291,8 @@ def _pythonfmu_error(fmu, unzip_dir, parameters, inputs, step):
         slave.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=step)
     except Exception:
         pass
-    slave.fmu.freeInstance()
+    # not freed: after fmi2FreeInstance of a pythonfmu 0.7.0 slave whose call failed, this
+    # process crashes later in the garbage collector (seen with L = -1 and a zero step)
     return slave.errors()
 
 
@@ -305,7 +307,7 @@ def _pythonfmu_error(fmu, unzip_dir, parameters, inputs, step):
     ({}, {}, math.nan, "doStep at t = 0 s: communication step = nan: must be positive"),
 ], ids=["negative-L", "nan-L", "nan-input", "inf-input", "zero-step", "negative-step",
         "nan-step"])
-def test_a_bad_value_fails_with_the_python_slaves_line(plant, native_fmus, built_fmus, tmp_path,
+def test_a_bad_value_fails_with_the_python_slaves_line(plant, built_fmus, tmp_path,
                                                        parameters, inputs, step, expected):
     c = plant.instantiate()
     assert plant.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == OK
@@ -322,9 +324,8 @@ def test_a_bad_value_fails_with_the_python_slaves_line(plant, native_fmus, built
     assert line.startswith(f"instance1: {expected}"), line
     assert plant.fmi2DoStep(c, 0.0, 0.1, 1) == ERROR                 # the instance failed
     plant.fmi2FreeInstance(c)
-    if "riser_plant" not in native_fmus.stubbed:
-        assert line in _pythonfmu_error(built_fmus["riser_plant"], tmp_path / "unzipped",
-                                        parameters, inputs, step)
+    assert line in _pythonfmu_error(built_fmus["riser_plant"], tmp_path / "unzipped",
+                                    parameters, inputs, step)
 
 
 # -- the same faults through fmi2_host ----------------------------------------------------
@@ -340,7 +341,7 @@ def test_the_c_host_reports_a_bad_parameter_and_exits_1(host, folders, tmp_path)
 
 def test_the_c_host_reports_a_wrong_guid_and_a_missing_resource_folder(host, native_fmus,
                                                                         tmp_path):
-    folder = unpack_fmu(native_fmus.fmus["riser_plant"], tmp_path / "edited fmu")
+    folder = unpack_fmu(native_fmus["riser_plant"], tmp_path / "edited fmu")
     description = folder / "modelDescription.xml"
     text = description.read_text()
     real = re.search(r'guid="([^"]+)"', text).group(1)

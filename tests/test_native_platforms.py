@@ -30,7 +30,8 @@ ALLOWED_WINDOWS = {"kernel32.dll", "msvcrt.dll"}
 @pytest.fixture(scope="module")
 def folders(native_fmus, tmp_path_factory):
     base = tmp_path_factory.mktemp("native_platforms")
-    return {name: unpack_fmu(fmu, base / name) for name, fmu in native_fmus.fmus.items()}
+    return {name: unpack_fmu(native_fmus[name], base / name)
+            for name in ("riser_plant", "actuator", "afftc")}
 
 
 def _binaries(folder: Path, platform: str) -> list[Path]:
