@@ -1,6 +1,7 @@
 """Our master in Jacobi mode agrees with libcosim on the same .ssd."""
 import pytest
 
+from ssp.riser import builds
 from ssp.riser.crosscheck import compare_with_libcosim
 from systems import write_loop_ssd
 
@@ -14,8 +15,9 @@ def test_loop_agrees_exactly(tmp_path, test_fmus):
     assert len(errors) == 4 and max(errors.values()) == 0.0
 
 
-def test_riser_agrees_for_30_s(riser_folder):
-    ssd = riser_folder("riser_lc")
+@pytest.mark.parametrize("edition", ["built_fmus", "native_fmus"])
+def test_riser_agrees_for_30_s(request, tmp_path, edition):
+    ssd = builds.write_folder(tmp_path / "riser_lc", request.getfixturevalue(edition).values())
     errors = compare_with_libcosim(ssd, stop=30.0)
     assert len(errors) == 36  # 18 connections, both ends
     worst = max(errors, key=errors.get)

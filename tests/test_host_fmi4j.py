@@ -2,7 +2,8 @@
 
 ``fmus/host/java`` is a small Java program; Maven builds it once per session (its
 repository, with FMI4j, is cached in ~/.m2). The JVM runs with a plain environment:
-the FMUs' loader finds Python. Results are compared with fmpy on the same schedule.
+the FMUs' loader finds Python (the native editions need none). Results, of either
+edition, are compared with the pythonfmu edition in fmpy on the same schedule.
 """
 import os
 import shutil
@@ -44,9 +45,11 @@ def _vr(fmu):
     return {v.name: v.valueReference for v in read_model_description(fmu).modelVariables}
 
 
+@pytest.mark.parametrize("edition", ["built_fmus", "native_fmus"])
 @pytest.mark.parametrize("name", ["riser_plant", "actuator", "afftc"])
-def test_fmi4j_runs_the_fmu_for_10_s_like_fmpy(fmi4j_host, built_fmus, tmp_path, name):
-    fmu = built_fmus[name]
+def test_fmi4j_runs_the_fmu_for_10_s_like_fmpy(request, fmi4j_host, built_fmus, tmp_path,
+                                               name, edition):
+    fmu = request.getfixturevalue(edition)[name]
     vr = _vr(fmu)
     outputs = _real_outputs(fmu)
     inputs = _inputs(name)
@@ -59,6 +62,6 @@ def test_fmi4j_runs_the_fmu_for_10_s_like_fmpy(fmi4j_host, built_fmus, tmp_path,
     assert run.returncode == 0, run.stdout + run.stderr
     values = np.loadtxt(out, delimiter=",", skiprows=1, ndmin=2)
     np.testing.assert_allclose(values[:, 0], TIMES, rtol=0, atol=1e-12)
-    (reference,) = _fmpy_run(fmu, inputs, outputs, [{}])
+    (reference,) = _fmpy_run(built_fmus[name], inputs, outputs, [{}])
     assert np.ptp(reference, axis=0).max() > 0
     assert _disagreement(values[:, 1:], reference) <= TOLERANCE

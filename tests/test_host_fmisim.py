@@ -31,17 +31,22 @@ def _run(exe, fmu, out, stop=STOP, step=STEP):
                            repr(step)], capture_output=True, text=True, env=PLAIN, timeout=600)
 
 
-def test_fmi_sim_runs_every_fmi2_fmu_with_a_plain_environment(fmi_sim, built_fmus, tmp_path):
-    for name, fmu in built_fmus.items():
+@pytest.mark.parametrize("edition", ["built_fmus", "native_fmus"])
+def test_fmi_sim_runs_every_fmi2_fmu_with_a_plain_environment(request, fmi_sim, tmp_path,
+                                                             edition):
+    for name, fmu in request.getfixturevalue(edition).items():
         run = _run(fmi_sim, fmu, tmp_path / f"{name}.csv", stop=1.0, step=0.05)
         assert run.returncode == 0, f"{name}: {run.stdout}{run.stderr}"
         values = np.loadtxt(tmp_path / f"{name}.csv", delimiter=",", skiprows=1, ndmin=2)
         assert values.shape[0] == 21 and np.isfinite(values).all(), name
 
 
-def test_fmi_sim_runs_the_plant_for_10_s_like_fmpy(fmi_sim, built_fmus, tmp_path):
-    """The free plant (no input file: fmi-sim would interpolate inputs between rows)."""
-    fmu = built_fmus["riser_plant"]
+@pytest.mark.parametrize("edition", ["built_fmus", "native_fmus"])
+def test_fmi_sim_runs_the_plant_for_10_s_like_fmpy(request, fmi_sim, built_fmus, tmp_path,
+                                                   edition):
+    """The free plant (no input file: fmi-sim would interpolate inputs between rows); the
+    reference is the pythonfmu edition in fmpy."""
+    fmu = request.getfixturevalue(edition)["riser_plant"]
     outputs = _real_outputs(fmu)
     run = _run(fmi_sim, fmu, tmp_path / "plant.csv")
     assert run.returncode == 0, run.stdout + run.stderr
@@ -50,6 +55,6 @@ def test_fmi_sim_runs_the_plant_for_10_s_like_fmpy(fmi_sim, built_fmus, tmp_path
     values = np.loadtxt(tmp_path / "plant.csv", delimiter=",", skiprows=1, ndmin=2)
     assert header == ["time"] + outputs
     np.testing.assert_allclose(values[:, 0], TIMES, rtol=0, atol=1e-9)
-    (reference,) = _fmpy_run(fmu, {}, outputs, [{}])
+    (reference,) = _fmpy_run(built_fmus["riser_plant"], {}, outputs, [{}])
     assert np.ptp(reference, axis=0).max() > 0
     assert _disagreement(values[:, 1:], reference) <= TOLERANCE

@@ -1,4 +1,5 @@
-"""fmutool -check (fmu-manipulation-toolbox) on every FMU, FMI 2.0 and FMI 3.0: no complaint."""
+"""fmutool -check (fmu-manipulation-toolbox) on every FMU, FMI 2.0 and FMI 3.0, pythonfmu
+and native editions: no complaint."""
 import shutil
 import subprocess
 
@@ -15,7 +16,8 @@ def _check(fmu):
                           text=True, timeout=120)
 
 
-@pytest.mark.parametrize("edition, version", [("built_fmus", "2.0"), ("built_fmus_fmi3", "3.0")])
+@pytest.mark.parametrize("edition, version", [("built_fmus", "2.0"), ("built_fmus_fmi3", "3.0"),
+                                              ("native_fmus", "2.0")])
 def test_fmutool_finds_nothing_to_complain_about(request, edition, version):
     for name, fmu in request.getfixturevalue(edition).items():
         run = _check(fmu)

@@ -61,6 +61,22 @@ def test_plain_environment_results_equal_fmpy(host, unpacked, built_fmus, tmp_pa
     assert _disagreement(run.values[:, 1:], reference) <= TOLERANCE
 
 
+@pytest.mark.parametrize("name", ["riser_plant", "actuator", "afftc"])
+def test_the_native_edition_in_an_empty_environment_equals_pythonfmu_in_fmpy(
+        host, native_fmus, built_fmus, tmp_path, name):
+    """``env -i fmi2_host ...``: the native edition needs nothing, not even PATH."""
+    folder = unpack_fmu(native_fmus[name], tmp_path / name)
+    outputs = _real_outputs(built_fmus[name])
+    table = write_input_table(tmp_path / "inputs.csv", TIMES, _inputs(name))
+    run = run_host(host, folder, stop=STOP, step=STEP, input_table=table, env={},
+                   csv=tmp_path / f"{name}.csv")
+    assert run.returncode == 0, run.stderr
+    assert run.names == ["time"] + outputs
+    (reference,) = _fmpy_run(built_fmus[name], _inputs(name), outputs, [{}])
+    assert np.ptp(reference, axis=0).max() > 0
+    assert _disagreement(run.values[:, 1:], reference) <= TOLERANCE
+
+
 def _break_runtime(folder: Path, key: str, value: str) -> None:
     file = folder / RUNTIME_MEMBER
     lines = [f"{key}={value}" if line.startswith(f"{key}=") else line

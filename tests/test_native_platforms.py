@@ -40,6 +40,13 @@ def _binaries(folder: Path, platform: str) -> list[Path]:
     return found
 
 
+def test_fmpy_validates_every_native_fmu(native_fmus):
+    from fmpy.validation import validate_fmu
+
+    for name, fmu in native_fmus.items():
+        assert validate_fmu(str(fmu)) == [], name
+
+
 def test_the_linux64_binaries_need_only_libc_and_libm(folders):
     if shutil.which("ldd") is None:
         pytest.skip("ldd is not installed")
