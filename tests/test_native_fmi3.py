@@ -536,14 +536,14 @@ def test_calls_out_of_order_are_refused_and_fail_the_instance(act):
     inst.slave.reset()
     inst.slave.enterInitializationMode()
     assert _fails(inst, inst.slave.doStep, 0.0, 0.1) == \
-        "inst: fmi3DoStep: not allowed when the instance is initialisation mode"
+        "inst: fmi3DoStep: not allowed when the instance is in initialisation mode"
     inst.close()
 
 
 def test_enter_step_mode_is_refused_there_is_no_event_mode(act):
     inst = Instance(act).instantiate().start()
     assert _fails(inst, inst.slave.enterStepMode) == \
-        "inst: fmi3EnterStepMode: not allowed when the instance is step mode"
+        "inst: fmi3EnterStepMode: not allowed when the instance is in step mode"
     inst.close()
 
 

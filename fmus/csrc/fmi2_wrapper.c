@@ -45,7 +45,7 @@ typedef struct {
 } instance;
 
 static const char *const PHASE_NAMES[] = {
-    "instantiated", "initialisation mode", "step mode", "terminated", "failed"};
+    "instantiated", "in initialisation mode", "in step mode", "terminated", "failed"};
 
 /* The logger's message is a printf format (FMI 2.0, 2.1.5): a '%' of the text (a
  * resource URI's %20, an instance name) is doubled, or a host that formats it would read

@@ -45,7 +45,7 @@ typedef struct {
 } instance;
 
 static const char *const PHASE_NAMES[] = {
-    "instantiated", "initialisation mode", "step mode", "terminated", "failed"};
+    "instantiated", "in initialisation mode", "in step mode", "terminated", "failed"};
 
 static void log_line(const instance *c, fmi3Status status, const char *category,
                      const char *format, ...)
