@@ -45,6 +45,7 @@ None for a run that reached its stop time.
 """
 from __future__ import annotations
 
+import functools
 import logging
 
 import numpy as np
@@ -54,6 +55,7 @@ from ..description.model import System
 from ..description.plans import connector_values, resolve_parameters
 from ..errors import InitializationError, Interrupted, SimulationError
 from . import observers
+from . import stepper as stepper_module
 from .algorithms import make_algorithm
 from .instances import Instances
 from .interrupts import Interrupts
@@ -327,9 +329,16 @@ class Simulation:
         commence = _one_call([m.step_commencing for m in self._manipulators])
         record_at = np.zeros(self.n_steps + 1, dtype=bool)
         record_at[self.recorded] = True
+        self._record_at = record_at
         record_at = record_at.tolist()
         for unit in self.units.values():
             unit.bind_calls(self._status, self._end)
+        stepper, note = stepper_module.compiled_loop(self, record_at)
+        if note:
+            _note_once(note)
+        if stepper is not None:
+            self._compiled(stepper, watchers, notify, commence, act_at, times)
+            return
         step = self.algorithm.step
         steps = np.diff(self.times).tolist()
         endings = self._endings
@@ -348,6 +357,81 @@ class Simulation:
         except StatusError as failure:
             failure.step = k
             raise
+
+    def _compiled(self, stepper, watchers, notify, commence, act_at, times) -> None:
+        """:meth:`_loop`'s steps in C (:mod:`ssp.cosim.stepper`), a segment at a time.
+
+        A segment runs from a step at which the manipulators act (called first, as in
+        the Python loop) to before the next such step, to the end, for SEGMENT_STEPS
+        steps or for SEGMENT_SECONDS. After each call of the C the recorded rows it
+        completed go to the observers (:meth:`Observer.steps_complete`) before anything
+        else happens, so a failure keeps the rows of the Python loop. A call that
+        stopped at a status other than fmi2OK goes to the unit's handlers as in the
+        Python loop (after a warning, or an FMU's request to end the simulation, the C
+        resumes with the next call; with such a request the step is the segment's
+        last); one that stopped at a non-finite output goes to :meth:`check_finite`,
+        which raises its error."""
+        n = self.n_steps
+        acts = [k for k in range(n) if act_at[k]] + [n]
+        deliver = _deliver(watchers, self.y)
+        endings = self._endings
+        steps = stepper.steps
+        k = 0
+        next_act = 0
+        try:
+            while k < n:
+                if act_at[k]:
+                    commence(k, times[k])
+                while acts[next_act] <= k:
+                    next_act += 1
+                k_end = min(n, k + stepper_module.SEGMENT_STEPS, acts[next_act])
+                pos = 0
+                while True:
+                    first = k
+                    try:
+                        stop = stepper.run(k, pos, k_end)
+                    except KeyboardInterrupt:  # a signal as the C returned: keep its rows
+                        self._hand_over(stepper, first, deliver, False)
+                        raise
+                    k = stop.k
+                    self._hand_over(stepper, first, deliver, stop.done and bool(endings))
+                    if stop.done:
+                        break
+                    self._compiled_stop(stepper, stop, times, steps)
+                    pos = stop.pos + 1
+                    if endings:
+                        k_end = k + 1  # the step goes on for the others, then the run ends
+                if endings:
+                    self._stop_early(k - 1, times[k], bool(self._record_at[k]), notify)
+                    return
+        except StatusError as failure:
+            failure.step = k
+            raise
+
+    def _hand_over(self, stepper, first: int, deliver, ending: bool) -> None:
+        """Give the observers the rows of the C's last call (from step ``first``), once;
+        with ``ending`` (the call completed the step an FMU asked to end the
+        simulation in) without the row of that step, which :meth:`_stop_early` gives."""
+        rows, stepper.stop.rows = stepper.stop.rows, 0
+        if ending and rows and self._record_at[stepper.stop.k]:
+            rows -= 1
+        if rows:
+            lo = int(np.searchsorted(self.recorded, first + 1))
+            points = self.recorded[lo:lo + rows]
+            deliver(points, self.times[points], stepper.rows[:rows])
+
+    def _compiled_stop(self, stepper, stop, times, steps) -> None:
+        """The call the C stopped at, handled as the Python loop handles it."""
+        unit, k = stepper.units[stop.unit], stop.k
+        t = times[k]
+        if stop.what == stepper_module.SET:
+            unit.on_status(unit, "fmi2SetReal", stop.status, t)
+        elif stop.what == stepper_module.STEP:
+            unit.step_status(stop.status, t, float(steps[k]))
+        elif stop.what == stepper_module.GET:
+            unit.on_status(unit, "fmi2GetReal", stop.status, t)
+        else:
+            self.check_finite(unit, times[k + 1], t)
 
     def _stop_early(self, k: int, t_next: float, recorded: bool, notify) -> None:
         """End the run after step ``k``, which an FMU asked to end the simulation in.
@@ -403,6 +487,26 @@ def _one_call(calls: list):
 
 def _nothing(*args) -> None:
     pass
+
+
+def _deliver(watchers: list[Observer], y: np.ndarray):
+    """The call that hands a block of recorded rows to every observer
+    (:meth:`Observer.steps_complete`); ``y`` holds the values after the block again
+    afterwards (the default of steps_complete sets it to each row in turn)."""
+    def deliver(steps: np.ndarray, times: np.ndarray, rows: np.ndarray) -> None:
+        after = y.copy()
+        try:
+            for watcher in watchers:
+                watcher.steps_complete(steps, times, rows, y)
+        finally:
+            y[:] = after
+    return deliver
+
+
+@functools.lru_cache(maxsize=None)
+def _note_once(note: str) -> None:
+    """Log why the compiled step loop is not used, once per process."""
+    logger.warning(note)
 
 
 def _all_finite(x: np.ndarray, zeros: np.ndarray) -> bool:

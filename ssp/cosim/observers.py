@@ -87,6 +87,25 @@ class Observer:
         """The step to the recorded communication point ``step`` (at ``time``) is done;
         the values at it are in the ``signals`` given to :meth:`simulation_initialized`."""
 
+    def steps_complete(self, steps: np.ndarray, times: np.ndarray, rows: np.ndarray,
+                       vector: np.ndarray) -> None:
+        """The steps to several recorded communication points are done (the compiled
+        step loop, :mod:`ssp.cosim.stepper`, reports a block at a time): ``steps`` and
+        ``times`` of each point, in order, and ``rows[i]`` the signal vector at
+        ``steps[i]`` (the places of :attr:`Signals.vector`: read a row with
+        :meth:`Signals.positions`). ``vector`` is that signal vector.
+
+        The default calls :meth:`step_complete` once per point, with ``vector`` holding
+        that point's row, so an observer that implements only step_complete sees what
+        it sees in the Python loop: the same calls, in order, with the same values in
+        :attr:`Signals.vector` (the execution puts the current values back after the
+        block). It is called later than there, after the block's last step, so an
+        observer that reads the FMUs themselves (rather than the signals) sees later
+        values; such an observer wants ``Settings(compiled_loop=False)``."""
+        for step, at, row in zip(steps.tolist(), times.tolist(), rows):
+            vector[:] = row
+            self.step_complete(step, at)
+
     def simulation_ended(self) -> None:
         """The run ended: completed, failed or interrupted."""
 
@@ -123,6 +142,14 @@ class Recorder(Observer):
         self._vector.take(self._index, out=self.data[self.rows])
         self._times[self.rows] = time
         self.rows += 1
+
+    def steps_complete(self, steps, times, rows, vector) -> None:
+        """Keep the recorded columns of a block of rows, in one take."""
+        first, n = self.rows, len(steps)
+        # mode "clip" (the places are valid) writes straight into out, unbuffered
+        np.take(rows, self._index, axis=1, out=self.data[first:first + n], mode="clip")
+        self._times[first:first + n] = times
+        self.rows += n
 
     @property
     def time(self) -> np.ndarray:
@@ -166,6 +193,12 @@ class CsvWriter(Observer):
         self.rows += 1
         self.last_time = time
 
+    def steps_complete(self, steps, times, rows, vector) -> None:
+        """Write a block of rows (the same bytes as row by row)."""
+        self.stream.write_rows(times, rows, self._index)
+        self.rows += len(steps)
+        self.last_time = float(times[-1])
+
     def finish(self) -> Path:
         return self.stream.finish()
 
@@ -201,6 +234,15 @@ class Progress(Observer):
         if step - self.shown >= self.chunk:  # at least a hundredth since the last move
             self.bar.update(step - self.shown)
             self.shown = step
+
+    def steps_complete(self, steps, times, rows, vector) -> None:
+        """The moves :meth:`step_complete` makes point by point, found by bisection:
+        one pass per move (at most a hundred in a run), not per point."""
+        while True:
+            i = int(np.searchsorted(steps, self.shown + self.chunk))  # the next move's
+            if i >= len(steps):
+                return
+            self.step_complete(int(steps[i]), float(times[i]))
 
     def simulation_ended(self) -> None:
         self.bar.close()
@@ -300,10 +342,29 @@ class CsvStream:
         vector.take(index, out=self._block[self._filled, 1:])
         self._next()
 
+    def write_rows(self, times: np.ndarray, rows: np.ndarray, index: np.ndarray) -> None:
+        """:meth:`write_from` of each row of ``rows`` (signal vectors) at its time in
+        ``times``, a block at a time; the flush follows the block."""
+        done, n = 0, len(times)
+        while done < n:
+            take = min(n - done, self.BLOCK_ROWS - self._filled)
+            block = self._block[self._filled:self._filled + take]
+            block[:, 0] = times[done:done + take]
+            block[:, 1:] = rows[done:done + take].take(index, axis=1)
+            done += take
+            self._filled += take
+            if self._filled == self.BLOCK_ROWS:
+                self._format()
+        self._flush_due()
+
     def _next(self) -> None:
         self._filled += 1
         if self._filled == self.BLOCK_ROWS:
             self._format()
+        self._flush_due()
+
+    def _flush_due(self) -> None:
+        """Flush when ``FLUSH_SECONDS`` have passed since the last flush."""
         now = time.monotonic()
         if now - self._last >= FLUSH_SECONDS:
             self.flush()

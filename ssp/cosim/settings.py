@@ -47,6 +47,9 @@ class Settings:
     relative_tolerance: float = 1e-5  # cvode's; absolute: this times each state's nominal
     max_step: float | None = None  # cvode's longest internal step, s (None: no limit)
     solver_step: float | None = None  # euler's internal step, s (None: the communication step)
+    # the built-in algorithms' steps in C when every FMU is FMI 2.0 co-simulation in
+    # process (ssp.cosim.stepper; bit-identical results); False: the Python loop
+    compiled_loop: bool = True
 
 
 def check_isolation(settings: Settings) -> None:

@@ -138,12 +138,18 @@ class RealUnit:
     def do_step(self, t: float, h: float) -> None:
         status = self._do_step(self.component, t, h, 1)
         if status:
-            if status == DISCARD and self.on_end is not None:
-                reached = self.adapter.ending(t + h)
-                if reached is not None:
-                    self.on_end(self, t, reached)
-                    return
-            self.on_status(self, "fmi2DoStep", status, t)
+            self.step_status(status, t, h)
+
+    def step_status(self, status: int, t: float, h: float) -> None:
+        """A status other than fmi2OK from fmi2DoStep(t, h) (here, or in the compiled
+        loop, :mod:`ssp.cosim.stepper`): an fmi2Discard with fmi2Terminated is the
+        FMU's request to end the simulation, anything else goes to ``on_status``."""
+        if status == DISCARD and self.on_end is not None:
+            reached = self.adapter.ending(t + h)
+            if reached is not None:
+                self.on_end(self, t, reached)
+                return
+        self.on_status(self, "fmi2DoStep", status, t)
 
     def get_outputs(self, t: float, recorded: bool = True) -> None:
         """fmi2GetReal into the unit's columns of the signal vector: of the connected
