@@ -18,6 +18,11 @@ the manipulators; it calls, in this order:
 A third algorithm is a new subclass, passed as ``Settings(algorithm=MyAlgorithm)``
 (a class or an instance) or registered by name in :data:`ALGORITHMS`.
 
+The two built-in algorithms, exactly these classes (not a subclass), step FMI 2.0
+co-simulation FMUs in process through the compiled step loop (:mod:`ssp.cosim.stepper`),
+which makes the calls of their :meth:`Algorithm.step` in C: a change of ``step`` here
+must be made in ``stepper.c`` too (tests/test_cosim_stepper.py compares the calls).
+
 ``jacobi`` (libcosim's fixed-step algorithm): every FMU steps from t_k with inputs
 taken from the outputs at t_k.
 

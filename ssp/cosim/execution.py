@@ -20,6 +20,12 @@ stand; then the .ssd/.ssv bindings in order; then ``Settings.params``), exchange
 connected values read in initialisation mode (as libcosim does), then the algorithm
 takes the FMUs out of initialisation mode and reads the outputs at t0.
 
+The built-in algorithms step FMI 2.0 co-simulation FMUs in process through the
+compiled step loop (:mod:`ssp.cosim.stepper`): the same calls with the same arguments
+in C, a segment of steps at a time, bit-identical to the Python loop, which runs
+everything else (and all of it with ``Settings(compiled_loop=False)``). Observers then
+get the rows of a segment at once (:meth:`ssp.cosim.observers.Observer.steps_complete`).
+
 Scenario changes (:mod:`ssp.cosim.scenario`, ``Settings.scenario``) run as a
 manipulator: set before the step that starts at their communication point t_k, so row
 k still holds the outputs computed without them and the step [t_k, t_k + h] is the

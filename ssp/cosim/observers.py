@@ -8,6 +8,13 @@ with the run's :class:`Signals` (the columns it may read and their values at t0)
 :meth:`Observer.simulation_ended` once when the run ends, completed or not. An observer
 reads values only through :class:`Signals`, never the execution's internals.
 
+The compiled step loop (:mod:`ssp.cosim.stepper`) reports a block of recorded points at
+a time, after the block's last step, through :meth:`Observer.steps_complete` (the
+points, their times and a row of the signal vector per point). Its default calls
+:meth:`Observer.step_complete` per point with :attr:`Signals.vector` holding that
+point's values, so an observer written for step_complete alone sees the same calls and
+values as in the Python loop; the three observers here take the block whole.
+
 Three observers come with the engine: a :class:`Recorder` keeps one row per recorded
 communication point, stamped with the time its values belong to (row k is t0 + k h);
 a :class:`CsvWriter` writes the rows as the run goes; a :class:`Progress` moves a
