@@ -202,6 +202,8 @@ class CsvWriter(Observer):
 
     def steps_complete(self, steps, times, rows, vector) -> None:
         """Write a block of rows (the same bytes as row by row)."""
+        if not len(steps):
+            return
         self.stream.write_rows(times, rows, self._index)
         self.rows += len(steps)
         self.last_time = float(times[-1])
