@@ -138,3 +138,17 @@ def test_fmu_dir_chooses_the_folder_of_the_built_fmus(installed, tmp_path):
     assert sorted(p.name for p in (tmp_path / "mine").iterdir()) == [
         "actuator.fmu", "afftc.fmu", "pd.fmu", "riser_plant.fmu"]
     assert not list((tmp_path / "cache").glob("fmus/*/*.fmu"))
+
+
+@pytest.mark.skipif(ckernel.compiler() is None, reason="the native editions need a C compiler")
+def test_the_installed_copy_builds_the_native_editions(installed, tmp_path):
+    """Their C sources (fmus/csrc) are installed with the package."""
+    script = installed / "bin" / "riser-cosim"
+    done = subprocess.run([sys.executable, str(script), "build", "--native", "out"],
+                          capture_output=True, text=True, timeout=600,
+                          env=environment(installed, tmp_path / "cache"), cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    built = sorted(p.name for p in (tmp_path / "out" / "native").iterdir())
+    assert built == ["actuator.fmu", "afftc.fmu", "afftc_no_inverse.fmu",
+                     "afftc_nonsmooth.fmu", "none.fmu", "pd.fmu", "riser.ssp",
+                     "riser_plant.fmu"]
