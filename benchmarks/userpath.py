@@ -22,7 +22,9 @@ unzipped afresh for every run, are compiled in every run, as they are for a user
 Printed: the medians over the repeats of wall and CPU seconds, and each ratio as the
 median of the ratios within a repeat (the machine is shared: a repeat's target and its
 baseline run back to back), with the goals: ``--help`` at most 3x ``import argparse``;
-the run's start-up at most 1.1x ``import numpy, fmpy.fmi2``; the whole run at most 3x.
+the run's start-up at most 1.1x ``import numpy, fmpy.fmi2``; the whole run at most 3x,
+and at most 1.5x with the native editions (``riser-cosim run`` of the ``riser.ssp`` that
+``build --native`` writes, timed the same way in the same repeat).
 
     python -m benchmarks.userpath [--repeat 7]
 """
@@ -73,7 +75,7 @@ def around(owner, name, start=None, end=None, total=None):
 from ssp.cosim import execution, observers
 around(execution.Simulation, "initialize", start="instantiate", end="initialised")
 around(execution.Simulation, "_loop", start="steps", end="stepped")
-for method in ("simulation_initialized", "step_complete", "finish"):
+for method in ("simulation_initialized", "step_complete", "steps_complete", "finish"):
     around(observers.CsvWriter, method, total=writing)
 around(execution.Simulation, "close", start="close", end="closed")
 from ssp.cli import main
@@ -142,6 +144,11 @@ def main(argv=None) -> int:
         env["PYTHONPYCACHEPREFIX"] = str(Path(work) / "pycache")
         # the FMUs are built here, so that no run times a build
         subprocess.run([*cli, "build"], env=env, cwd=ROOT, check=True, capture_output=True)
+        # the native editions into a folder of their own, with their riser.ssp
+        native = Path(work) / "fmus"
+        subprocess.run([*cli, "build", "--native", str(native)], env=env, cwd=ROOT,
+                       check=True, capture_output=True)
+        native_ssp = native / "native" / "riser.ssp"
         out = Path(work) / "paper.csv"
         for repeat in range(args.repeat + 1):  # the first fills the bytecode caches
             rows.setdefault("import argparse", []).append(
@@ -153,6 +160,10 @@ def main(argv=None) -> int:
             phases = run_phases([python, "-c", RUN, "run", "--out", str(out)], env, work)
             for phase, value in phases.items():
                 rows.setdefault(phase, []).append(value)
+            phases = run_phases([python, "-c", RUN, "run", str(native_ssp), "--out", str(out)],
+                                env, work)
+            for phase, value in phases.items():
+                rows.setdefault(f"native {phase}", []).append(value)
             if repeat == 0:
                 rows.clear()
 
@@ -171,10 +182,15 @@ def main(argv=None) -> int:
     print("riser-cosim run, paper scenario:")
     for name in (*PHASES, "whole run"):
         print(f"  {name:<28} {median(name, 0):8.4f} / {median(name, 1):8.4f}")
+    print("riser-cosim run fmus/native/riser.ssp, the same with the native editions:")
+    for name in (*PHASES, "whole run"):
+        print(f"  {name:<28} {median('native ' + name, 0):8.4f} / "
+              f"{median('native ' + name, 1):8.4f}")
     print("ratios (median within a repeat), wall / cpu, goal:")
     for name, base, goal in (("riser-cosim --help", "import argparse", 3.0),
                              ("start-up", "import numpy, fmpy.fmi2", 1.1),
-                             ("whole run", "import numpy, fmpy.fmi2", 3.0)):
+                             ("whole run", "import numpy, fmpy.fmi2", 3.0),
+                             ("native whole run", "import numpy, fmpy.fmi2", 1.5)):
         label = f"{'run ' if name != 'riser-cosim --help' else ''}{name} / {base}"
         print(f"  {label:<50} {ratio(name, base, 0):6.2f} / {ratio(name, base, 1):6.2f}"
               f"   <= {goal:g}")
