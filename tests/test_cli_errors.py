@@ -278,7 +278,7 @@ def test_a_failed_run_leaves_no_unzipped_fmus(capsys, loop, test_fmus, private_t
 
 
 def test_an_interrupted_run_leaves_no_unzipped_fmus(capsys, loop, monkeypatch, private_tmp):
-    from ssp.cosim.observers import Recorder
+    from ssp.cosim.observers import Observer, Recorder
 
     record = Recorder.step_complete
 
@@ -287,6 +287,8 @@ def test_an_interrupted_run_leaves_no_unzipped_fmus(capsys, loop, monkeypatch, p
             raise KeyboardInterrupt
         record(self, k, t)
     monkeypatch.setattr(Recorder, "step_complete", interrupted)
+    # the compiled step loop hands the recorder blocks of rows: point by point instead
+    monkeypatch.setattr(Recorder, "steps_complete", Observer.steps_complete)
     fails(capsys, ["run", str(loop), "--out", str(loop.parent / "r.csv")], "interrupted",
           code=130)
     assert list(private_tmp.iterdir()) == []

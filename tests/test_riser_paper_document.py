@@ -54,11 +54,11 @@ def poisoned(x):
 
 @pytest.fixture(scope="module")
 def data():
-    return json.loads((DOCS / paper.DATA_FILE).read_text())
+    return json.loads((DOCS / paper.DATA_FILE).read_text(encoding="utf-8"))
 
 
 def test_committed_document_is_the_rendering_of_the_committed_data(data):
-    committed = (DOCS / paper.DOCUMENT).read_text()
+    committed = (DOCS / paper.DOCUMENT).read_text(encoding="utf-8")
     assert paper.render(data) == committed
 
 
@@ -80,7 +80,7 @@ def test_poison_catches_a_number_typed_into_the_template(data, monkeypatch):
 
 
 def test_document_structure(data):
-    text = (DOCS / paper.DOCUMENT).read_text()
+    text = (DOCS / paper.DOCUMENT).read_text(encoding="utf-8")
     headings = [line for line in text.splitlines() if line.startswith("## ")]
     assert headings == ["## Figures 2 and 3", "## Metrics, with and without the current",
                         "## The paper's claims, checked against the monitors",
@@ -112,10 +112,12 @@ def test_data_holds_what_the_claims_rest_on(data):
 
 
 def test_rerender_writes_the_document_from_the_data_beside_it(tmp_path):
-    (tmp_path / paper.DATA_FILE).write_text((DOCS / paper.DATA_FILE).read_text())
-    (tmp_path / paper.DOCUMENT).write_text("an old document\n")
+    (tmp_path / paper.DATA_FILE).write_text(
+        (DOCS / paper.DATA_FILE).read_text(encoding="utf-8"), encoding="utf-8")
+    (tmp_path / paper.DOCUMENT).write_text("an old document\n", encoding="utf-8")
     assert paper.rerender(tmp_path) == tmp_path / paper.DOCUMENT
-    assert (tmp_path / paper.DOCUMENT).read_text() == (DOCS / paper.DOCUMENT).read_text()
+    rendered = (tmp_path / paper.DOCUMENT).read_text(encoding="utf-8")
+    assert rendered == (DOCS / paper.DOCUMENT).read_text(encoding="utf-8")
 
 
 @pytest.mark.parametrize("content, needle", [
@@ -124,7 +126,7 @@ def test_rerender_writes_the_document_from_the_data_beside_it(tmp_path):
 ])
 def test_rerender_of_bad_data_is_one_line_naming_the_file(tmp_path, content, needle):
     if content is not None:
-        (tmp_path / paper.DATA_FILE).write_text(content)
+        (tmp_path / paper.DATA_FILE).write_text(content, encoding="utf-8")
     with pytest.raises(UserError) as error:
         paper.rerender(tmp_path)
     message = str(error.value)
@@ -143,9 +145,9 @@ def test_strip_timing_removes_only_timing_lines():
 def test_committed_document_equals_a_fresh_run(tmp_path):
     for name in ("tune_afftc.json", "tune_pd.json"):
         if (DOCS / name).is_file():
-            (tmp_path / name).write_text((DOCS / name).read_text())
+            (tmp_path / name).write_text((DOCS / name).read_text(encoding="utf-8"))
     from ssp.cli import main
     assert main(["paper", "--out", str(tmp_path), "--no-plots"]) == 0
-    fresh = (tmp_path / paper.DOCUMENT).read_text()
-    committed = (DOCS / paper.DOCUMENT).read_text()
+    fresh = (tmp_path / paper.DOCUMENT).read_text(encoding="utf-8")
+    committed = (DOCS / paper.DOCUMENT).read_text(encoding="utf-8")
     assert paper.strip_timing(fresh) == paper.strip_timing(committed)
