@@ -24,7 +24,9 @@ Against it, in this process, medians of ``--repeat``:
 3. ``libcosim, native``: libcosimpy (Jacobi, its fixed-step algorithm) on a loose copy
    of the system with the native editions: from_ssp_file and every step, and the steps
    alone (goal: whole run <= 2x plain C); skipped when libcosimpy is not installed.
-   Jacobi is another scheme than Gauss-Seidel, so its results are not compared;
+   Jacobi is another scheme than Gauss-Seidel, so its results are not compared. Then
+   ``libcosim, 3 idle FMUs``: three native actuators, nothing connected, whose steps
+   cost a few hundred nanoseconds of C: libcosim's own cost per step, its floor;
 4. ``plant step``: the native riser_plant.fmu's binary dlopened from C
    (``benchmarks/plant_step.c``) on the scenario of benchmarks/plant_reference (no
    control, explicit scheme, ``--segments``), its 49 outputs read with fmi2GetReal
@@ -43,6 +45,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import shutil
 import statistics
 import subprocess
@@ -264,6 +267,19 @@ def run_libcosim(ssd: Path, n_steps: int):
     return since(start), step
 
 
+def libcosim_floor_folder(loose: Path, folder: Path) -> Path:
+    """The loose system ``loose`` (a folder with SystemStructure.ssd) copied to ``folder``
+    with every component the native actuator and no connection: three FMUs whose step
+    is a few hundred nanoseconds of C, so what libcosim takes per step is its own."""
+    shutil.copytree(loose, folder)
+    ssd = folder / "SystemStructure.ssd"
+    text = re.sub(r"<ssd:Connections>.*?</ssd:Connections>", "", ssd.read_text(),
+                  flags=re.S)
+    ssd.write_text(re.sub(r'source="resources/[^"]+\.fmu"', 'source="resources/actuator.fmu"',
+                          text))
+    return ssd
+
+
 # -- 4. the plant's step -------------------------------------------------------------------
 
 def compile_plant_step(folder: Path) -> Path:
@@ -343,6 +359,7 @@ def main(argv=None) -> int:
         c_times, c_final = run_closed_loop(program, closed_loop_input(probe), args.repeat)
         ssd = (builds.write_folder(tmp / "libcosim", [Path(c.source) for c in system.components])
                if libcosim else None)
+        floor = libcosim_floor_folder(ssd.parent, tmp / "floor") if libcosim else None
         for _ in range(args.repeat):
             whole, step, final = run_master(system, settings, phases)
             results.setdefault("master, native", []).append(whole)
@@ -355,6 +372,8 @@ def main(argv=None) -> int:
                 whole, step = run_libcosim(ssd, n_steps)
                 results.setdefault("libcosim, native", []).append(whole)
                 results.setdefault("libcosim, native (steps)", []).append(step)
+                results.setdefault("libcosim, 3 idle FMUs (steps)", []).append(
+                    run_libcosim(floor, n_steps)[1])
         diff, where = max(worst)
         if not diff <= CLOSED_LOOP_AGREEMENT:
             raise AssertionError(f"plain C and the master on the native FMUs disagree: "
