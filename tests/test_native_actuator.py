@@ -389,11 +389,13 @@ def test_the_model_has_no_global_mutable_state(name, tmp_path):
     objdump = shutil.which("objdump")
     if objdump is None:
         pytest.skip("no objdump")
-    model = nativebuild.CSRC / nativebuild.MODELS[name][0]
+    model_file, kernel = nativebuild.MODELS[name]
+    model = nativebuild.CSRC / model_file
     obj = tmp_path / "model.o"
+    # the model includes its kernel (one translation unit): both are in the object
     subprocess.run([*ckernel.compiler().split(), *nativebuild.FLAGS, "-fPIC", "-c", "-I",
-                    str(library(name).path.parent), "-I", str(nativebuild.CSRC), str(model),
-                    "-o", str(obj)], check=True)
+                    str(library(name).path.parent), "-I", str(nativebuild.CSRC), "-I",
+                    str(kernel.parent), str(model), "-o", str(obj)], check=True)
     table = subprocess.run([objdump, "-t", str(obj)], capture_output=True, text=True,
                            check=True).stdout.splitlines()
     sections = {line.split()[-3] for line in table if len(line.split()) >= 5}

@@ -16,18 +16,10 @@
 
 #include "model_table.h"
 
-/* actuator/kernel.c: its context and step (the struct is repeated here as the Python
- * edition repeats it in ctypes, field for field) */
-typedef struct {
-    double slope[3], gap_right[3], gap_left[3], effectiveness[3], effectiveness_start[3];
-    double fault_amplitude[3], fault_frequency[3], fault_start[3], lag_time_constant[3];
-    double force_limit[3], stuck[3], stuck_start[3];
-    double decay_h, decay[3];
-    double t, b[3], x[3], frozen[3], latched[3], force[3];
-    double command[3];
-} actuator_ctx;
-
-long actuator_step(actuator_ctx *c, double t_start, double h);
+/* actuator/kernel.c in this translation unit: its context (actuator_ctx) and step, the
+ * same definitions the Python edition mirrors in ctypes (nativebuild ships the kernel
+ * under sources/ as an included file) */
+#include "kernel.c"
 
 static const char DIRECTIONS[3] = {'d', 'e', 'f'};
 

@@ -20,25 +20,13 @@
 
 #include "model_table.h"
 
-/* controller/kernel.c: its context and step (the struct is repeated here as the Python
- * edition repeats it in ctypes, field for field) */
-typedef struct {
-    long inverse, differentiate, have_t_prev, have_pi_prev;
-    double c_pi_length, mass_c_pi_length, r_decay;
-    double two_k[3], z[3], epsilon[3], delta[3], gamma[3], gamma_sigma[3], four_iota[3];
-    double p[3], limit[3];
-    double theta_min[9], theta_max[9];
-    double lambda_hat[3], theta_hat[9], sigma_hat[3], q_hat[3];
-    double t_prev, pos_prev[3], slope_prev[3];
-    double pi_t_prev, pi_prev[3], gr_prev[3];
-    double meas[12];
-    double out[30];
-} afftc_ctx;
+/* controller/kernel.c in this translation unit: its context (afftc_ctx) and step, the
+ * same definitions the Python edition mirrors in ctypes (nativebuild ships the kernel
+ * under sources/ as an included file) */
+#include "kernel.c"
 
-long afftc_step(afftc_ctx *c, double t, double h);
-
-/* the kernel's inverse codes, then the two baselines */
-enum { SMOOTH = 0, NONSMOOTH = 1, NO_INVERSE = 2, PD = 3, NONE = 4, UNKNOWN = -1 };
+/* the kernel's inverse codes (SMOOTH, NONSMOOTH, NO_INVERSE), then the two baselines */
+enum { PD = 3, NONE = 4, UNKNOWN = -1 };
 
 static const struct { const char *name; int code; } VARIANTS[] = {
     {"afftc", SMOOTH}, {"afftc_nonsmooth", NONSMOOTH}, {"afftc_no_inverse", NO_INVERSE},
@@ -290,7 +278,7 @@ static void pi_rate_of(afftc_ctx *c, double t, const double *pi, double *rate)
 /* eps^T eps of fuzzy_basis_of_sum(S), eqs. (55)-(56): a softmax of 2 c_l S - 5 c_l^2,
  * summed as afftc.py's numpy sums it: the weights in order, the squares as np.einsum's
  * two-lane loop does ((eps_1^2 + eps_3^2 + eps_5^2) + (eps_2^2 + eps_4^2)). */
-static double basis_square(double total)
+static double basis_square_einsum(double total)
 {
     static const double CENTRES[5] = {-1.0, 0.0, 1.0, 2.0, 3.0};
     double logits[5], weights[5], sq[5], top, sum = 0.0;
@@ -323,7 +311,7 @@ static void exact_step(afftc_ctx *c, double t, double h)
     const double r = exp(fmax(-c->r_decay * t, -700.0));
     for (int j = 0; j < 3; j++) {
         s[j] = vel[j] + c->c_pi_length * slope[j];
-        fies[j] = c->four_iota[j] * basis_square(slope_sum + vel[j] + rate[j]);
+        fies[j] = c->four_iota[j] * basis_square_einsum(slope_sum + vel[j] + rate[j]);
         const double sig = c->sigma_hat[j];
         const double robust = s[j] * (sig * sig) / hypot(s[j] * sig, r);   /* eqs. (25)-(27) */
         const double fuzzy = c->lambda_hat[j] * s[j] / fies[j];
