@@ -208,7 +208,7 @@ def source_files(name: str, fmi: int) -> list[tuple[Path, str]]:
     model = CSRC / model_file
     compiled = [(CSRC / f"fmi{fmi}_wrapper.c", f"fmi{fmi}_wrapper.c"), (model, model_file),
                 (CSRC / "pyrepr.c", "pyrepr.c")]
-    headers = [(CSRC / "model.h", "model.h")]
+    headers = [(CSRC / "model.h", "model.h"), (CSRC / "slots.h", "slots.h")]
     kernel_header = kernel.with_suffix(".h")
     if kernel_header.is_file():
         headers.append((kernel_header, "kernel.h"))

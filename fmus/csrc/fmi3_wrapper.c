@@ -20,6 +20,7 @@
 
 #include "fmi3Functions.h"
 #include "model_table.h"
+#include "slots.h"
 
 typedef enum {
     INSTANTIATED,   /* before fmi3EnterInitializationMode */
@@ -115,11 +116,7 @@ static instance *as_instance(fmi3Instance handle)
 
 static void set_starts(instance *c)
 {
-    for (size_t i = 0; i < NATIVE_N_VARIABLES; i++) {
-        const native_variable *v = &NATIVE_VARIABLES[i];
-        for (size_t k = 0; k < v->count; k++)
-            c->values[v->slot + k] = v->start;
-    }
+    slots_at_start(c->values);
 }
 
 static int is_time(fmi3ValueReference vr)
@@ -197,29 +194,7 @@ static int values_match(instance *c, const char *call, size_t nvr, size_t held,
 /* The first non-finite input or parameter, as the Python slaves name it; 0 if none. */
 static int check_finite(instance *c, char causality, char *message)
 {
-    for (size_t i = 0; i < NATIVE_N_VARIABLES; i++) {
-        const native_variable *v = &NATIVE_VARIABLES[i];
-        if (v->causality != causality)
-            continue;
-        for (size_t k = 0; k < v->count; k++) {
-            const double x = c->values[v->slot + k];
-            if (isfinite(x))
-                continue;
-            char text[32];
-            native_repr(x, text);
-            if (causality == 'i')
-                snprintf(message, NATIVE_MESSAGE_SIZE, "input '%s' = %s is not finite",
-                         v->name, text);
-            else if (causality == 'p')
-                snprintf(message, NATIVE_MESSAGE_SIZE, "parameter '%s' = %s: must be finite",
-                         v->name, text);
-            else
-                snprintf(message, NATIVE_MESSAGE_SIZE, "output '%s' became non-finite",
-                         v->name);
-            return 1;
-        }
-    }
-    return 0;
+    return first_non_finite(c->values, causality, message);
 }
 
 /* -- inquiry, creation, destruction ------------------------------------------------ */
