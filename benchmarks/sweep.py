@@ -14,13 +14,14 @@ tests' integrator/gain loop, one step of 0.06 s per case) for 1,000 and for 10,0
 random cases (``--workers 0``), each in a process of its own; prints each count's ratio
 to the first (the goal: within 1.10) and the growth per case between counts. With
 ``--riser`` the cases are those of the paper system (the riser's own FMUs,
-actuator.effectiveness_d drawn in [0.3, 1), ``--stop`` 0.12 s unless given). With
+actuator.effectiveness_d drawn in [0.3, 1), ``--stop`` 0.12 s unless given; with
+``--native`` those of the native editions' ``riser.ssp``). With
 ``--runner-only`` the cases run no FMU: a task gives a row of metrics at once, so the
 figures are those of the sweep's own machinery (the batch runner's window, the results
 file, sweep.md), apart from what the engine keeps per case.
 
     python -m benchmarks.sweep [--stop 1.2] [--workers 2] [--repeats 2]
-    python -m benchmarks.sweep --memory [--cases 1000,10000] [--riser | --runner-only]
+    python -m benchmarks.sweep --memory [--cases 1000,10000] [--riser [--native] | --runner-only]
 """
 from __future__ import annotations
 
@@ -32,6 +33,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from fmus import nativebuild
 from ssp.cosim import Settings
 from ssp.description.ssd import load_system
 from ssp.riser import builds
@@ -113,8 +115,9 @@ def peak_rss(ssd: Path | None, cases: int, out: Path, runner_only: bool,
     argv = [sys.executable, "-m", "ssp.cli", "sweep", str(ssd), "--samples", str(cases),
             "--range", "gain.k=-1:-0.1", "--stop", "0.06", "--step", "0.06",
             "--workers", "0", "--no-plots", "--out", str(out)]
-    if ssd is None:
-        argv = [sys.executable, "-m", "ssp.cli", "sweep", "--samples", str(cases),
+    if ssd is None or ssd.suffix == ".ssp":
+        argv = [sys.executable, "-m", "ssp.cli", "sweep", *([str(ssd)] if ssd else []),
+                "--samples", str(cases),
                 "--range", "actuator.effectiveness_d=0.3:1", "--stop", f"{stop!r}",
                 "--workers", "0", "--no-plots", "--no-progress", "--out", str(out)]
     if runner_only:
@@ -153,13 +156,18 @@ def memory(args) -> None:
     stop = args.stop if args.stop_given else 0.12
     with tempfile.TemporaryDirectory(prefix="sweep_memory_") as folder:
         ssd = None if args.riser else tiny_system(Path(folder))
-        if args.riser:
+        if args.riser and args.native:
+            ssd = nativebuild.folder() / builds.ARCHIVE_NAME
+            if not ssd.is_file():
+                builds.build_native(None, 2, builds.stderr_say)
+        elif args.riser:
             builds.ensure_built(load_system(builds.DEFAULT_SSD,
                                             fallbacks=(builds.fmus_folder(),)),
                                 builds.stderr_say)
         figures = {n: peak_rss(ssd, n, Path(folder) / f"out{n}", args.runner_only, stop)
                    for n in counts}
-    what = (f"the paper system, {stop:g} s per case" if args.riser else
+    what = (f"the paper system{' (native editions)' if args.native else ''}, {stop:g} s "
+            "per case" if args.riser else
             "no FMU" if args.runner_only else "the integrator/gain loop, one 0.06 s step")
     print(f"peak RSS of a sweep here (--workers 0), {what}, each count in a process of "
           f"its own:")
@@ -190,6 +198,8 @@ def main() -> None:
                         help="--memory: cases that run no FMU (the sweep's own memory)")
     parser.add_argument("--riser", action="store_true",
                         help="--memory: cases of the paper system (the riser's FMUs)")
+    parser.add_argument("--native", action="store_true",
+                        help="--memory --riser: the native editions' riser.ssp")
     parser.add_argument("--run-without-fmus", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args()
     args.stop_given = args.stop is not None
