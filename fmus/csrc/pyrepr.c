@@ -1,7 +1,8 @@
 /* native_repr: Python's repr() of a float, for messages (model.h).
  *
- * The digits are the fewest (1 to 17) that read back as x; the layout is repr's: fixed
- * notation with at least one decimal for decimal exponents -4 to 15, else d.ddde+XX. The
+ * The digits are the fewest (1 to 17) that read back as x, the nearest of those; the
+ * layout is repr's: fixed notation with at least one decimal for decimal exponents -4
+ * to 15, else d.ddde+XX. The
  * decimal point of the C locale may differ in a host that set another locale, so any
  * character of snprintf's output that is not a digit, a sign or the exponent is read as
  * the point.
@@ -13,25 +14,52 @@
 
 #include "model.h"
 
+/* The fewest digits that read back as ``ax`` (> 0, finite), the nearest of them to it:
+ * their count, the digits, and the decimal exponent of the first. snprintf gives the
+ * nearest p digits; at a power of two the values that read back as ax reach less far
+ * below it than above, so where the nearest p digits miss, the next p digits up (or
+ * down) may hit, and repr takes them (7.120236347223045e-307 is 2^-1017). */
+static int shortest(double ax, char digits[24], int *exponent)
+{
+    char buf[40], candidate[40];
+    for (int p = 1; p <= 17; p++) {
+        unsigned long long m = 0;
+        int nd = 0;
+        const char *s = buf;
+        snprintf(buf, sizeof buf, "%.*e", p - 1, ax);
+        for (; *s && *s != 'e'; s++)
+            if (*s >= '0' && *s <= '9') {
+                m = 10 * m + (unsigned long long)(*s - '0');
+                digits[nd++] = *s;
+            }
+        const int e = *s == 'e' ? atoi(s + 1) : 0;
+        if (strtod(buf, NULL) == ax) {
+            *exponent = e;
+            return nd;
+        }
+        for (int step = -1; step <= 1; step += 2) {
+            const unsigned long long c = step < 0 ? m - 1 : m + 1;
+            snprintf(candidate, sizeof candidate, "%llue%d", c, e - (p - 1));
+            if (strtod(candidate, NULL) == ax) {
+                const int n = snprintf(digits, 24, "%llu", c);
+                *exponent = e - (p - 1) + (n - 1);
+                return n;
+            }
+        }
+    }
+    return 0;                             /* not reached: 17 digits always read back */
+}
+
 void native_repr(double x, char out[32])
 {
-    char buf[40], digits[20];
-    int nd = 0, exponent = 0, p;
+    char digits[24];
+    int nd, exponent = 0;
     size_t o = 0;
     if (isnan(x)) { strcpy(out, "nan"); return; }
     if (isinf(x)) { strcpy(out, x > 0 ? "inf" : "-inf"); return; }
     if (x == 0.0) { strcpy(out, signbit(x) ? "-0.0" : "0.0"); return; }
-    for (p = 1; p < 17; p++) {
-        snprintf(buf, sizeof buf, "%.*e", p - 1, x);
-        if (strtod(buf, NULL) == x)
-            break;
-    }
-    snprintf(buf, sizeof buf, "%.*e", p - 1, x);
-    const char *s = buf;
-    if (*s == '-') { out[o++] = '-'; s++; }
-    for (; *s && *s != 'e'; s++)
-        if (*s >= '0' && *s <= '9') digits[nd++] = *s;
-    if (*s == 'e') exponent = atoi(s + 1);
+    if (x < 0) out[o++] = '-';
+    nd = shortest(fabs(x), digits, &exponent);
     while (nd > 1 && digits[nd - 1] == '0') nd--;
     if (exponent >= -4 && exponent < 16) {
         if (exponent < 0) {
