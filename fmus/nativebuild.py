@@ -17,6 +17,7 @@ sources in ``sources/buildDescription.xml`` (FMI 3.0 has no SourceFiles element)
 from __future__ import annotations
 
 import functools
+import os
 import re
 import shutil
 import subprocess
@@ -373,7 +374,9 @@ def build_one(name: str, dest: Path | None = None, fmi: int = 2) -> Path:
             f"{recipe.identifier}: native C edition of riser-cosim; no Python needed.\n")
         cc = ckernel.compiler()
         if cc is None:
-            raise NativeBuildError("no C compiler (cc, gcc or clang) on PATH; set $CC")
+            chosen = os.environ.get("CC")
+            raise NativeBuildError(f"$CC = {chosen!r} is not on PATH" if chosen else
+                                   "no C compiler (cc, gcc or clang) on PATH; set $CC")
         platform = "x86_64-linux" if fmi == 3 else "linux64"
         compile_binary(sources, names, stage / "binaries" / platform / f"{recipe.identifier}.so",
                        cc, windows=False)
