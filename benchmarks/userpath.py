@@ -3,7 +3,8 @@
 Each repeat runs, one after another in fresh processes of this tree:
 
 1. ``python -c "import argparse"``, the baseline of ``--help``;
-2. ``riser-cosim --help`` (the console script, else ``python -m ssp.cli``);
+2. ``riser-cosim --help`` (the console script beside this Python, else on PATH, else
+   ``python -m ssp.cli``);
 3. ``python -c "import numpy, fmpy.fmi2"``, the baseline of a run;
 4. ``riser-cosim run`` of the paper scenario (200 s, 3,334 steps; the default system, its
    build check included) through a wrapper that calls ``ssp.cli.main`` and marks its
@@ -14,10 +15,13 @@ Each repeat runs, one after another in fresh processes of this tree:
    metrics (from there to the end of ``main``: importing the report, the summary table
    and the last lines) and exit (the interpreter's exit).
 
-The processes write and read bytecode caches, as an installed package has them (the
-environment's PYTHONDONTWRITEBYTECODE is dropped; the caches go to a temporary folder,
-PYTHONPYCACHEPREFIX, filled by one unmeasured round first). The FMUs' own modules,
-unzipped afresh for every run, are compiled in every run, as they are for a user.
+The processes write and read bytecode caches beside the sources, as an installed package
+has them (the environment's PYTHONDONTWRITEBYTECODE and PYTHONPYCACHEPREFIX are dropped;
+one unmeasured round fills the caches first). The FMUs' own modules, unzipped afresh for
+every run, are read from the bytecode the FMUs carry, as they are for a user: a cache
+prefix would make Python look for them elsewhere and compile them in every run.
+``riser-cosim run`` is started as the console script starts it (``ssp.console.main``),
+its fast exit included.
 
 Printed: the medians over the repeats of wall and CPU seconds, and each ratio as the
 median of the ratios within a repeat (the machine is shared: a repeat's target and its
@@ -78,11 +82,17 @@ around(execution.Simulation, "_loop", start="steps", end="stepped")
 for method in ("simulation_initialized", "step_complete", "steps_complete", "finish"):
     around(observers.CsvWriter, method, total=writing)
 around(execution.Simulation, "close", start="close", end="closed")
-from ssp.cli import main
-code = main(sys.argv[1:])
-marks["main"] = clock()
-print(json.dumps({"marks": marks, "writing": writing}))
-sys.exit(code)
+import ssp.cli, ssp.console
+command_line = ssp.cli.main
+
+def marked(argv=None):
+    code = command_line(argv)
+    marks["main"] = clock()
+    print(json.dumps({"marks": marks, "writing": writing}), flush=True)
+    return code
+
+ssp.cli.main = marked  # the console script imports it when it runs
+sys.exit(ssp.console.main())
 """
 
 PHASES = ("start-up", "instantiate + initialise", "steps", "writing", "close", "metrics",
@@ -131,17 +141,18 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeat", type=int, default=7, help="repeats (fresh processes)")
     args = parser.parse_args(argv)
-    script = shutil.which("riser-cosim")
+    # the script beside this Python (a version manager's shim on PATH runs a shell first)
+    beside = Path(sys.executable).with_name("riser-cosim")
+    script = str(beside) if beside.is_file() else shutil.which("riser-cosim")
     cli = [script] if script else [sys.executable, "-m", "ssp.cli"]
     python = sys.executable
     load_start = os.getloadavg()
     rows: dict[str, list] = {}
     with tempfile.TemporaryDirectory() as work:
         env = {key: value for key, value in os.environ.items()
-               if key != "PYTHONDONTWRITEBYTECODE"}
+               if key not in ("PYTHONDONTWRITEBYTECODE", "PYTHONPYCACHEPREFIX")}
         env["PYTHONPATH"] = os.pathsep.join(
             [str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])])
-        env["PYTHONPYCACHEPREFIX"] = str(Path(work) / "pycache")
         # the FMUs are built here, so that no run times a build
         subprocess.run([*cli, "build"], env=env, cwd=ROOT, check=True, capture_output=True)
         # the native editions into a folder of their own, with their riser.ssp
