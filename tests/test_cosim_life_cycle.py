@@ -411,3 +411,34 @@ def test_outputs_of_other_types_than_real_are_recorded_exactly(tmp_path, typed_f
                                              [0.1, 1, 1, 0.1, 0.1, 1, 1],
                                              [0.2, 1, 1, 0.2, 0.3, 1, 1],
                                              [0.3, 1, 1, 0.3, 0.5, 1, 1]], rtol=1e-12)
+
+
+@pytest.mark.parametrize("name, unzipped", [
+    ("modelDescription.xml", True), ("resources/model.py", True),
+    ("resources/sources/kept.c", True), ("extra/org.tool/x.txt", True),
+    ("binaries/linux64/m.so", True), ("binaries/x86_64-linux/m.so", True),
+    ("binaries/win64/m.dll", False), ("binaries/darwin64/m.dylib", False),
+    ("sources/m.c", False), ("documentation/index.html", False)])
+def test_what_of_an_fmu_is_unzipped_to_run_it(name, unzipped, monkeypatch):
+    monkeypatch.setattr(instances, "_PLATFORMS", frozenset({"linux64", "x86_64-linux"}))
+    assert instances.unzipped_member(name) is unzipped
+
+
+def test_an_fmu_is_unzipped_without_its_sources_and_other_platforms(tmp_path):
+    """What a run unzips of an FMU: the files it reads, nothing else."""
+    import fmpy
+    from types import SimpleNamespace
+
+    fmu = tmp_path / "m.fmu"
+    names = ["modelDescription.xml", f"binaries/{fmpy.platform}/m.so",
+             f"binaries/{fmpy.platform_tuple}/m.so", "binaries/other64/m.so",
+             "resources/data.txt", "sources/m.c", "documentation/index.html"]
+    with zipfile.ZipFile(fmu, "w") as archive:
+        for name in names:
+            archive.writestr(name, name)
+    folder = tmp_path / "unzipped"
+    folder.mkdir()
+    instances._unzip(SimpleNamespace(path=fmu), str(folder), "component 'm'")
+    found = sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file())
+    assert found == sorted(["modelDescription.xml", f"binaries/{fmpy.platform}/m.so",
+                            f"binaries/{fmpy.platform_tuple}/m.so", "resources/data.txt"])

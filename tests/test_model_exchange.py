@@ -436,3 +436,21 @@ def test_an_fmu_without_a_binary_for_this_platform_names_what_it_has(tmp_path):
            "binaries/linux64/Dahlquist.so" in message, message
     assert str(tmp_path / "work") not in message
     assert message.endswith("(its binaries: none)"), message
+
+
+def test_an_fmu_with_other_platforms_binaries_names_them(tmp_path):
+    """Only this platform's binaries are unzipped: the others are named from the archive."""
+    import zipfile
+    source = fmu_path("2.0", "Dahlquist")
+    moved = tmp_path / "Dahlquist.fmu"
+    with zipfile.ZipFile(source) as zin, zipfile.ZipFile(moved, "w") as zout:
+        for info in zin.infolist():
+            data = zin.read(info)
+            if info.filename.startswith("binaries/linux64/"):
+                info.filename = info.filename.replace("linux64", "darwin64", 1)
+            zout.writestr(info, data)
+    system = system_of(tmp_path / "s", {"m": moved})
+    with pytest.raises(UserError) as info:
+        with Simulation(system, Settings()) as sim:
+            sim.run()
+    assert str(info.value).endswith("(its binaries: darwin64)"), str(info.value)

@@ -31,6 +31,7 @@ import shutil
 import tempfile
 import zipfile
 
+import fmpy
 from fmpy import extract
 
 from ..description.archives import shown
@@ -55,15 +56,37 @@ def _text(error: BaseException) -> str:
     return one_line(error) or type(error).__name__
 
 
-def _binary_problem(error: BaseException, unzipdir: str) -> str:
+def _binary_problem(error: BaseException, unzipdir: str, fmu_path) -> str:
     """Why an unzipped FMU's binary did not load, naming its entries, never the
-    temporary folder; when the binary is missing, the binaries/ folders it has."""
+    temporary folder; when the binary is missing, the binaries/ folders the archive
+    has (the unzipped folder holds this platform's only)."""
     text = _text(error).replace(str(unzipdir) + os.sep, "")
     if "Cannot find shared library" not in text:
         return text
-    binaries = os.path.join(unzipdir, "binaries")
-    found = sorted(os.listdir(binaries)) if os.path.isdir(binaries) else []
+    try:
+        with zipfile.ZipFile(fmu_path) as archive:
+            names = archive.namelist()
+    except (zipfile.BadZipFile, OSError):
+        names = []
+    found = sorted({name.split("/")[1] for name in names
+                    if name.startswith("binaries/") and name.count("/") >= 2})
     return f"{text} (its binaries: {', '.join(found) if found else 'none'})"
+
+
+#: the binaries/ folders a master here loads from: FMI 1.0 and 2.0 name the platform
+#: (linux64), FMI 3.0 by its tuple (x86_64-linux)
+_PLATFORMS = frozenset({fmpy.platform, fmpy.platform_tuple})
+
+
+def unzipped_member(name: str) -> bool:
+    """Whether the archive member ``name`` of an FMU is unzipped to run it: all but its
+    ``sources/`` and ``documentation/`` and the binaries of other platforms, which
+    nothing reads while it runs (an FMU's own files are found through its resources
+    folder)."""
+    top, _, rest = name.partition("/")
+    if top == "binaries":
+        return rest.split("/", 1)[0] in _PLATFORMS
+    return top not in ("sources", "documentation")
 
 
 class Instances:
@@ -100,7 +123,7 @@ class Instances:
             except Exception as error:  # no binary for this platform, a broken library
                 os.chdir(cwd)  # fmpy changes into the binary's folder and stays there
                 raise UserError(f"{where}: cannot load the FMU's binary: "
-                                f"{_binary_problem(error, unit.unzipdir)}") from None
+                                f"{_binary_problem(error, unit.unzipdir, fmu.path)}") from None
             try:
                 self.call(name, "instantiate", t0, slave.instantiate, self.log,
                           error=InitializationError)
@@ -257,12 +280,13 @@ class Instances:
 
 
 def _unzip(fmu, folder: str, where: str) -> None:
-    """Unzip ``fmu`` into ``folder`` (its size checked first); an error naming the
-    component (``where``) when the archive is corrupt."""
+    """Unzip what runs of ``fmu`` (:func:`unzipped_member`) into ``folder``, its size
+    checked first; an error naming the component (``where``) when the archive is
+    corrupt."""
     try:
         with zipfile.ZipFile(fmu.path) as archive:  # its size, before extracting
             check_archive_size(archive, where)
-        extract(str(fmu.path), unzipdir=folder)
+        extract(str(fmu.path), unzipdir=folder, include=unzipped_member)
     except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError, ValueError,
             NotImplementedError, RuntimeError) as error:
         raise UserError(f"{where}: corrupt FMU archive: {_text(error)}") from None
