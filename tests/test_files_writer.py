@@ -267,3 +267,53 @@ def test_build_controller_refuses_an_out_that_is_its_script(capsys, tmp_path):
                                       str(tmp_path / "c.fmu")])
     assert status == 2 and "is one of the run's own inputs" in line, line
     assert script.read_text() == "x = 1\n"
+
+
+# -- full blocks formatted on a thread of their own ----------------------------------
+
+def _stream_rows(target, n_rows: int, seed: int = 3):
+    values = np.random.default_rng(seed).standard_normal((n_rows, 4)) * 1e3
+    stream = CsvStream(target, ["a", "b", "c", "d"])
+    for k, row in enumerate(values):
+        stream.write(k * 0.06, row)
+    return stream
+
+
+@pytest.mark.skipif(observers.csvformat.formatter()[0] is None,
+                    reason="no C formatter here: blocks are formatted in the stream's thread")
+def test_blocks_formatted_on_the_thread_give_the_same_bytes(tmp_path, monkeypatch):
+    n = 3 * CsvStream.BLOCK_ROWS + 17  # three full blocks on the thread, the rest here
+    submitted = []
+    real = observers.BlockFormatter.submit
+    monkeypatch.setattr(observers.BlockFormatter, "submit",
+                        lambda self, block: submitted.append(1) or real(self, block))
+    threaded = _stream_rows(tmp_path / "threaded.csv", n).finish()
+    monkeypatch.setattr(observers, "BlockFormatter", None)
+    monkeypatch.setattr(observers.csvformat, "formatter", lambda: (None, "off"))
+    here = _stream_rows(tmp_path / "here.csv", n).finish()
+    assert len(submitted) == 3
+    assert threaded.read_bytes() == here.read_bytes()
+    names, table = read_csv(threaded)
+    assert names == ["a", "b", "c", "d"] and table.shape == (n, 5)
+
+
+@pytest.mark.skipif(observers.csvformat.formatter()[0] is None,
+                    reason="no C formatter here: no formatting thread")
+def test_an_error_on_the_formatting_thread_reaches_the_run(tmp_path, monkeypatch):
+    def broken(block):
+        raise MemoryError("no room for the lines")
+
+    monkeypatch.setattr(observers, "format_rows_bytes", broken)
+    stream = CsvStream(tmp_path / "r.csv", ["a"])
+    for k in range(CsvStream.BLOCK_ROWS):
+        stream.write(k / 10, np.array([1.0]))
+    with pytest.raises(MemoryError, match="no room for the lines"):
+        stream.flush()
+    stream.discard()
+
+
+@pytest.mark.parametrize("end", ["finish", "discard"])
+def test_a_finished_or_discarded_stream_leaves_no_thread(tmp_path, end):
+    stream = _stream_rows(tmp_path / "r.csv", 2 * CsvStream.BLOCK_ROWS)
+    getattr(stream, end)()
+    assert [t.name for t in threading.enumerate() if t.name == "csv-format"] == []

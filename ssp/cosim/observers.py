@@ -42,6 +42,8 @@ import csv
 import fnmatch
 import io
 import os
+import queue
+import threading
 import time
 from pathlib import Path
 
@@ -320,6 +322,53 @@ def write_csv(path: Path | str, names: list[str], time: np.ndarray, table: np.nd
     return path
 
 
+class _Formatting:
+    """One block's lines, formatted on :class:`BlockFormatter`'s thread."""
+
+    __slots__ = ("block", "lines", "error", "done")
+
+    def __init__(self, block: np.ndarray):
+        self.block, self.lines, self.error = block, b"", None
+        self.done = threading.Event()
+
+    def result(self) -> bytes:
+        self.done.wait()
+        if self.error is not None:
+            raise self.error
+        return self.lines
+
+
+class BlockFormatter:
+    """Formats blocks of rows (:func:`format_rows_bytes`) on a thread of its own, in
+    the order given: the C formatter runs without the GIL, so a block is formatted
+    while the run goes on. :meth:`close` ends the thread (a daemon: a stream that is
+    never closed does not hold the process's exit)."""
+
+    def __init__(self):
+        self._jobs: queue.SimpleQueue = queue.SimpleQueue()
+        self._thread = threading.Thread(target=self._work, name="csv-format", daemon=True)
+        self._thread.start()
+
+    def submit(self, block: np.ndarray) -> _Formatting:
+        """Format ``block`` (owned by the formatter from now on)."""
+        job = _Formatting(block)
+        self._jobs.put(job)
+        return job
+
+    def _work(self) -> None:
+        while (job := self._jobs.get()) is not None:
+            try:
+                job.lines = format_rows_bytes(job.block)
+            except BaseException as error:  # handed to the stream's thread
+                job.error = error
+            job.block = None
+            job.done.set()
+
+    def close(self) -> None:
+        self._jobs.put(None)
+        self._thread.join()
+
+
 class CsvStream:
     """Rows written as they come to a new temporary file ``<target>.<random>.partial``
     beside the target (created with O_EXCL and O_NOFOLLOW: a symlink at any name is
@@ -329,7 +378,10 @@ class CsvStream:
 
     When a write fails (a full disk), the whole rows written so far are kept as
     ``<target>.partial`` and a :class:`ssp.cosim.files.WriteError` names that file and
-    the time of its last row."""
+    the time of its last row.
+
+    With the C formatter, full blocks are formatted on a :class:`BlockFormatter`'s
+    thread while the run goes on; the bytes and their order are the same."""
 
     BLOCK_ROWS = 512  # rows formatted at a time
 
@@ -340,7 +392,8 @@ class CsvStream:
         self._fd, self.temporary = create_temporary(self.target, ".partial", hidden=False)
         self._block = np.empty((self.BLOCK_ROWS, len(names) + 1))
         self._filled = 0
-        self._chunks: list[bytes] = [header_line(names).encode("utf-8")]
+        self._chunks: list[bytes | _Formatting] = [header_line(names).encode("utf-8")]
+        self._formatter = BlockFormatter() if csvformat.formatter()[0] is not None else None
         self._times: list[float] = []  # of the rows in _chunks, in order
         self._header_pending = True
         self._size = 0  # bytes on disk
@@ -389,8 +442,12 @@ class CsvStream:
 
     def _format(self) -> None:
         block = self._block[: self._filled]
-        self._chunks.append(format_rows_bytes(block))
         self._times.extend(block[:, 0].tolist())
+        if self._formatter is not None and self._filled == self.BLOCK_ROWS:
+            self._chunks.append(self._formatter.submit(self._block))  # a full block, on
+            self._block = np.empty_like(self._block)                  # the thread
+        elif self._filled:
+            self._chunks.append(format_rows_bytes(block))
         self._filled = 0
 
     def flush(self) -> None:
@@ -400,7 +457,7 @@ class CsvStream:
         self._format()
         if not self._chunks:
             return
-        data = b"".join(self._chunks)
+        data = b"".join(c if isinstance(c, bytes) else c.result() for c in self._chunks)
         self._chunks.clear()
         written = 0
         try:
@@ -455,6 +512,9 @@ class CsvStream:
             os.unlink(self.temporary)
 
     def _close(self) -> None:
+        if self._formatter is not None:
+            self._formatter.close()
+            self._formatter = None
         if self._fd is not None:
             os.close(self._fd)
             self._fd = None
