@@ -162,3 +162,22 @@ def test_scipy_comes_with_the_imex_integrator_only(riser_folder, tmp_path):
     modules = _run_modules(riser_folder(), tmp_path, "--param", "plant.integrator=1")
     assert {"scipy.linalg", "scipy.sparse"} <= set(modules)
     assert _heavy(modules, ("scipy.optimize", *UNUSED_BY_RUN[1:])) == []
+
+
+@pytest.mark.integration
+@pytest.mark.processes
+def test_checking_the_fmus_of_ours_does_not_import_the_builder(built_fmus, tmp_path):
+    """The default system's FMUs are found in --fmu-dir and checked against their
+    sources (fmus.recipes); with nothing to build, the builder is never imported."""
+    folder = next(iter(built_fmus.values())).parent
+    wrapper = ("import sys\nfrom ssp.cli import main\ncode = main(sys.argv[1:])\n"
+               "print(*sorted(sys.modules))\nsys.exit(code)\n")
+    done = subprocess.run([sys.executable, "-c", wrapper, "run", "--fmu-dir", str(folder),
+                           "--stop", "0.6", "--out", str(tmp_path / "r.csv")], cwd=tmp_path,
+                          env=_env(), capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "building" not in done.stderr
+    modules = done.stdout.splitlines()[-1].split()
+    assert "fmus.recipes" in modules
+    assert _heavy(modules, ("fmus.build", "fmus.loader", "fmus.nativebuild",
+                            "py_compile")) == []

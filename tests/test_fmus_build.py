@@ -14,6 +14,7 @@ from fmi_helpers import Slave
 
 import ckernel
 from fmus import build as builder
+from fmus import recipes
 from fmus.build import RECIPES, ROOT, build_one, is_stale, sources
 from ssp.errors import UserError
 from ssp.riser import builds
@@ -249,8 +250,8 @@ def _project(folder, pyproject):
 def test_built_fmus_go_to_fmus_of_a_checkout_else_to_the_user_cache(
         tmp_path, monkeypatch, pyproject, checkout):
     root = _project(tmp_path / "root", pyproject)
-    monkeypatch.setattr(builder, "ROOT", root)
-    monkeypatch.setattr(builder, "HERE", root / "fmus")
+    monkeypatch.setattr(recipes, "ROOT", root)
+    monkeypatch.setattr(recipes, "HERE", root / "fmus")
     monkeypatch.setenv(ckernel.CACHE_VARIABLE, str(tmp_path / "cache"))
     folder = builder.default_folder()
     if checkout:
@@ -266,8 +267,8 @@ def test_each_installation_has_its_own_cache_folder(tmp_path, monkeypatch):
     folders = set()
     for name in ("one", "two"):
         root = _project(tmp_path / name, None)
-        monkeypatch.setattr(builder, "ROOT", root)
-        monkeypatch.setattr(builder, "HERE", root / "fmus")
+        monkeypatch.setattr(recipes, "ROOT", root)
+        monkeypatch.setattr(recipes, "HERE", root / "fmus")
         folders.add(builder.default_folder())
     assert len(folders) == 2
 

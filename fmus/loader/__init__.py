@@ -29,9 +29,10 @@ import zipfile
 from pathlib import Path
 
 from fmus.hostenv import HostEnvError, libpython_path
+from fmus.recipes import LOADER_SOURCES
 from ssp.cosim.files import atomic_file
 
-SOURCE = Path(__file__).resolve().with_name("fmu_loader.c")
+SOURCE = LOADER_SOURCES[0]
 #: where the recorded Python is written inside the FMU
 RUNTIME_MEMBER = "resources/python_runtime.txt"
 #: the suffix of pythonfmu's own binary, beside the loader
@@ -136,4 +137,4 @@ def install_loader(fmu: Path, identifier: str, fmi_major: int = 2,
 
 def sources() -> list[Path]:
     """The files whose change makes an FMU with the loader stale."""
-    return [SOURCE, Path(__file__).resolve()]
+    return list(LOADER_SOURCES)

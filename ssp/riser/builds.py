@@ -1,5 +1,8 @@
 """The link to the FMU builder (``fmus.build``) and the packaged .ssp archive.
 
+Checking an FMU of ours needs :mod:`fmus.recipes` only; the builder is imported when
+something is built.
+
 ``run`` builds any FMU of ours that a system needs and that is missing or older than its
 sources into the built-FMUs folder (:func:`fmus_folder`): the folder chosen for the
 command (:func:`fmus_in`), else the project's ``fmus/`` in a source checkout, else a
@@ -15,7 +18,7 @@ import sys
 import zipfile
 from pathlib import Path
 
-from fmus import build as builder
+from fmus import recipes
 
 from ..cosim.files import atomic_path
 from ..description.model import System
@@ -33,7 +36,7 @@ def fmus_folder() -> Path:
     """Where FMUs of ours are built and found: the folder of :func:`fmus_in`, else the
     builder's default (``fmus/`` in a source checkout, else the user cache)."""
     chosen = _CHOSEN.get()
-    return chosen if chosen is not None else Path(builder.default_folder())
+    return chosen if chosen is not None else Path(recipes.default_folder())
 
 
 @contextlib.contextmanager
@@ -54,14 +57,14 @@ def fmus_in(folder: Path | str | None):
 
 def recipe_for(file_name: str) -> str | None:
     """The builder's name for an FMU file of ours (``afftc.fmu`` -> ``afftc``), or None."""
-    for name, recipe in builder.RECIPES.items():
+    for name, recipe in recipes.RECIPES.items():
         if recipe.file == file_name:
             return name
     return None
 
 
 def _is_stale(path: Path, name: str) -> bool:
-    return bool(builder.is_stale(path, name))
+    return bool(recipes.is_stale(path, name))
 
 
 def stale_in_archive(system_path: Path, system: System) -> list[str]:
@@ -116,6 +119,8 @@ def ensure_fmu(path: Path, say=print) -> Path:
         return target
     reason = "missing" if not target.is_file() else "older than its sources"
     say(f"riser-cosim: building {target.name} ({reason}) into {folder}")
+    from fmus import build as builder  # here: checking costs none of its imports
+
     try:
         builder.build_one(name, folder)
     except Exception as error:
@@ -151,6 +156,8 @@ def ensure_built(system: System, say=print) -> System:
 def build(dest: Path | None = None, say=print) -> dict[str, Path]:
     """Build every FMU into ``dest`` (default :func:`fmus_folder`) and write the .ssp
     archive there."""
+    from fmus import build as builder
+
     dest = Path(dest) if dest is not None else fmus_folder()
     if dest.exists() and not dest.is_dir():
         raise UserError(f"{dest}: not a folder")
@@ -170,6 +177,8 @@ def build(dest: Path | None = None, say=print) -> dict[str, Path]:
 def build_fmi3(dest: Path | None = None, say=print) -> dict[str, Path]:
     """Build the FMI 3.0 edition of every FMU into ``dest``/fmi3 (default: fmi3/ of
     :func:`fmus_folder`) and write the .ssp archive of the system with them there."""
+    from fmus import build as builder
+
     dest = Path(dest) if dest is not None else fmus_folder()
     if dest.exists() and not dest.is_dir():
         raise UserError(f"{dest}: not a folder")
@@ -199,7 +208,7 @@ def build_native(dest: Path | None = None, fmi: int = 2, say=print) -> dict[str,
     folder = nativebuild.folder(dest, fmi)
     built = {}
     for name in nativebuild.MODELS:
-        file = builder.RECIPES[name].file
+        file = recipes.RECIPES[name].file
         say(f"riser-cosim: building {folder.relative_to(dest).as_posix()}/{file} "
             f"(native, FMI {fmi}.0)")
         try:
