@@ -97,12 +97,15 @@ def library_folder() -> Path | None:
     return cache_root() / "kernels" / f"cc-{_compiler_identity(cc)}"
 
 
-def _candidates(source: Path) -> list[Path]:
-    """Where a library is looked for: flat beside the core package (an FMU's resources
-    folder, where ``riser-cosim build`` packs it), then the cache."""
+def _candidates(source: Path):
+    """Where a library is looked for, in order: flat beside the core package (an FMU's
+    resources folder, where ``riser-cosim build`` packs it), then the cache. The cache
+    is only worked out (the compiler asked for its version) when the first is missing."""
     name = library_name(source)
+    yield source.parent.parent / name
     folder = library_folder()
-    return [source.parent.parent / name, *([folder / name] if folder is not None else [])]
+    if folder is not None:
+        yield folder / name
 
 
 def find_library(source: Path) -> Path | None:

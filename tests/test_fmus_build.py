@@ -367,3 +367,24 @@ def test_the_fmus_modules_load_from_their_packed_bytecode(built_fmus, tmp_path):
     assert done.returncode == 0, done.stderr
     loaded, compiled = map(int, done.stdout.split())
     assert loaded > 10 and compiled == 0, done.stdout
+
+
+def test_a_library_packed_beside_its_core_is_found_without_asking_the_compiler(
+        tmp_path, monkeypatch):
+    """In an FMU the kernel's library lies flat in resources/: it is taken without
+    working out the cache (which runs the compiler for its version)."""
+    package = tmp_path / "resources" / "plant"
+    package.mkdir(parents=True)
+    source = package / "kernel.c"
+    source.write_text("int f(void) { return 1; }\n")
+    packed = tmp_path / "resources" / ckernel.library_name(source)
+    packed.write_bytes(b"a library")
+
+    def no_cache():
+        raise AssertionError("the cache was worked out")
+
+    monkeypatch.setattr(ckernel, "library_folder", no_cache)
+    assert ckernel.find_library(source) == packed
+    packed.unlink()
+    with pytest.raises(AssertionError, match="the cache was worked out"):
+        ckernel.find_library(source)
