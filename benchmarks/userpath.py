@@ -7,13 +7,15 @@ Each repeat runs, one after another in fresh processes of this tree:
    ``python -m ssp.cli``);
 3. ``python -c "import numpy, fmpy.fmi2"``, the baseline of a run;
 4. ``riser-cosim run`` of the paper scenario (200 s, 3,334 steps; the default system, its
-   build check included) through a wrapper that calls ``ssp.cli.main`` and marks its
-   phases on the system-wide monotonic clock: start-up (from the launch of the process
-   to the first instantiation: interpreter, imports, parsing, reading and checking the
-   system), instantiate + initialise, steps (the run loop without the CSV writer),
-   writing (the CSV writer's calls, made inside the loop), close (freeing the FMUs),
-   metrics (from there to the end of ``main``: importing the report, the summary table
-   and the last lines) and exit (the interpreter's exit).
+   build check included) through a wrapper that marks its phases on the system-wide
+   monotonic clock: start-up (from the launch of the process to the first
+   instantiation: interpreter, imports, parsing, reading and checking the system),
+   instantiate + initialise, steps (the run loop without the CSV writer's calls in it),
+   writing (all the CSV writer's calls, in the loop and the file's finish after it),
+   close (freeing the FMUs), metrics (from there to the end of ``ssp.cli.main``:
+   importing the report, the summary table and the last lines), exit (from there until
+   the process has ended, as this process sees it) and the rest (between the phases:
+   the end of the other observers after the loop).
 
 The processes write and read bytecode caches beside the sources, as an installed package
 has them (the environment's PYTHONDONTWRITEBYTECODE and PYTHONPYCACHEPREFIX are dropped;
@@ -56,29 +58,35 @@ import json, sys, time
 def clock():
     return time.monotonic(), time.process_time()
 
-marks, writing = {}, [0.0, 0.0]
+marks, writing, in_loop = {}, [0.0, 0.0], [0.0, 0.0]
+looping = [False]
 
-def around(owner, name, start=None, end=None, total=None):
+def around(owner, name, start=None, end=None, total=None, inside=None):
     original = getattr(owner, name)
 
     def timed(*args, **kwargs):
         begun = clock()
         if start and start not in marks:
             marks[start] = begun
+        if inside is not None:
+            looping[0] = True
         try:
             return original(*args, **kwargs)
         finally:
             done = clock()
+            if inside is not None:
+                looping[0] = False
             if end:
                 marks[end] = done
-            if total is not None:
-                total[0] += done[0] - begun[0]
-                total[1] += done[1] - begun[1]
+            for sums in (total, in_loop if total is not None and looping[0] else None):
+                if sums is not None:
+                    sums[0] += done[0] - begun[0]
+                    sums[1] += done[1] - begun[1]
     setattr(owner, name, timed)
 
 from ssp.cosim import execution, observers
 around(execution.Simulation, "initialize", start="instantiate", end="initialised")
-around(execution.Simulation, "_loop", start="steps", end="stepped")
+around(execution.Simulation, "_loop", start="steps", end="stepped", inside=True)
 for method in ("simulation_initialized", "step_complete", "steps_complete", "finish"):
     around(observers.CsvWriter, method, total=writing)
 around(execution.Simulation, "close", start="close", end="closed")
@@ -88,7 +96,7 @@ command_line = ssp.cli.main
 def marked(argv=None):
     code = command_line(argv)
     marks["main"] = clock()
-    print(json.dumps({"marks": marks, "writing": writing}), flush=True)
+    print(json.dumps({"marks": marks, "writing": writing, "in_loop": in_loop}), flush=True)
     return code
 
 ssp.cli.main = marked  # the console script imports it when it runs
@@ -96,7 +104,7 @@ sys.exit(ssp.console.main())
 """
 
 PHASES = ("start-up", "instantiate + initialise", "steps", "writing", "close", "metrics",
-          "exit")
+          "exit", "the rest")
 
 
 def timed_process(command, env, cwd) -> tuple[tuple[float, float], float, str]:
@@ -117,22 +125,24 @@ def run_phases(command, env, cwd) -> dict[str, tuple[float, float]]:
     """Wall and CPU seconds of each phase of one ``riser-cosim run``, and the whole."""
     whole, launch, out = timed_process(command, env, cwd)
     found = json.loads(out.splitlines()[-1])
-    marks, writing = found["marks"], found["writing"]
-    wall = {"launch": launch, **{k: v[0] for k, v in marks.items()}}
-    cpu = {"launch": 0.0, **{k: v[1] for k, v in marks.items()}}
+    marks, writing, in_loop = found["marks"], found["writing"], found["in_loop"]
+    wall = {"launch": launch, "end": launch + whole[0], **{k: v[0] for k, v in marks.items()}}
+    cpu = {"launch": 0.0, "end": whole[1], **{k: v[1] for k, v in marks.items()}}
 
     def between(a, b):
         return wall[b] - wall[a], cpu[b] - cpu[a]
 
-    steps = between("steps", "stepped")
+    loop = between("steps", "stepped")
     phases = {"start-up": between("launch", "instantiate"),
               "instantiate + initialise": between("instantiate", "initialised"),
-              "steps": (steps[0] - writing[0], steps[1] - writing[1]),
+              "steps": (loop[0] - in_loop[0], loop[1] - in_loop[1]),
               "writing": tuple(writing),
               "close": between("close", "closed"),
-              "metrics": between("closed", "main")}
+              "metrics": between("closed", "main"),
+              "exit": between("main", "end")}
     counted = [sum(v[i] for v in phases.values()) for i in (0, 1)]
-    phases["exit"] = (whole[0] - counted[0], whole[1] - counted[1])
+    # between the loop's end and close: the recorder's and the other observers' ends
+    phases["the rest"] = (whole[0] - counted[0], whole[1] - counted[1])
     phases["whole run"] = whole
     return phases
 
