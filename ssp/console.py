@@ -12,6 +12,7 @@ of its tear-down (freeing every module and object one by one, a tenth of a short
 left to the operating system.
 """
 import atexit
+import contextlib
 import os
 import signal
 import sys
@@ -42,8 +43,9 @@ def leave(code: int) -> int:
     """End the process with ``code`` now, as its exit would end it: the exit handlers run
     (temporary folders removed, logs closed), Python's and C's output streams are
     flushed, then ``os._exit``. While another thread that the exit would wait for is
-    still running, or when an output stream cannot be flushed (a closed pipe), returns
-    ``code`` for the ordinary exit instead."""
+    still running, returns ``code`` for the ordinary exit instead. When the output
+    cannot be flushed (its reader has gone: ``riser-cosim run | true``), one line says
+    so and the status is 2, as for a write that fails during the command."""
     threading = sys.modules.get("threading")  # not imported: no thread of Python's
     if threading is not None and any(t is not threading.main_thread() and not t.daemon
                                      and t.is_alive() for t in threading.enumerate()):
@@ -56,8 +58,12 @@ def leave(code: int) -> int:
         for stream in (sys.stdout, sys.stderr):
             if stream is not None:
                 stream.flush()
-    except (OSError, ValueError):
+    except ValueError:  # a stream closed by the command: the ordinary exit
         return code
+    except OSError as error:
+        with contextlib.suppress(OSError):
+            os.write(2, f"riser-cosim: error: {error.strerror or error}\n".encode())
+        os._exit(code or 2)
     _flush_c_streams()
     os._exit(code)
 

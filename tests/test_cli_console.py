@@ -100,9 +100,9 @@ def test_leaving_does_not_wait_for_a_daemon_thread():
 
 
 @pytest.mark.processes
-def test_leaving_with_a_closed_pipe_is_the_ordinary_exit():
-    """stdout's reader is gone: the flush fails, and the exit is Python's own (status
-    120, as for any Python program whose output cannot be flushed)."""
+def test_leaving_with_a_closed_pipe_is_one_line_and_status_2():
+    """stdout's reader is gone: the flush fails, one line says so (not Python's
+    'Exception ignored'), and the status is 2, as for a write failing in the command."""
     code = ("import sys, ssp.console\nprint('x' * 100)\nsys.stdin.readline()\n"
             "sys.exit(ssp.console.leave(0))\n")
     env = {k: v for k, v in __import__("os").environ.items() if k != "PYTHONUNBUFFERED"}
@@ -113,7 +113,7 @@ def test_leaving_with_a_closed_pipe_is_the_ordinary_exit():
     process.stdin.write(b"go\n")
     process.stdin.close()
     process.wait(timeout=60)
-    assert process.returncode == 120, process.stderr.read()
+    assert (process.returncode, process.stderr.read()) == (2, b"riser-cosim: error: Broken pipe\n")
 
 
 @pytest.mark.processes
