@@ -30,6 +30,7 @@ hooks:
 
 exclude_docs: |
   hooks.py
+  griffe_records.py
   *.json
 
 markdown_extensions:
@@ -51,6 +52,8 @@ plugins:
         python:
           paths: [.]
           options:
+            extensions:
+              - docs/griffe_records.py:RecordsAsDataclasses
             docstring_style: sphinx
             show_source: false
             show_root_heading: true

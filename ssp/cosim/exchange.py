@@ -37,7 +37,6 @@ are first set (its start values, or the values its parameter bindings gave it).
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -46,6 +45,7 @@ from ..description.transforms import UnmappedValueError
 from ..description.types import (BINARY, BOOLEAN, FLOAT, INTEGER, STRING, exchanged, family,
                                  in_range, numeric)
 from ..errors import InitializationError, SimulationError
+from ..records import record
 from .slaves import status_of
 from .units import EndHandler, StatusHandler
 
@@ -53,7 +53,7 @@ __all__ = ["Column", "TypedUnit", "element_names", "fits_fast_path", "lay_out",
            "status_of"]
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Column:
     """One recorded output element (the master names a non-finite one by ``name``)."""
 

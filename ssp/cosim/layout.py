@@ -14,7 +14,7 @@ name at least one.
 from __future__ import annotations
 
 import fnmatch
-from dataclasses import dataclass, field
+from dataclasses import field
 
 import numpy as np
 
@@ -22,11 +22,12 @@ from ..description.model import System
 from ..description.types import numeric
 from ..errors import SettingsError, UserError
 from . import exchange
+from ..records import record
 from .observers import matches
 from .units import RealUnit
 
 
-@dataclass
+@record
 class Layout:
     """``columns``: (component, output) per output in .ssd then description order;
     ``column_index``: the place of each in ``y``; ``connected_inputs``: (component,

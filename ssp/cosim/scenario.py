@@ -47,7 +47,6 @@ file, the event and what is wrong.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
 
 from ..description.interface import lookup
@@ -55,6 +54,7 @@ from ..description.plans import coerce
 from ..description.systems import split_name
 from ..errors import UserError, one_line
 from ..inputs import read_text
+from ..records import record
 from .timeline import decimal, step_index, steps_before
 
 ACTIONS = ("override",)
@@ -65,7 +65,7 @@ _TOP_KEYS = ("description", "defaults", "events", "end")
 _DEFAULT_KEYS = ("model", "variable", "action")
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Change:
     """One event of a scenario: at ``time`` (s from the start), set component.variable."""
 
@@ -76,7 +76,7 @@ class Change:
     number: int  # 1-based position in the file, for messages
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Scenario:
     """A parsed scenario file: plain data, picklable (a sweep ships it to its workers)."""
 

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -10,6 +10,7 @@ import numpy as np
 from ..description.model import System
 from ..description.plans import Override
 from ..errors import SettingsError
+from ..records import record
 from .scenario import Scenario
 from .timeline import rounded_steps, steps_before
 
@@ -21,7 +22,7 @@ MAX_SOLVER_STEPS = 1_000_000
 MAX_STEPS = 10_000_000  # communication steps of one run (the time points are built first)
 
 
-@dataclass
+@record
 class Settings:
     """How to run a system; None takes the value from the system's DefaultExperiment."""
 

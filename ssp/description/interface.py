@@ -20,12 +20,13 @@ from __future__ import annotations
 import math
 import re
 import zipfile
-from dataclasses import dataclass, field
+from dataclasses import field
 from pathlib import Path
 
 from fmpy import read_model_description
 
 from ..errors import UserError, one_line
+from ..records import record
 from . import transforms
 from .archives import shown
 from .model import Component, Connection, System, Unit
@@ -37,7 +38,7 @@ VERSIONS = ("1.0", "2.0", "3.0")
 CO_SIMULATION, MODEL_EXCHANGE = "CoSimulation", "ModelExchange"
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Variable:
     name: str
     vr: int
@@ -54,7 +55,7 @@ class Variable:
         return math.prod(self.shape) if self.shape else 1
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Endpoint:
     """One end of a connection resolved in its FMU: ``var`` and the elements
     ``first .. first + count - 1`` of it (0-based, flat; 0, 1 for a scalar)."""
@@ -65,7 +66,7 @@ class Endpoint:
     count: int
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Link:
     """A connection resolved: its two ends and ``function`` (source value -> target
     value; None when the value passes unchanged)."""
@@ -76,7 +77,7 @@ class Link:
     function: object = None
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class FmuInterface:
     """The variables of one FMU, by name, in model-description order."""
 

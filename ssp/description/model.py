@@ -6,11 +6,13 @@ Nothing here knows XML or FMI.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import field, replace
 from pathlib import Path
 
+from ..records import record
 
-@dataclass(frozen=True)
+
+@record(frozen=True)
 class Parameter:
     """One value of a parameter set: ``kind`` is "Real", "Integer", "Boolean" or
     "String"; ``unit`` the unit a Real value is given in (ssv:Real unit), converted
@@ -22,7 +24,7 @@ class Parameter:
     unit: "Unit | None" = None
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class ParameterSet:
     """A named list of values; ``origin`` names where it came from (in messages),
     ``source`` is the .ssv file it was read from (None for an inline set)."""
@@ -33,7 +35,7 @@ class ParameterSet:
     source: str | None = None
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Connector:
     """``type`` is the ssc type element (Real, Integer, Boolean, String, Enumeration;
     None when the connector gives none), ``unit`` the ssc:Real unit attribute."""
@@ -45,7 +47,7 @@ class Connector:
     enumeration: str | None = None
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Unit:
     """An SSP or FMI unit: value in SI base units = factor * value + offset, with the
     exponents of kg, m, s, A, K, mol, cd, rad (None: named but not defined)."""
@@ -56,7 +58,7 @@ class Unit:
     offset: float = 0.0
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class LinearTransformation:
     """target = factor * source + offset (ssc:LinearTransformation)."""
 
@@ -64,7 +66,7 @@ class LinearTransformation:
     offset: float = 0.0
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class MappingTransformation:
     """ssc:Boolean/Integer/EnumerationMappingTransformation: ``kind`` is "Boolean",
     "Integer" or "Enumeration"; ``entries`` the (source, target) pairs in file order."""
@@ -76,7 +78,7 @@ class MappingTransformation:
         return dict(self.entries)
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Component:
     """One FMU instance: ``source`` is the resolved FMU path, ``bindings`` its parameter sets
     in the order they apply (later ones win); ``implementation`` is the ssd:Component
@@ -91,7 +93,7 @@ class Component:
     implementation: str | None = None
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Connection:
     start_element: str
     start_connector: str
@@ -105,7 +107,7 @@ class Connection:
                 f"{self.end_element}.{self.end_connector}")
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class SystemValue:
     """A system connector that holds a value of its own (:mod:`ssp.description.systems`):
     an input, parameter or inout connector of the root system, or of a nested system
@@ -122,7 +124,7 @@ class SystemValue:
     unit: str | None = None
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Feed:
     """A connection from a system connector (``source``, a :class:`SystemValue` name)
     to a component variable: the engine sets the variable to the connector's value,
@@ -136,7 +138,7 @@ class Feed:
     suppress_unit_conversion: bool = False
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class OutputAlias:
     """An output or calculatedParameter connector of the root system, recorded under
     its own name: the value of ``component.variable`` (or, with ``component`` "", of
@@ -147,14 +149,14 @@ class OutputAlias:
     variable: str
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class DefaultExperiment:
     start_time: float = 0.0
     stop_time: float | None = None
     step_size: float | None = None  # from the OSP FixedStepAlgorithm annotation
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class System:
     """A system as the master needs it. ``origin`` is the file it was read from."""
 

@@ -9,9 +9,10 @@ rules of :mod:`ssp.description.values`.
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 from ..errors import UserError
+from ..records import record
 from .interface import FmuInterface, Variable, _unit_of, lookup
 from .model import LinearTransformation, System
 from .systems import split_name
@@ -25,7 +26,7 @@ __all__ = ["Override", "coerce", "connector_values", "resolve_parameters", "sett
            "unclaimed_parameters", "without_parameters"]
 
 
-@dataclass(frozen=True)
+@record(frozen=True)
 class Override:
     """One value set after the bindings: ``component.name = text``; ``where`` says where
     it came from in error messages (default ``parameter override component.name=text``)."""

@@ -29,9 +29,10 @@ variable.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import field, replace
 
 from ..errors import UserError
+from ..records import record
 from .model import (Component, Connection, Connector, Feed, LinearTransformation,
                     MappingTransformation, OutputAlias, Parameter, ParameterSet,
                     SystemValue, Unit)
@@ -44,7 +45,7 @@ VALUE_KINDS = {"input", "parameter", "inout", "structuralParameter"}  # of a sys
 TYPES = {"Enumeration": "Integer"}  # the type a connector's value is read as, if not its own
 
 
-@dataclass
+@record
 class Level:
     """One ``ssd:System`` as read: ``elements`` are Components and Levels in .ssd
     order; ``connections`` name the system's own connectors with an empty element."""
@@ -57,7 +58,7 @@ class Level:
     bindings: list[ParameterSet] = field(default_factory=list)
 
 
-@dataclass
+@record
 class Flat:
     components: list[Component]
     connections: list[Connection]
@@ -85,7 +86,7 @@ def is_flat(level: Level) -> bool:
 
 # -- the tree ------------------------------------------------------------------------
 
-@dataclass
+@record
 class _Tree:
     """The resolved names of a tree: components and connectors by hierarchical name."""
 
@@ -161,7 +162,7 @@ def _bind(level: Level, prefix: str, tree: _Tree, extra: dict[str, list[Paramete
 
 # -- connections ---------------------------------------------------------------------
 
-@dataclass
+@record
 class _Edge:
     src: tuple  # ("var", component, variable) or ("conn", hierarchical connector name)
     dst: tuple

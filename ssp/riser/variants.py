@@ -8,16 +8,17 @@ gives each variant of a comparison a distinct label and file name.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import field
 from pathlib import Path
 
 from ..description import FmuInterface, Override, System, read_interface, read_interfaces
 from ..description.plans import unclaimed_parameters, without_parameters
 from ..errors import UserError
 from . import builds
+from ..records import record
 
 
-@dataclass
+@record
 class Swap:
     component: str
     file: str
