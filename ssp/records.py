@@ -3,7 +3,7 @@
 For every class, Python 3.11's ``dataclasses.dataclass`` writes the source of
 ``__init__``, ``__repr__`` and ``__eq__`` (a frozen class also ``__setattr__``,
 ``__delattr__`` and ``__hash__``) and compiles it: about 0.7 ms for a frozen class, about
-20 ms of every ``riser-cosim run``'s start-up for the 22 classes of the description and
+12 ms of every ``riser-cosim run``'s start-up for the 22 classes of the description and
 the engine that a run loads. :func:`record` makes the same dataclass without writing
 code: ``dataclasses.dataclass`` with ``init``, ``repr`` and ``eq`` off (it still records
 the fields, so ``dataclasses.fields``, ``replace``, ``asdict`` and ``is_dataclass`` work
