@@ -17,6 +17,16 @@ pythonfmu is this module and its call sites:
   itself. ``fmus/slavekit.py`` calls :func:`keep_class_namespace` for every slave
   class; a plain ``Fmi2Slave`` script calls ``keep_namespace(globals())`` in its
   ``__init__`` (once per instance, which balances the same way).
+- :func:`reused_class`: ``findClass()`` runs the slave script again at every
+  ``fmi2Instantiate`` (the module's namespace as globals, a new dict as locals), walks
+  the ``__mro__`` of every class the script leaves in those locals and never releases
+  the list it makes of it (``PySequence_List``), then takes the class of the module by
+  name. Each instantiation thus kept a new copy of the slave class alive, with its
+  methods and ``abc`` data: three classes more per case of a sweep of the riser, the
+  memory a long sweep grew by. The metaclass of ``slavekit.TableSlave`` asks
+  :func:`reused_class` and, while the script is run that way, gives the class
+  statement the module's class itself, the one ``findClass()`` returns anyway; the
+  leaked list then holds the same class every time.
 - :func:`keep_on_error`: when a Python exception leaves a slave method,
   ``handle_py_exception()`` releases the instance, its class and its log queue
   (``cleanPyObject``) without clearing the pointers, and the instance's destructor
@@ -110,6 +120,25 @@ def keep_class_namespace(cls: type) -> None:
         module = sys.modules.get(cls.__module__)
         if module is not None:
             _NAMESPACE_REFERENCES.append(vars(module))
+
+
+def reused_class(name: str, namespace: dict, frame, kind: type = type):
+    """The class ``name`` (an instance of ``kind``) of the slave module whose class statement is running in
+    ``frame``, when ``findClass()`` runs the module's source again (``frame``'s locals
+    are not its globals, and its globals are the module's namespace) and the module has
+    that class already; else None, and the statement makes the class as usual. What the
+    class's ``__init_subclass__`` does for each definition (:func:`keep_class_namespace`)
+    is done here for the reused one."""
+    if not NEEDED or frame.f_locals is frame.f_globals:
+        return None
+    module = sys.modules.get(namespace.get("__module__"))
+    if module is None or vars(module) is not frame.f_globals:
+        return None
+    existing = vars(module).get(name)
+    if not isinstance(existing, kind) or existing.__qualname__ != namespace.get("__qualname__"):
+        return None
+    keep_class_namespace(existing)
+    return existing
 
 
 # -- an error leaving a slave ------------------------------------------------------

@@ -14,22 +14,36 @@ imports (the workarounds for pythonfmu 0.7.0's binary).
 """
 from __future__ import annotations
 
+import sys
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
 
 try:  # packed flat beside this module inside an FMU
-    from pythonfmu_compat import arm_exit_fix, keep_class_namespace, keep_on_error
+    from pythonfmu_compat import arm_exit_fix, keep_class_namespace, keep_on_error, reused_class
     from slavetable import SlaveError, TableCore, Variable
 except ImportError:  # imported as fmus.slavekit from the source tree
-    from fmus.pythonfmu_compat import arm_exit_fix, keep_class_namespace, keep_on_error
+    from fmus.pythonfmu_compat import (arm_exit_fix, keep_class_namespace, keep_on_error,
+                                       reused_class)
     from fmus.slavetable import SlaveError, TableCore, Variable
 
 __all__ = ["SlaveError", "TableSlave", "Variable"]
 
 
-class TableSlave(TableCore, Fmi2Slave):
+class _SlaveClass(type(Fmi2Slave)):
+    """The metaclass of the slaves: a class statement that pythonfmu's binary runs again
+    at each instantiation gives the class the module has (pythonfmu 0.7.0: see
+    ``reused_class`` in fmus/pythonfmu_compat.py)."""
+
+    def __new__(mcls, name, bases, namespace, **kwargs):
+        existing = reused_class(name, namespace, sys._getframe(1), mcls)
+        if existing is not None:
+            return existing
+        return super().__new__(mcls, name, bases, namespace, **kwargs)
+
+
+class TableSlave(TableCore, Fmi2Slave, metaclass=_SlaveClass):
     """A pythonfmu (FMI 2.0) slave built from a class-level table of variables.
 
     Subclasses set ``VARIABLES`` and implement ``start_core`` and ``step_core``

@@ -140,3 +140,36 @@ def test_the_exit_fix_reaches_an_fmu_closed_before_it_is_armed(test_fmus, tmp_pa
     armed = {p for p in compat.armed() if "/linux64/" in p}
     assert any(p.endswith("/gain.so") for p in armed), armed
     assert any(p.endswith("/integrator.so") for p in armed), armed
+
+
+_SCRIPT = '''
+from fmus.slavekit import TableSlave, Variable
+
+
+class reused_toy(TableSlave):
+    VARIABLES = (Variable("y", "output", 0.0, "1", "an output"),)
+'''
+
+
+@pytest.mark.parametrize("needed", [True, False])
+def test_a_slave_script_run_again_as_pythonfmu_runs_it_gives_the_modules_class(
+        fresh, monkeypatch, needed):
+    """pythonfmu's findClass runs the script's source with the module's namespace as
+    globals and a new dict as locals: the class statement then gives the module's class
+    (and keeps one more namespace reference, as a definition does). A plain run of the
+    source (a reload: locals are the globals) makes a new class."""
+    import types
+
+    monkeypatch.setattr(compat, "NEEDED", needed)
+    module = types.ModuleType("reused_toy_slave")
+    monkeypatch.setitem(sys.modules, module.__name__, module)
+    code = compile(_SCRIPT, "reused_toy_slave.py", "exec")
+    exec(code, vars(module))  # the import
+    first = module.reused_toy
+    kept = len(compat._NAMESPACE_REFERENCES)
+    found = {}
+    exec(code, vars(module), found)  # findClass
+    assert (found["reused_toy"] is first) is needed
+    assert len(compat._NAMESPACE_REFERENCES) == kept + int(needed)
+    exec(code, vars(module))  # a reload
+    assert module.reused_toy is not first

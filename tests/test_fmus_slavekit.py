@@ -64,7 +64,11 @@ def test_non_finite_input_fails_the_step_naming_it(toy_fmu, tmp_path):
 def test_errors_leave_reference_counts_balanced(toy_fmu, tmp_path):
     """pythonfmu releases the instance, class and log queue once more per error than it
     owns; slavekit makes up for it (fmus/pythonfmu_compat.py), so failing instances can
-    be freed safely and the class keeps its reference count however often a slave fails."""
+    be freed safely. Each instantiation runs the slave script again and leaks a list of
+    its class's ``__mro__``; the script's class statement gives the module's class
+    (``reused_class``), so that list holds one more reference to the one class, and no
+    copy of the class is made: one reference more per instantiation, and one more per
+    error, never fewer."""
     import gc
     import sys
 
@@ -77,16 +81,21 @@ def test_errors_leave_reference_counts_balanced(toy_fmu, tmp_path):
         slave.fmu.fmi2FreeInstance(slave.fmu.component)
         gc.collect()
 
+    def copies():
+        return sum(1 for o in gc.get_objects()
+                   if isinstance(o, type) and o.__qualname__ == "toy_gain")
+
     cycle(0, 1.0)  # load the module and the class once
     cls = sys.modules["toy_gain"].toy_gain
     healthy = sys.getrefcount(cls)
     cycle(1, 1.0)
-    assert sys.getrefcount(cls) == healthy
+    assert sys.getrefcount(cls) == healthy + 1  # pythonfmu's list of its __mro__
     for k in range(2, 8):
         cycle(k, -1.0)  # every instance fails at initialisation
         gc.collect()
-    # one reference is kept per error (the instance, its class, its queue), never fewer
-    assert sys.getrefcount(cls) == healthy + 6
+    # per failing instance: the leaked list, and what is kept for the error
+    assert sys.getrefcount(cls) == healthy + 1 + 6 * 2
+    assert copies() == 1
 
 
 def test_vectorised_get_and_set_real_match_pythonfmu(monkeypatch):
