@@ -123,12 +123,12 @@ def keep_class_namespace(cls: type) -> None:
 
 
 def reused_class(name: str, namespace: dict, frame, kind: type = type):
-    """The class ``name`` (an instance of ``kind``) of the slave module whose class statement is running in
-    ``frame``, when ``findClass()`` runs the module's source again (``frame``'s locals
-    are not its globals, and its globals are the module's namespace) and the module has
-    that class already; else None, and the statement makes the class as usual. What the
-    class's ``__init_subclass__`` does for each definition (:func:`keep_class_namespace`)
-    is done here for the reused one."""
+    """The class ``name`` (an instance of ``kind``) of the slave module whose class
+    statement is running in ``frame``, when ``findClass()`` runs the module's source
+    again (``frame``'s locals are not its globals, and its globals are the module's
+    namespace) and the module has that class already; else None, and the statement
+    makes the class as usual. What the class's ``__init_subclass__`` does for each
+    definition (:func:`keep_class_namespace`) is done here for the reused one."""
     if not NEEDED or frame.f_locals is frame.f_globals:
         return None
     module = sys.modules.get(namespace.get("__module__"))
