@@ -160,16 +160,20 @@ def test_a_slave_script_run_again_as_pythonfmu_runs_it_gives_the_modules_class(
     source (a reload: locals are the globals) makes a new class."""
     import types
 
-    monkeypatch.setattr(compat, "NEEDED", needed)
+    import fmus.slavekit as slavekit
+    # the copy slavekit bound (see test_slavekit_goes_through_the_version_check)
+    used = sys.modules[slavekit.reused_class.__module__]
+    monkeypatch.setattr(used, "NEEDED", needed)
+    monkeypatch.setattr(used, "_NAMESPACE_REFERENCES", [])
     module = types.ModuleType("reused_toy_slave")
     monkeypatch.setitem(sys.modules, module.__name__, module)
     code = compile(_SCRIPT, "reused_toy_slave.py", "exec")
     exec(code, vars(module))  # the import
     first = module.reused_toy
-    kept = len(compat._NAMESPACE_REFERENCES)
+    kept = len(used._NAMESPACE_REFERENCES)
     found = {}
     exec(code, vars(module), found)  # findClass
     assert (found["reused_toy"] is first) is needed
-    assert len(compat._NAMESPACE_REFERENCES) == kept + int(needed)
+    assert len(used._NAMESPACE_REFERENCES) == kept + int(needed)
     exec(code, vars(module))  # a reload
     assert module.reused_toy is not first
