@@ -393,7 +393,8 @@ class CsvStream:
         self._block = np.empty((self.BLOCK_ROWS, len(names) + 1))
         self._filled = 0
         self._chunks: list[bytes | _Formatting] = [header_line(names).encode("utf-8")]
-        self._formatter = BlockFormatter() if csvformat.formatter()[0] is not None else None
+        self._threaded = csvformat.formatter()[0] is not None  # C: full blocks on a thread
+        self._formatter: BlockFormatter | None = None  # started with the first full block
         self._times: list[float] = []  # of the rows in _chunks, in order
         self._header_pending = True
         self._size = 0  # bytes on disk
@@ -443,9 +444,11 @@ class CsvStream:
     def _format(self) -> None:
         block = self._block[: self._filled]
         self._times.extend(block[:, 0].tolist())
-        if self._formatter is not None and self._filled == self.BLOCK_ROWS:
-            self._chunks.append(self._formatter.submit(self._block))  # a full block, on
-            self._block = np.empty_like(self._block)                  # the thread
+        if self._threaded and self._filled == self.BLOCK_ROWS:
+            if self._formatter is None:
+                self._formatter = BlockFormatter()
+            self._chunks.append(self._formatter.submit(self._block))  # owned by the thread
+            self._block = np.empty_like(self._block)
         elif self._filled:
             self._chunks.append(format_rows_bytes(block))
         self._filled = 0
