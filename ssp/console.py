@@ -8,8 +8,8 @@ as they are.
 
 When the command is done it leaves at once (:func:`leave`): what the interpreter's exit
 does that anyone can see (the exit handlers, the flushed output) is done, and the rest
-of its tear-down (freeing every module and object one by one, a tenth of a short run) is
-left to the operating system.
+of its tear-down (freeing every module and object one by one) is left to the operating
+system.
 """
 import atexit
 import contextlib

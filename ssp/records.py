@@ -2,14 +2,14 @@
 
 For every class, Python 3.11's ``dataclasses.dataclass`` writes the source of
 ``__init__``, ``__repr__`` and ``__eq__`` (a frozen class also ``__setattr__``,
-``__delattr__`` and ``__hash__``) and compiles it: about 0.7 ms for a frozen class, about
-12 ms of every ``riser-cosim run``'s start-up for the 22 classes of the description and
-the engine that a run loads. :func:`record` makes the same dataclass without writing
+``__delattr__`` and ``__hash__``) and compiles it: 30 ms in all for the 27 classes of the
+description and the engine that ``riser-cosim run`` loads, against 3.6 ms as records
+(``python -m benchmarks.records``). :func:`record` makes the same dataclass without writing
 code: ``dataclasses.dataclass`` with ``init``, ``repr`` and ``eq`` off (it still records
 the fields, so ``dataclasses.fields``, ``replace``, ``asdict`` and ``is_dataclass`` work
 as before), and the methods of :class:`_Methods`, which read those fields. A class costs
-a tenth as much; making an instance costs about 2 us more, which for the 500 or so
-instances of a run is 1 ms.
+a tenth as much; making an instance costs about 1 us more, which for the 500 or so
+instances of a run is 0.5 ms.
 
 The methods behave as the generated ones do: positional and keyword arguments, defaults
 and ``default_factory``, the same ``TypeError`` for a missing, repeated or unknown

@@ -182,3 +182,24 @@ def test_the_api_reference_shows_a_records_fields_as_its_signature():
     init = package["cosim.settings.Settings"].members["__init__"]
     names = [p.name for p in init.parameters][1:]
     assert names == [f.name for f in dataclasses.fields(__import__("ssp").Settings)]
+
+
+def test_the_records_benchmark_compares_like_with_like(capsys):
+    """benchmarks.records makes each run class again from its fields: the copies have
+    the same fields, defaults and signature as the classes, both ways."""
+    from benchmarks import records as bench
+
+    classes = bench.run_classes()
+    assert len(classes) > 20
+    for cls in classes:
+        namespace, frozen = bench.body(cls)
+        for made in (record(type(cls.__name__, (), dict(namespace)), frozen=frozen),
+                     dataclasses.dataclass(type(cls.__name__, (), dict(namespace)),
+                                           frozen=frozen)):
+            assert ([(f.name, f.default, f.default_factory, f.compare)
+                     for f in dataclasses.fields(made)]
+                    == [(f.name, f.default, f.default_factory, f.compare)
+                        for f in dataclasses.fields(cls)]), cls
+            assert (made.__hash__ is None) is (cls.__hash__ is None), cls
+    assert bench.main(["--repeat", "1"]) == 0
+    assert "records / dataclasses" in capsys.readouterr().out
