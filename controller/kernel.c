@@ -35,9 +35,9 @@ static double clamp(double x, double lo, double hi)
 }
 
 /* eps_l of the input sum S (fuzzy_basis_of_sum): a softmax of 2 c_l S - 5 c_l^2. */
-static double basis_square(double total)
+static void basis(double total, double eps[5])
 {
-    double logits[5], weights[5], top, sum = 0.0, sq = 0.0;
+    double logits[5], weights[5], top, sum = 0.0;
     const double s = clamp(total, -1e300, 1e300);
     for (int l = 0; l < 5; l++)
         logits[l] = (2.0 * CENTRES[l]) * s - 5.0 * (CENTRES[l] * CENTRES[l]);
@@ -48,11 +48,18 @@ static double basis_square(double total)
         weights[l] = exp(fmax(logits[l] - top, -700.0));
         sum += weights[l];
     }
-    for (int l = 0; l < 5; l++) {
-        const double eps = weights[l] / sum;              /* eq. (56) */
-        sq += eps * eps;
-    }
-    return sq;                                            /* eps^T eps */
+    for (int l = 0; l < 5; l++)
+        eps[l] = weights[l] / sum;                        /* eq. (56) */
+}
+
+/* eps^T eps, summed in order. */
+static double basis_square(double total)
+{
+    double eps[5], sq = 0.0;
+    basis(total, eps);
+    for (int l = 0; l < 5; l++)
+        sq += eps[l] * eps[l];
+    return sq;
 }
 
 /* One step at time t over h. Returns 0, or 1 + the index of a non-finite measurement. */

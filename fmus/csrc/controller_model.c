@@ -178,6 +178,20 @@ static void load_gains(afftc_ctx *c, int inverse, const double *values)
     }
 }
 
+/* The estimates' outputs (lambda_hat, the theta_hat rows, sigma_hat, q_hat), after the
+ * command and the monitors: at the start and after every step. */
+static void put_estimates(afftc_ctx *c)
+{
+    for (int j = 0; j < 3; j++) {
+        c->out[12 + j] = c->lambda_hat[j];
+        c->out[15 + j] = c->theta_hat[3 * j];
+        c->out[18 + j] = c->theta_hat[3 * j + 1];
+        c->out[21 + j] = c->theta_hat[3 * j + 2];
+        c->out[24 + j] = c->sigma_hat[j];
+        c->out[27 + j] = c->q_hat[j];
+    }
+}
+
 /* AfftcController.reset (and the baselines' reset): initial estimates, first step next. */
 static void reset(native_core *core, const double *values)
 {
@@ -198,14 +212,7 @@ static void reset(native_core *core, const double *values)
     /* the outputs at the start: command, pi, pi_rate and s zero, the initial estimates */
     for (int i = 0; i < 12; i++)
         c->out[i] = 0.0;
-    for (int j = 0; j < 3; j++) {
-        c->out[12 + j] = c->lambda_hat[j];
-        c->out[15 + j] = c->theta_hat[3 * j];
-        c->out[18 + j] = c->theta_hat[3 * j + 1];
-        c->out[21 + j] = c->theta_hat[3 * j + 2];
-        c->out[24 + j] = c->sigma_hat[j];
-        c->out[27 + j] = c->q_hat[j];
-    }
+    put_estimates(c);
 }
 
 static void write_outputs(const afftc_ctx *c, double *values)
@@ -280,22 +287,10 @@ static void pi_rate_of(afftc_ctx *c, double t, const double *pi, double *rate)
  * two-lane loop does ((eps_1^2 + eps_3^2 + eps_5^2) + (eps_2^2 + eps_4^2)). */
 static double basis_square_einsum(double total)
 {
-    static const double CENTRES[5] = {-1.0, 0.0, 1.0, 2.0, 3.0};
-    double logits[5], weights[5], sq[5], top, sum = 0.0;
-    const double s = fmin(fmax(total, -1e300), 1e300);
+    double eps[5], sq[5];
+    basis(total, eps);                                       /* controller/kernel.c */
     for (int l = 0; l < 5; l++)
-        logits[l] = (2.0 * CENTRES[l]) * s - 5.0 * (CENTRES[l] * CENTRES[l]);
-    top = logits[0];
-    for (int l = 1; l < 5; l++)
-        if (logits[l] > top) top = logits[l];
-    for (int l = 0; l < 5; l++) {
-        weights[l] = exp(fmax(logits[l] - top, -700.0));
-        sum += weights[l];
-    }
-    for (int l = 0; l < 5; l++) {
-        const double eps = weights[l] / sum;                 /* eq. (56) */
-        sq[l] = eps * eps;
-    }
+        sq[l] = eps[l] * eps[l];
     return ((sq[0] + sq[2]) + sq[4]) + (sq[1] + sq[3]);
 }
 
@@ -356,14 +351,7 @@ static void exact_step(afftc_ctx *c, double t, double h)
         o[6 + j] = pi_rate[j];
         o[9 + j] = s[j];
     }
-    for (int j = 0; j < 3; j++) {
-        c->out[12 + j] = c->lambda_hat[j];
-        c->out[15 + j] = c->theta_hat[3 * j];
-        c->out[18 + j] = c->theta_hat[3 * j + 1];
-        c->out[21 + j] = c->theta_hat[3 * j + 2];
-        c->out[24 + j] = c->sigma_hat[j];
-        c->out[27 + j] = c->q_hat[j];
-    }
+    put_estimates(c);
 }
 
 /* _Baseline.step (controller/pd.py): the command is the desired output pi; monitors
