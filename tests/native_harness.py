@@ -211,3 +211,17 @@ def paper_run(stop: float = 200.0) -> dict[str, np.ndarray]:
     header = out.read_text().split("\n", 1)[0].split(",")
     data = np.loadtxt(out, delimiter=",", skiprows=1)
     return {name: data[:, k] for k, name in enumerate(header)}
+
+
+class Agreement:
+    """Collects native against Python outputs and checks them within ``rtol``, counting
+    the bit-identical ones."""
+
+    def __init__(self, rtol: float):
+        self.rtol = rtol
+        self.checked = self.identical = 0
+
+    def check(self, native: np.ndarray, python: np.ndarray, where: str) -> None:
+        np.testing.assert_allclose(native, python, rtol=self.rtol, atol=0.0, err_msg=where)
+        self.checked += native.size
+        self.identical += int(np.sum(native.view(np.int64) == python.view(np.int64)))

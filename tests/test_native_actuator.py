@@ -14,7 +14,7 @@ import pytest
 
 from actuator import DIRECTIONS, PARAMETER_TABLE, Actuator, ActuatorParameters, ParameterError
 from native_harness import Model as NativeModel
-from native_harness import NativeError, paper_run
+from native_harness import Agreement, NativeError, paper_run
 
 from test_actuator_parameters import BAD
 
@@ -48,23 +48,11 @@ def start_both(params: dict, command, t0: float = 0.0):
     return act, native
 
 
-class Agreement:
-    """Collects native vs Python outputs and checks them, counting bit-identical ones."""
-
-    def __init__(self):
-        self.checked = self.identical = 0
-
-    def check(self, native: np.ndarray, python: np.ndarray, where: str) -> None:
-        np.testing.assert_allclose(native, python, rtol=RTOL, atol=0.0, err_msg=where)
-        self.checked += native.size
-        self.identical += int(np.sum(native.view(np.int64) == python.view(np.int64)))
-
-
 def run_both(params: dict, commands: np.ndarray, t0: float = 0.0, retunes=None,
              agreement: Agreement | None = None) -> Agreement:
     """Step both over ``commands``; ``retunes`` maps a step index to new parameters set
     before that step."""
-    agreement = agreement or Agreement()
+    agreement = agreement or Agreement(RTOL)
     act, native = start_both(params, commands[0], t0)
     agreement.check(native.get(OUTPUTS), python_outputs(act), "start")
     current = dict(params)

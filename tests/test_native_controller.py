@@ -19,7 +19,7 @@ from controller import MEASUREMENT_NAMES, PARAMETER_TABLE, make_controller
 from controller.parameters import ParameterError
 from controller.variants import VARIANTS
 from native_harness import Model as NativeModel
-from native_harness import NativeError, paper_run
+from native_harness import Agreement, NativeError, paper_run
 
 H = 0.06
 RTOL = 1e-12
@@ -65,20 +65,8 @@ def start_both(variant: str, params: dict, t0: float = 0.0):
     return ctl, native
 
 
-class Agreement:
-    """Checks native against Python outputs, counting the bit-identical ones."""
-
-    def __init__(self):
-        self.checked = self.identical = 0
-
-    def check(self, native: np.ndarray, python: np.ndarray, where: str) -> None:
-        np.testing.assert_allclose(native, python, rtol=RTOL, atol=0.0, err_msg=where)
-        self.checked += native.size
-        self.identical += int(np.sum(native.view(np.int64) == python.view(np.int64)))
-
-
 def run_both(variant: str, params: dict, meas: np.ndarray, t0: float = 0.0) -> Agreement:
-    agreement = Agreement()
+    agreement = Agreement(RTOL)
     ctl, native = start_both(variant, params, t0)
     outputs = native.names("o")
     agreement.check(native.get(outputs), python_outputs(ctl), "start")
